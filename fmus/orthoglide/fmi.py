@@ -1,0 +1,133 @@
+"""The thin pythonfmu adapter every component FMU shares.
+
+A slave script declares ``class X(ComponentSlave): component = SomeComponent`` and one
+method of its own (pythonfmu 0.7.0 crashes on a second instance of a slave class that
+defines none). This module then registers the component's variables with their units
+and descriptions, adds the unit definitions and initial unknowns that pythonfmu does not
+write (so that ``fmpy validate`` passes), and turns a :class:`ComponentError` into an
+FMI log message at error level and a refused step (pythonfmu reports it as fmi2Discard;
+any other Python exception would be fmi2Fatal).
+"""
+from __future__ import annotations
+
+from xml.etree.ElementTree import Element, SubElement
+
+from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
+from pythonfmu.enums import Fmi2Status
+
+from .components import Component, ComponentError, Var
+
+#: SI base-unit exponents of every unit the components use (FMI 2.0 BaseUnit)
+UNITS: dict[str, dict[str, int]] = {
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "kg": {"kg": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "s": {"s": 1},
+    "Hz": {"s": -1},
+    "1": {},
+}
+
+VERSION = "0.1.0"
+
+
+class _RealU(Real):
+    """pythonfmu's Real with a ``unit`` attribute."""
+
+    def __init__(self, name, unit: str, **kwargs):
+        super().__init__(name, **kwargs)
+        self._unit = unit
+
+    def to_xml(self) -> Element:
+        node = super().to_xml()
+        if self._unit:
+            node.find("Real").set("unit", self._unit)
+        return node
+
+
+def _causality(v: Var):
+    return {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
+            "parameter": Fmi2Causality.parameter}[v.causality]
+
+
+def _variability(v: Var):
+    if v.causality == "parameter":
+        return Fmi2Variability.fixed
+    return Fmi2Variability.continuous if v.type == "Real" else Fmi2Variability.discrete
+
+
+class ComponentSlave(Fmi2Slave):
+    """An FMU slave that exposes one :class:`orthoglide.components.Component`."""
+
+    component: type[Component] = Component
+    author = "orthoglide-cosim"
+    version = VERSION
+    license = "MIT"
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self.description = getattr(self.component, "DESCRIPTION", self.component.__doc__)
+        comp = self.comp = self.component()
+        for v in self.component.VARIABLES:
+            def get(n=v.name):
+                return getattr(comp, n)
+
+            def put(value, n=v.name):
+                setattr(comp, n, value)
+
+            common = dict(causality=_causality(v), variability=_variability(v),
+                          description=f"{v.description} [{v.unit}]" if v.unit else v.description,
+                          getter=get, setter=put)
+            if v.type == "Real":
+                var = _RealU(v.name, v.unit if v.unit in UNITS else "", **common)
+            elif v.type == "Integer":
+                var = Integer(v.name, **common)
+            else:
+                var = String(v.name, **common)
+            self.register_variable(var, nested=False)
+
+    def to_xml(self, model_options=dict()) -> Element:
+        root = super().to_xml(model_options)
+        used = sorted({v.unit for v in self.component.VARIABLES if v.type == "Real" and v.unit
+                       in UNITS})
+        units = Element("UnitDefinitions")
+        for name in used:
+            u = SubElement(units, "Unit", name=name)
+            SubElement(u, "BaseUnit", {k: str(e) for k, e in UNITS[name].items()})
+        children = list(root)
+        cosim = next(i for i, c in enumerate(children) if c.tag == "CoSimulation")
+        root.insert(cosim + 1, units)
+        structure = root.find("ModelStructure")
+        outputs = structure.find("Outputs")
+        if outputs is not None:
+            initial = SubElement(structure, "InitialUnknowns")
+            for u in outputs:
+                SubElement(initial, "Unknown", index=u.get("index"))
+        return root
+
+    def exit_initialization_mode(self):
+        try:
+            self.comp.initialize()
+        except ComponentError as exc:
+            self.log(str(exc), Fmi2Status.error)
+            raise
+
+    def _do_step(self, current_time: float, step_size: float) -> bool:
+        try:
+            self.comp.step(current_time, step_size)
+        except ComponentError as exc:
+            self.log(str(exc), Fmi2Status.error)
+            return False
+        except Exception as exc:  # an unexpected failure: report it, do not kill the host
+            self.log(f"{type(exc).__name__}: {exc}", Fmi2Status.error)
+            return False
+        return True
+
+    def do_step(self, current_time: float, step_size: float) -> bool:
+        return self._do_step(current_time, step_size)
+
+
+__all__ = ["ComponentSlave", "UNITS"]

@@ -1,0 +1,379 @@
+"""Compiled hot kernels of the Orthoglide model (numba, cached on disk).
+
+Everything that runs thousands of times per simulated second lives here, written on
+scalars and tuples so that no array is allocated inside a step: the geometry of the legs,
+the inverse dynamic model (eq. 9), the forward dynamics, and the plant's fixed-step
+integrator loop. The FMUs, the in-process mode and the tests all call these functions.
+
+Frames and conventions (those of eq. 1):
+  X = (x, y, z) is the platform pose, z' = z - a.
+  Leg 1 slides along Z, leg 2 along X, leg 3 along Y. The carriage points are
+  B1 = (0, 0, q1 + D6), B2 = (q2 + D6 - a, 0, a), B3 = (0, q3 + D6 - a, a).
+  The bar vectors r_i = X - B_i are r1 = (x, y, D1), r2 = (D2, y, z'), r3 = (x, D3, z'),
+  with the Delta_i of eq. (8) on the leg's own axis, and |r_i| = D4.
+  Row i of D_inv (eq. 7) is r_i / Delta_i.
+
+Parameters come as the flat array of :meth:`orthoglide.params.Params.to_array`.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import numba_cache  # noqa: F401  (installs the content-addressed numba cache)
+from .params import INDEX
+
+_D4 = INDEX["D4"]
+_D6 = INDEX["D6"]
+_A = INDEX["a"]
+_MP = INDEX["m_platform"]
+_MC = INDEX["m_carriage"]
+_JR = INDEX["J_rotor"]
+_LEAD = INDEX["lead"]
+_MB = INDEX["m_bar"]
+_IB = INDEX["I_bar"]
+_CB = INDEX["c_bar"]
+_FV = INDEX["f_viscous"]
+_FC = INDEX["f_coulomb"]
+_VC = INDEX["v_coulomb"]
+_GX = INDEX["gx"]
+_GY = INDEX["gy"]
+_GZ = INDEX["gz"]
+
+#: status codes returned by the kernels
+OK = 0
+UNREACHABLE = 1   # a sphere constraint has no solution: |X - B_i| = D4 impossible
+SINGULAR = 2      # a Delta_i or a determinant fell below its threshold
+STATUS_TEXT = {OK: "ok", UNREACHABLE: "pose unreachable (outside the legs' reach)",
+               SINGULAR: "singular configuration"}
+
+#: Delta_i / D4 below this is treated as a singularity (bar perpendicular to its axis)
+SINGULAR_RATIO = 1e-3
+
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def deltas(x, y, z, p):
+    """Delta_1..3 of eq. (8), m, and a status (OK, UNREACHABLE or SINGULAR)."""
+    d4 = p[_D4]
+    zp = z - p[_A]
+    s1 = d4 * d4 - x * x - y * y
+    s2 = d4 * d4 - y * y - zp * zp
+    s3 = d4 * d4 - x * x - zp * zp
+    if s1 <= 0.0 or s2 <= 0.0 or s3 <= 0.0:
+        return 0.0, 0.0, 0.0, UNREACHABLE
+    d1 = math.sqrt(s1)
+    d2 = math.sqrt(s2)
+    d3 = math.sqrt(s3)
+    lim = SINGULAR_RATIO * d4
+    if d1 < lim or d2 < lim or d3 < lim:
+        return d1, d2, d3, SINGULAR
+    return d1, d2, d3, OK
+
+
+@njit(cache=True)
+def ikm(x, y, z, p):
+    """Inverse kinematics, eq. (1): actuated joint positions (m) and a status."""
+    d1, d2, d3, st = deltas(x, y, z, p)
+    a = p[_A]
+    d6 = p[_D6]
+    return z - d1 - d6, x + a - d2 - d6, y + a - d3 - d6, st
+
+
+@njit(cache=True)
+def fkm(q1, q2, q3, p):
+    """Forward kinematics, eqs. (2)-(6): platform pose (m) and a status.
+
+    P_Bi = q_i + D6 - a (eq. 2) are the carriage coordinates in a frame whose origin is
+    (0, 0, a); eq. (6) gives z - a in the frame of eq. (1), so a is added back. Of the two
+    roots of eq. (3) the one with the minus sign is the working assembly mode: at the
+    isotropic pose it gives t = -D4^2 (X at the centre), the other root the mirrored
+    mode X' = -(2/3) D4 (1, 1, 1), outside the workspace; the roots merge only at a
+    parallel singularity, so the choice holds over the whole workspace.
+    """
+    d4 = p[_D4]
+    a = p[_A]
+    off = p[_D6] - a
+    p1 = q1 + off
+    p2 = q2 + off
+    p3 = q3 + off
+    eps = SINGULAR_RATIO * d4
+    if abs(p1) < eps or abs(p2) < eps or abs(p3) < eps:
+        return 0.0, 0.0, 0.0, SINGULAR
+    A = 0.25 * (1.0 / (p1 * p1) + 1.0 / (p2 * p2) + 1.0 / (p3 * p3))
+    B = 0.5
+    C = 0.25 * (p1 * p1 + p2 * p2 + p3 * p3) - d4 * d4
+    disc = B * B - 4.0 * A * C
+    if disc <= 0.0:
+        return 0.0, 0.0, 0.0, UNREACHABLE
+    t = (-B - math.sqrt(disc)) / (2.0 * A)
+    x = 0.5 * p2 + t / (2.0 * p2)
+    y = 0.5 * p3 + t / (2.0 * p3)
+    z = a + 0.5 * p1 + t / (2.0 * p1)
+    return x, y, z, OK
+
+
+@njit(cache=True)
+def _solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, b0, b1, b2):
+    """Solve a 3x3 linear system by Cramer's rule; returns (x0, x1, x2, det)."""
+    c00 = a11 * a22 - a12 * a21
+    c01 = a12 * a20 - a10 * a22
+    c02 = a10 * a21 - a11 * a20
+    det = a00 * c00 + a01 * c01 + a02 * c02
+    if det == 0.0:
+        return 0.0, 0.0, 0.0, 0.0
+    inv = 1.0 / det
+    x0 = (b0 * c00 + b1 * (a02 * a21 - a01 * a22) + b2 * (a01 * a12 - a02 * a11)) * inv
+    x1 = (b0 * c01 + b1 * (a00 * a22 - a02 * a20) + b2 * (a02 * a10 - a00 * a12)) * inv
+    x2 = (b0 * c02 + b1 * (a01 * a20 - a00 * a21) + b2 * (a00 * a11 - a01 * a10)) * inv
+    return x0, x1, x2, det
+
+
+@njit(cache=True)
+def _leg_force(k, r0, r1, r2, dl, vx, vy, vz, ax, ay, az, gx, gy, gz, vel, p, mc):
+    """Platform force of one leg (the term J_pi^T J_i^-T H_i of eq. 9), N, and qdot_i.
+
+    k is the leg's axis (0 = X, 1 = Y, 2 = Z); (r0, r1, r2) = X - B_i; dl = Delta_i.
+    The leg's bodies are the carriage (mass mc, moving along the axis), and the
+    parallelogram (mass m_bar, centre of mass at B_i + c_bar (X - B_i), inertia I_bar
+    perpendicular to the bars; its bars stay parallel to u_i = r_i / D4, so its rotational
+    kinetic energy is I_bar |du_i/dt|^2 / 2). With qddot_i = d_i . Xdd + |w_i|^2 / Delta_i
+    (w_i = Xdot - dB_i/dt, from differentiating |r_i|^2 = D4^2 twice), the closed form of
+    J_i^-T H_i is d_i s_i + c F_bar + F_rot / D4, with s_i the leg's force along its axis.
+    vel = 0 drops the velocity (centripetal) terms, as needed to extract the mass matrix.
+    """
+    d4 = p[_D4]
+    mb = p[_MB]
+    ib = p[_IB]
+    cb = p[_CB]
+    inv = 1.0 / dl
+    d0 = r0 * inv
+    d1 = r1 * inv
+    d2 = r2 * inv
+    qd = d0 * vx + d1 * vy + d2 * vz
+    # relative velocity w = Xdot - e_k qdot
+    w0 = vx
+    w1 = vy
+    w2 = vz
+    if k == 0:
+        w0 -= qd
+    elif k == 1:
+        w1 -= qd
+    else:
+        w2 -= qd
+    qdd = d0 * ax + d1 * ay + d2 * az
+    if vel:
+        qdd += (w0 * w0 + w1 * w1 + w2 * w2) * inv
+    # carriage acceleration e_k qdd
+    b0 = qdd if k == 0 else 0.0
+    b1 = qdd if k == 1 else 0.0
+    b2 = qdd if k == 2 else 0.0
+    # parallelogram: translation of its centre of mass and rotation of its bars
+    fb0 = mb * (cb * ax + (1.0 - cb) * b0 - gx)
+    fb1 = mb * (cb * ay + (1.0 - cb) * b1 - gy)
+    fb2 = mb * (cb * az + (1.0 - cb) * b2 - gz)
+    kr = ib / (d4 * d4)           # F_rot / D4 = I_bar * u_dd / D4, u_dd = (Xdd - Bdd) / D4
+    fr0 = kr * (ax - b0)
+    fr1 = kr * (ay - b1)
+    fr2 = kr * (az - b2)
+    gk = gx if k == 0 else (gy if k == 1 else gz)
+    fbk = fb0 if k == 0 else (fb1 if k == 1 else fb2)
+    frk = fr0 if k == 0 else (fr1 if k == 1 else fr2)
+    s = mc * (qdd - gk) + (1.0 - cb) * fbk - frk
+    return (d0 * s + cb * fb0 + fr0, d1 * s + cb * fb1 + fr1, d2 * s + cb * fb2 + fr2, qd)
+
+
+@njit(cache=True)
+def _platform_force(x, y, z, vx, vy, vz, ax, ay, az, grav, vel, p):
+    """F_P + sum_i J_i^-T H_i of eq. (9) (N), the joint rates qdot (m/s) and a status."""
+    d1, d2, d3, st = deltas(x, y, z, p)
+    if st == UNREACHABLE:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    zp = z - p[_A]
+    g = 1.0 if grav else 0.0
+    gx = g * p[_GX]
+    gy = g * p[_GY]
+    gz = g * p[_GZ]
+    mc = p[_MC] + p[_JR] * (_TWO_PI / p[_LEAD]) ** 2
+    mp = p[_MP]
+    f10, f11, f12, qd1 = _leg_force(2, x, y, d1, d1, vx, vy, vz, ax, ay, az, gx, gy, gz,
+                                    vel, p, mc)
+    f20, f21, f22, qd2 = _leg_force(0, d2, y, zp, d2, vx, vy, vz, ax, ay, az, gx, gy, gz,
+                                    vel, p, mc)
+    f30, f31, f32, qd3 = _leg_force(1, x, d3, zp, d3, vx, vy, vz, ax, ay, az, gx, gy, gz,
+                                    vel, p, mc)
+    return (mp * (ax - gx) + f10 + f20 + f30,
+            mp * (ay - gy) + f11 + f21 + f31,
+            mp * (az - gz) + f12 + f22 + f32,
+            qd1, qd2, qd3, st)
+
+
+@njit(cache=True)
+def friction(qd, p):
+    """Actuated-joint friction force, N: viscous plus (smoothed) Coulomb."""
+    vc = p[_VC]
+    if vc > 0.0:
+        c = math.tanh(qd / vc)
+    else:
+        c = 1.0 if qd > 0.0 else (-1.0 if qd < 0.0 else 0.0)
+    return p[_FV] * qd + p[_FC] * c
+
+
+@njit(cache=True)
+def _dinv_rows(x, y, z, d1, d2, d3, p):
+    """The nine entries of D_inv (eq. 7), row by row."""
+    zp = z - p[_A]
+    return (x / d1, y / d1, 1.0,
+            1.0, y / d2, zp / d2,
+            x / d3, 1.0, zp / d3)
+
+
+@njit(cache=True)
+def inverse_dynamics(x, y, z, vx, vy, vz, ax, ay, az, p):
+    """Actuator forces Gamma (N) for a platform motion, eq. (9), and a status.
+
+    Gamma = D^T (F_P + sum_i J_i^-T H_i) + friction(qdot); D^T f is computed by solving
+    D_inv^T Gamma = f, never by forming D.
+    """
+    f0, f1, f2, qd1, qd2, qd3, st = _platform_force(x, y, z, vx, vy, vz, ax, ay, az,
+                                                    True, True, p)
+    if st == UNREACHABLE:
+        return 0.0, 0.0, 0.0, st
+    d1, d2, d3, st = deltas(x, y, z, p)
+    m = _dinv_rows(x, y, z, d1, d2, d3, p)
+    # D_inv^T Gamma = f
+    g1, g2, g3, det = _solve3(m[0], m[3], m[6], m[1], m[4], m[7], m[2], m[5], m[8], f0, f1, f2)
+    if det == 0.0:
+        return 0.0, 0.0, 0.0, SINGULAR
+    return g1 + friction(qd1, p), g2 + friction(qd2, p), g3 + friction(qd3, p), st
+
+
+@njit(cache=True)
+def mass_matrix(x, y, z, p):
+    """The Cartesian mass matrix M(X) (kg) as 9 entries row by row, and a status.
+
+    Column j is the platform force for a unit acceleration along axis j with gravity and
+    velocity terms off: the forward dynamics uses the inverse dynamics' own terms.
+    """
+    c00, c10, c20, _, _, _, st = _platform_force(x, y, z, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
+                                                 False, False, p)
+    c01, c11, c21, _, _, _, st = _platform_force(x, y, z, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+                                                 False, False, p)
+    c02, c12, c22, _, _, _, st = _platform_force(x, y, z, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+                                                 False, False, p)
+    return (c00, c01, c02, c10, c11, c12, c20, c21, c22), st
+
+
+@njit(cache=True)
+def forward_dynamics(x, y, z, vx, vy, vz, t1, t2, t3, p):
+    """Platform acceleration (m/s^2) under actuator forces (N), and a status.
+
+    Solves M(X) Xdd = D_inv^T (Gamma - friction(qdot)) - b(X, Xdot), with
+    b = F_P + sum_i J_i^-T H_i at zero acceleration (gravity and centripetal terms).
+    """
+    b0, b1, b2, qd1, qd2, qd3, st = _platform_force(x, y, z, vx, vy, vz, 0.0, 0.0, 0.0,
+                                                    True, True, p)
+    if st != OK:
+        return 0.0, 0.0, 0.0, st
+    d1, d2, d3, st = deltas(x, y, z, p)
+    m = _dinv_rows(x, y, z, d1, d2, d3, p)
+    u1 = t1 - friction(qd1, p)
+    u2 = t2 - friction(qd2, p)
+    u3 = t3 - friction(qd3, p)
+    # D_inv^T u
+    q0 = m[0] * u1 + m[3] * u2 + m[6] * u3 - b0
+    q1 = m[1] * u1 + m[4] * u2 + m[7] * u3 - b1
+    q2 = m[2] * u1 + m[5] * u2 + m[8] * u3 - b2
+    mm, st = mass_matrix(x, y, z, p)
+    a0, a1, a2, det = _solve3(mm[0], mm[1], mm[2], mm[3], mm[4], mm[5], mm[6], mm[7], mm[8],
+                              q0, q1, q2)
+    if det <= 0.0:
+        return 0.0, 0.0, 0.0, SINGULAR
+    return a0, a1, a2, OK
+
+
+@njit(cache=True)
+def integrate(state, t1, t2, t3, h, n_sub, p):
+    """Advance the plant state (x, y, z, vx, vy, vz) by h seconds under constant forces.
+
+    Classical fourth-order Runge-Kutta with n_sub equal sub-steps. ``state`` is updated in
+    place; on a non-OK status it holds the last valid sub-step and the status is returned.
+    """
+    dt = h / n_sub
+    x, y, z, vx, vy, vz = state[0], state[1], state[2], state[3], state[4], state[5]
+    for _ in range(n_sub):
+        k1a0, k1a1, k1a2, st = forward_dynamics(x, y, z, vx, vy, vz, t1, t2, t3, p)
+        if st != OK:
+            return st
+        h2 = 0.5 * dt
+        k2a0, k2a1, k2a2, st = forward_dynamics(
+            x + h2 * vx, y + h2 * vy, z + h2 * vz,
+            vx + h2 * k1a0, vy + h2 * k1a1, vz + h2 * k1a2, t1, t2, t3, p)
+        if st != OK:
+            return st
+        k2v0 = vx + h2 * k1a0
+        k2v1 = vy + h2 * k1a1
+        k2v2 = vz + h2 * k1a2
+        k3a0, k3a1, k3a2, st = forward_dynamics(
+            x + h2 * k2v0, y + h2 * k2v1, z + h2 * k2v2,
+            vx + h2 * k2a0, vy + h2 * k2a1, vz + h2 * k2a2, t1, t2, t3, p)
+        if st != OK:
+            return st
+        k3v0 = vx + h2 * k2a0
+        k3v1 = vy + h2 * k2a1
+        k3v2 = vz + h2 * k2a2
+        k4v0 = vx + dt * k3a0
+        k4v1 = vy + dt * k3a1
+        k4v2 = vz + dt * k3a2
+        k4a0, k4a1, k4a2, st = forward_dynamics(
+            x + dt * k3v0, y + dt * k3v1, z + dt * k3v2,
+            k4v0, k4v1, k4v2, t1, t2, t3, p)
+        if st != OK:
+            return st
+        s6 = dt / 6.0
+        x += s6 * (vx + 2.0 * k2v0 + 2.0 * k3v0 + k4v0)
+        y += s6 * (vy + 2.0 * k2v1 + 2.0 * k3v1 + k4v1)
+        z += s6 * (vz + 2.0 * k2v2 + 2.0 * k3v2 + k4v2)
+        vx += s6 * (k1a0 + 2.0 * k2a0 + 2.0 * k3a0 + k4a0)
+        vy += s6 * (k1a1 + 2.0 * k2a1 + 2.0 * k3a1 + k4a1)
+        vz += s6 * (k1a2 + 2.0 * k2a2 + 2.0 * k3a2 + k4a2)
+        state[0] = x
+        state[1] = y
+        state[2] = z
+        state[3] = vx
+        state[4] = vy
+        state[5] = vz
+    return OK
+
+
+@njit(cache=True)
+def joint_state(state, p, out):
+    """Joint positions (eq. 1) and rates (D_inv Xdot) of a plant state into out[0:6]."""
+    x, y, z, vx, vy, vz = state[0], state[1], state[2], state[3], state[4], state[5]
+    q1, q2, q3, st = ikm(x, y, z, p)
+    if st == UNREACHABLE:
+        return st
+    d1, d2, d3, _ = deltas(x, y, z, p)
+    m = _dinv_rows(x, y, z, d1, d2, d3, p)
+    out[0] = q1
+    out[1] = q2
+    out[2] = q3
+    out[3] = m[0] * vx + m[1] * vy + m[2] * vz
+    out[4] = m[3] * vx + m[4] * vy + m[5] * vz
+    out[5] = m[6] * vx + m[7] * vy + m[8] * vz
+    return st
+
+
+def warm_up() -> None:
+    """Compile (or load from the cache) every kernel once."""
+    p = np.zeros(len(INDEX))
+    p[_D4] = p[_A] = 0.31
+    p[_MP] = p[_MC] = p[_MB] = p[_LEAD] = 1.0
+    s = np.array([0.0, 0.0, 0.31, 0.0, 0.0, 0.0])
+    integrate(s, 0.0, 0.0, 0.0, 1e-3, 1, p)
+    inverse_dynamics(0.0, 0.0, 0.31, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p)
+    fkm(0.0, 0.0, 0.0, p)
+    joint_state(s, p, np.zeros(6))

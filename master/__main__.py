@@ -1,0 +1,4 @@
+"""``python -m master``: see :mod:`master.cli`."""
+from .cli import main
+
+main()

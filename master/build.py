@@ -1,0 +1,88 @@
+"""Build the component FMUs from ``fmus/``, rebuilding only those whose sources changed.
+
+Each FMU embeds its slave script and the whole model package ``fmus/orthoglide`` (under
+``resources/orthoglide``). Its cache key is the SHA-256 of those sources and of the
+pythonfmu version; ``<out>/<kind>.fmu.sha256`` records the key it was built from, so a
+fresh clone builds once and later runs reuse the files.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import orthoglide
+
+MODEL_DIR = Path(orthoglide.__file__).resolve().parent
+FMUS_DIR = MODEL_DIR.parent
+REPO_DIR = FMUS_DIR.parent
+DEFAULT_OUT = REPO_DIR / "build" / "fmus"
+
+
+@dataclass(frozen=True)
+class FmuSource:
+    kind: str
+    script: Path
+
+
+#: our component FMUs: kind -> slave script
+SOURCES: dict[str, FmuSource] = {
+    s.kind: s for s in (
+        FmuSource("trajectory", FMUS_DIR / "trajectory" / "orthoglide_trajectory.py"),
+        FmuSource("plant", FMUS_DIR / "plant" / "orthoglide_plant.py"),
+        FmuSource("encoders", FMUS_DIR / "encoders" / "orthoglide_encoders.py"),
+        FmuSource("camera", FMUS_DIR / "camera" / "orthoglide_camera.py"),
+        FmuSource("vision_ctc", FMUS_DIR / "controller" / "orthoglide_vision_ctc.py"),
+    )
+}
+
+
+def source_hash(src: FmuSource) -> str:
+    import pythonfmu
+
+    h = hashlib.sha256()
+    h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
+    for f in [src.script, *sorted(MODEL_DIR.glob("*.py"))]:
+        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def fmu_path(kind: str, out: Path = DEFAULT_OUT) -> Path:
+    return Path(out) / f"{kind}.fmu"
+
+
+def is_fresh(kind: str, out: Path = DEFAULT_OUT) -> bool:
+    path = fmu_path(kind, out)
+    stamp = path.with_name(path.name + ".sha256")
+    return path.is_file() and stamp.is_file() and stamp.read_text().strip() == \
+        source_hash(SOURCES[kind])
+
+
+def build(kind: str, out: Path = DEFAULT_OUT, force: bool = False) -> tuple[Path, bool]:
+    """Build one FMU if its sources changed; returns (path, whether it was built)."""
+    from pythonfmu.builder import FmuBuilder
+
+    src = SOURCES[kind]
+    out = Path(out)
+    path = fmu_path(kind, out)
+    if not force and is_fresh(kind, out):
+        return path, False
+    out.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(path.name + f".tmp{os.getpid()}.fmu")
+    added = str(src.script.parent)
+    try:
+        FmuBuilder.build_FMU(src.script, dest=tmp, project_files=[MODEL_DIR])
+    finally:
+        # the builder leaves the script's folder on sys.path; take it back off
+        while added in sys.path:
+            sys.path.remove(added)
+    os.replace(tmp, path)
+    path.with_name(path.name + ".sha256").write_text(source_hash(src) + "\n")
+    return path, True
+
+
+def build_all(out: Path = DEFAULT_OUT, kinds=None, force: bool = False) -> list[tuple[str, Path, bool]]:
+    """Build every FMU (or those of ``kinds``); returns (kind, path, built) rows."""
+    return [(k, *build(k, out, force)) for k in (kinds or SOURCES)]

@@ -1,0 +1,170 @@
+"""Command line: ``python -m master run | build | bench``.
+
+A user mistake (bad scenario, missing file) prints one line per problem on stderr and
+exits 2; a component failing during a run writes the results so far, says why and exits
+1. No traceback is shown for either.
+"""
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import click
+from rich.console import Console
+from rich.table import Table
+
+from . import build as fmu_build
+from .errors import MasterError, ScenarioError
+
+out = Console(highlight=False)
+err = Console(stderr=True, highlight=False)
+
+
+def _fail(exc: MasterError) -> None:
+    for line in str(exc).splitlines():
+        err.print(f"error: {line}", markup=False, soft_wrap=True)
+    sys.exit(exc.exit_code)
+
+
+def _um(v) -> str:
+    return "-" if v is None else f"{v:.1f} um"
+
+
+def _load(scenario: str):
+    from . import scenario as sc_mod
+
+    return sc_mod.load(scenario)
+
+
+def _built_message(rows) -> None:
+    for kind, path, built in rows:
+        if built:
+            out.print(f"built {path} (its sources changed)")
+
+
+def _prebuild(sc, fmu_dir: Path) -> None:
+    kinds = [c.kind for c in sc.components if c.fmu_path is None]
+    stale = [k for k in dict.fromkeys(kinds) if not fmu_build.is_fresh(k, fmu_dir)]
+    if stale:
+        out.print(f"building {len(stale)} FMU(s) into {fmu_dir}: {', '.join(stale)} ...")
+        _built_message(fmu_build.build_all(fmu_dir, stale))
+
+
+def execute(sc, mode: str, fmu_dir: Path, profile: bool = False):
+    """Build what is stale, load, run; returns the RunResult."""
+    from . import engine
+
+    t0 = time.perf_counter()
+    if mode == "fmu":
+        _prebuild(sc, fmu_dir)
+    from orthoglide import kernels
+
+    kernels.warm_up()  # compile or load the kernels before the clock starts
+    instances = engine.make_instances(sc, mode, fmu_dir)
+    return engine.run(sc, instances, time.perf_counter() - t0, profile=profile)
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+def main() -> None:
+    """Co-simulate the Orthoglide parallel robot under vision-based computed torque control."""
+
+
+@main.command()
+@click.argument("scenario", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for results.csv and summary.json [default: results/<scenario name>].")
+@click.option("--mode", type=click.Choice(["fmu", "in-process"]), default="fmu",
+              show_default=True, help="Run the FMUs through FMI, or the same model code directly.")
+@click.option("--algorithm", type=click.Choice(["gauss-seidel", "jacobi"]), default=None,
+              help="Override the scenario's stepping algorithm.")
+@click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
+              show_default=True, help="Where our FMUs are built and cached.")
+def run(scenario, out_dir, mode, algorithm, fmu_dir) -> None:
+    """Run one SCENARIO (a YAML file) and report its accuracy."""
+    from . import results
+
+    try:
+        sc = _load(scenario)
+        if algorithm:
+            from dataclasses import replace
+            sc = replace(sc, algorithm=algorithm)
+        if mode == "in-process" and any(c.kind is None for c in sc.components):
+            foreign = next(c.name for c in sc.components if c.kind is None)
+            raise ScenarioError(f"{scenario}: components.{foreign}: a foreign FMU cannot run "
+                                "in-process; use --mode fmu")
+        target = Path(out_dir) if out_dir else Path("results") / sc.name
+        ctrl = sc.component(sc.controller).label if sc.controller else "no controller"
+        out.print(f"[bold]{sc.name}[/]: {ctrl}, {sc.stop_time:g} s at {1 / sc.step:g} Hz, "
+                  f"{len(sc.components)} components, {mode} mode, {sc.algorithm}")
+        res = execute(sc, mode, Path(fmu_dir))
+        s = results.write(res, target)
+    except MasterError as exc:
+        _fail(exc)
+        return
+    table = Table(show_header=True, header_style="bold")
+    table.add_column("accuracy over the trajectory")
+    table.add_column("value", justify="right")
+    table.add_row("static (mean error)", _um(s["static_error_um"]))
+    table.add_row("dynamic (std of error)", _um(s["dynamic_error_um"]))
+    table.add_row("max error", _um(s["max_error_um"]))
+    rtf = s["real_time_factor"]
+    table.add_row("real-time factor", f"{rtf:.1f}x" if rtf else "-")
+    table.add_row("simulated / wall time", f"{s['sim_time_s']:.3f} s / {s['wall_time_s']:.3f} s")
+    out.print(table)
+    out.print(f"results: {target / 'results.csv'}, {target / 'summary.json'}")
+    if not s["completed"]:
+        err.print(f"error: run stopped: {s['reason']}", markup=False, soft_wrap=True)
+        sys.exit(1)
+
+
+@main.command("build")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False),
+              default=str(fmu_build.DEFAULT_OUT), show_default=True)
+@click.option("--force", is_flag=True, help="Rebuild even if the sources did not change.")
+def build_cmd(out_dir, force) -> None:
+    """Build every component FMU (only those whose sources changed)."""
+    rows = fmu_build.build_all(Path(out_dir), force=force)
+    table = Table(show_header=True, header_style="bold")
+    table.add_column("component")
+    table.add_column("FMU")
+    table.add_column("state")
+    for kind, path, built in rows:
+        table.add_row(kind, str(path), "built" if built else "up to date")
+    out.print(table)
+
+
+@main.command()
+@click.argument("scenario", type=click.Path(dir_okay=False), default="scenarios/square.yaml")
+@click.option("--repeat", type=click.IntRange(1, 50), default=3, show_default=True,
+              help="Runs per mode; the fastest is reported.")
+@click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
+              show_default=True)
+def bench(scenario, repeat, fmu_dir) -> None:
+    """Measure the real-time factor in FMU and in-process modes, and each step's cost."""
+    from .bench import bench as run_bench
+
+    try:
+        sc = _load(scenario)
+        report = run_bench(sc, repeat, Path(fmu_dir), execute)
+    except MasterError as exc:
+        _fail(exc)
+        return
+    table = Table(title=f"{sc.name}: {sc.stop_time:g} s simulated, best of {repeat}",
+                  header_style="bold")
+    table.add_column("mode")
+    table.add_column("wall time", justify="right")
+    table.add_column("real-time factor", justify="right")
+    for mode, r in report["modes"].items():
+        table.add_row(mode, f"{r['wall_time_s'] * 1e3:.1f} ms", f"{r['real_time_factor']:.1f}x")
+    out.print(table)
+    out.print(f"in-process / FMU speed ratio: {report['ratio']:.2f}")
+    costs = Table(title="mean cost of one step of each component (profiled run)",
+                  header_style="bold")
+    costs.add_column("component")
+    costs.add_column("FMU mode", justify="right")
+    costs.add_column("in-process", justify="right")
+    for name in report["step_cost_us"]["fmu"]:
+        costs.add_row(name, f"{report['step_cost_us']['fmu'][name]:.1f} us",
+                      f"{report['step_cost_us']['in-process'][name]:.1f} us")
+    out.print(costs)

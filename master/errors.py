@@ -1,0 +1,33 @@
+"""The master's exceptions: what the CLI turns into a one-line message and an exit code."""
+from __future__ import annotations
+
+
+class MasterError(Exception):
+    """Base of every error the CLI reports without a traceback."""
+
+    exit_code = 1
+
+
+class ScenarioError(MasterError):
+    """The scenario (or a file it names) is wrong; nothing was loaded or run.
+
+    ``problems`` holds one sentence per problem, each naming the file and the key.
+    """
+
+    exit_code = 2
+
+    def __init__(self, problems: list[str] | str):
+        self.problems = [problems] if isinstance(problems, str) else list(problems)
+        super().__init__("\n".join(self.problems))
+
+
+class RunError(MasterError):
+    """A component failed during a run (an FMI call returned an error)."""
+
+    exit_code = 1
+
+    def __init__(self, component: str, message: str, time: float):
+        self.component = component
+        self.message = message
+        self.time = time
+        super().__init__(f"{component} failed at t = {time:.6g} s: {message}")

@@ -1,0 +1,442 @@
+"""Read a scenario YAML file and check all of it before anything is loaded.
+
+A scenario lists components (each an FMU: one of ours by kind, or an ``.fmu`` file), the
+connections between their variables, the rates, the stop time, the seed and what to
+record. :func:`load` returns an immutable :class:`Scenario` whose every connection has
+been resolved against the components' declared variables, or raises
+:class:`~master.errors.ScenarioError` listing every problem found, each naming the file
+and the key (with a close match where there is one).
+"""
+from __future__ import annotations
+
+import difflib
+import math
+import re
+import zlib
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from orthoglide.components import KINDS, Var
+from orthoglide.params import FIELDS, IDENTIFICATION_LEVELS, Params, perturbed
+
+from .errors import ScenarioError
+
+ALGORITHMS = ("gauss-seidel", "jacobi")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class IdentificationSpec(_Strict):
+    level: Literal["exact", "accurate", "classical"] = "accurate"
+    of: str = "plant"
+    distribution: Literal["sign", "uniform", "normal"] = "sign"
+    seed: int | None = None
+
+
+class ComponentSpec(_Strict):
+    fmu: str
+    rate_hz: float | None = Field(default=None, gt=0)
+    parameters: dict[str, float | int | str | bool] = Field(default_factory=dict)
+    identification: IdentificationSpec | None = None
+
+
+class MetricsSpec(_Strict):
+    reference: str = "trajectory.{x,y,z}"
+    actual: str = "plant.{x,y,z}"
+    window: tuple[float, float | None] = (0.0, None)
+
+
+class ScenarioSpec(_Strict):
+    name: str | None = None
+    description: str | None = None
+    stop_time: float = Field(gt=0)
+    rate_hz: float = Field(default=400.0, gt=0)
+    seed: int = 0
+    algorithm: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
+    controller: str = "controller"
+    components: dict[str, ComponentSpec] = Field(min_length=1)
+    connections: list[str] = Field(default_factory=list)
+    record: list[str] | None = None
+    metrics: MetricsSpec = Field(default_factory=MetricsSpec)
+
+
+# ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Variable:
+    """A variable as the master needs it, from a component class or a model description."""
+
+    name: str
+    causality: str
+    type: str
+    unit: str
+    variability: str
+    start: Any = None
+
+
+@dataclass(frozen=True)
+class Component:
+    name: str
+    kind: str | None            # one of orthoglide.components.KINDS, or None for a foreign FMU
+    fmu_path: Path | None       # None: built from our sources on demand
+    every: int                  # steps every `every` base ticks
+    parameters: dict[str, Any]
+    variables: dict[str, Variable]
+
+    @property
+    def label(self) -> str:
+        return self.kind or (self.fmu_path.name if self.fmu_path else self.name)
+
+
+@dataclass(frozen=True)
+class Connection:
+    src: str
+    src_var: str
+    dst: str
+    dst_var: str
+
+
+@dataclass(frozen=True)
+class Scenario:
+    path: Path
+    name: str
+    stop_time: float
+    step: float                 # base tick, s
+    n_ticks: int
+    seed: int
+    algorithm: str
+    controller: str | None
+    components: tuple[Component, ...]
+    connections: tuple[Connection, ...]
+    record: tuple[tuple[str, str], ...]
+    reference: tuple[tuple[str, str], ...]
+    actual: tuple[tuple[str, str], ...]
+    window: tuple[float, float]
+    description: str | None = None
+    spec: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def component(self, name: str) -> Component:
+        return next(c for c in self.components if c.name == name)
+
+
+# ------------------------------------------------------------------------------------------
+_BRACES = re.compile(r"\{([^{}]*)\}")
+
+
+def expand(text: str) -> list[str]:
+    """Brace expansion: ``plant.{x,y}`` -> ``plant.x``, ``plant.y`` (one group)."""
+    m = _BRACES.search(text)
+    if not m:
+        return [text.strip()]
+    items = [s.strip() for s in m.group(1).split(",")]
+    return [text[:m.start()].strip() + it + text[m.end():].strip() for it in items]
+
+
+def _close(word: str, choices) -> str:
+    match = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
+    return f" (did you mean {match[0]!r}?)" if match else ""
+
+
+def _builtin_variables(kind: str) -> dict[str, Variable]:
+    out = {}
+    for v in KINDS[kind].VARIABLES:
+        variability = ("fixed" if v.causality == "parameter"
+                       else "continuous" if v.type == "Real" else "discrete")
+        out[v.name] = Variable(v.name, v.causality, v.type, v.unit, variability, v.start)
+    return out
+
+
+def fmu_variables(path: Path) -> dict[str, Variable]:
+    """Variables of an FMU file, read from its model description (nothing is loaded)."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(path), validate=False)
+    if md.coSimulation is None:
+        raise ValueError("it has no co-simulation interface (model exchange only)")
+    out = {}
+    for v in md.modelVariables:
+        out[v.name] = Variable(v.name, v.causality, v.type, v.unit or "", v.variability or "",
+                               v.start)
+    return out
+
+
+def component_seed(scenario_seed: int, name: str, stream: int = 0) -> int:
+    """A 31-bit seed for one component, derived from the scenario seed and its name."""
+    ss = np.random.SeedSequence([scenario_seed, zlib.crc32(name.encode()), stream])
+    return int(ss.generate_state(1)[0] & 0x7FFFFFFF)
+
+
+def _loc(loc) -> str:
+    return ".".join(str(p) for p in loc)
+
+
+def load(path: str | Path) -> Scenario:
+    """Parse and check a scenario file; raises ScenarioError with every problem found."""
+    path = Path(path)
+    where = str(path)
+    try:
+        text = path.read_text()
+    except FileNotFoundError:
+        raise ScenarioError(f"{where}: no such scenario file") from None
+    except OSError as exc:
+        raise ScenarioError(f"{where}: cannot read it ({exc.strerror})") from None
+    try:
+        raw = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        at = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""
+        problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+        raise ScenarioError(f"{where}:{at}: malformed YAML: {problem}") from None
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{where}: expected a mapping of scenario keys at the top level")
+    return from_dict(raw, path)
+
+
+def from_dict(raw: dict, path: Path) -> Scenario:
+    """Check a scenario given as a dict (``path`` locates relative FMU files and names it)."""
+    where = str(path)
+    try:
+        spec = ScenarioSpec.model_validate(raw)
+    except ValidationError as exc:
+        problems = []
+        for err in exc.errors():
+            loc = _loc(err["loc"])
+            if err["type"] == "extra_forbidden":
+                parent_fields = _fields_at(err["loc"][:-1])
+                key = str(err["loc"][-1])
+                problems.append(f"{where}: {loc}: unknown key{_close(key, parent_fields)}")
+            elif err["type"] == "missing":
+                problems.append(f"{where}: {loc}: required key is missing")
+            else:
+                problems.append(f"{where}: {loc}: {err['msg']} (got {err.get('input')!r})")
+        raise ScenarioError(problems) from None
+    return _resolve(spec, path, raw)
+
+
+def _fields_at(loc) -> list[str]:
+    """The allowed keys at a pydantic error location (for 'did you mean')."""
+    model: Any = ScenarioSpec
+    for part in loc:
+        if isinstance(part, int):
+            continue
+        if model is ScenarioSpec and part == "components":
+            model = "components"
+            continue
+        if model == "components":
+            model = ComponentSpec
+            continue
+        fld = getattr(model, "model_fields", {}).get(part)
+        if fld is None:
+            return []
+        ann = fld.annotation
+        candidates = [a for a in getattr(ann, "__args__", (ann,)) if isinstance(a, type)
+                      and issubclass(a, BaseModel)]
+        model = candidates[0] if candidates else None
+        if model is None:
+            return []
+    return list(getattr(model, "model_fields", {}) or [])
+
+
+def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
+    where = str(path)
+    problems: list[str] = []
+    base = Path(path).parent
+
+    # components ---------------------------------------------------------------------------
+    comps: dict[str, Component] = {}
+    for name, cs in spec.components.items():
+        key = f"components.{name}"
+        if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
+            problems.append(f"{where}: {key}: component names must be identifiers")
+            continue
+        kind, fmu_path, variables = None, None, {}
+        if cs.fmu in KINDS:
+            kind = cs.fmu
+            variables = _builtin_variables(kind)
+        elif cs.fmu.endswith(".fmu"):
+            fmu_path = (base / cs.fmu).resolve()
+            if not fmu_path.is_file():
+                problems.append(f"{where}: {key}.fmu: no such FMU file {str(fmu_path)!r}")
+                continue
+            try:
+                variables = fmu_variables(fmu_path)
+            except Exception as exc:  # corrupt zip, bad XML...
+                problems.append(f"{where}: {key}.fmu: cannot read {fmu_path.name}: "
+                                f"{str(exc).splitlines()[0]}")
+                continue
+        else:
+            problems.append(f"{where}: {key}.fmu: expected one of {', '.join(KINDS)} or a path "
+                            f"to an .fmu file instead of {cs.fmu!r}{_close(cs.fmu, KINDS)}")
+            continue
+        # rate
+        every = 1
+        if cs.rate_hz is not None:
+            ratio = spec.rate_hz / cs.rate_hz
+            every = int(round(ratio))
+            if every < 1 or abs(ratio - every) > 1e-9 * max(1.0, ratio):
+                problems.append(f"{where}: {key}.rate_hz: {cs.rate_hz:g} Hz is not the base rate "
+                                f"{spec.rate_hz:g} Hz divided by a whole number")
+        # parameters
+        params = dict(cs.parameters)
+        for pname, value in cs.parameters.items():
+            var = variables.get(pname)
+            if var is None:
+                problems.append(f"{where}: {key}.parameters.{pname}: {label(kind, fmu_path)} has "
+                                f"no such variable{_close(pname, variables)}")
+            elif var.causality != "parameter":
+                problems.append(f"{where}: {key}.parameters.{pname}: is an {var.causality}, not "
+                                "a parameter")
+            elif var.type in ("Real",) and isinstance(value, str):
+                problems.append(f"{where}: {key}.parameters.{pname}: expected a number instead "
+                                f"of {value!r}")
+            elif var.type == "Integer" and not (isinstance(value, int)
+                                                or float(value).is_integer()):
+                problems.append(f"{where}: {key}.parameters.{pname}: expected an integer "
+                                f"instead of {value!r}")
+        # derived seeds for components with a 'seed' parameter the scenario does not set
+        if "seed" in variables and variables["seed"].causality == "parameter" \
+                and "seed" not in params:
+            params["seed"] = component_seed(spec.seed, name)
+        comps[name] = Component(name, kind, fmu_path, every, params, variables)
+
+    # identification (needs every component's parameters) ----------------------------------
+    for name, cs in spec.components.items():
+        if cs.identification is None or name not in comps:
+            continue
+        key = f"{where}: components.{name}.identification"
+        ident = cs.identification
+        missing = [f for f in FIELDS if f not in comps[name].variables]
+        if missing:
+            problems.append(f"{key}: {comps[name].label} has no model parameters to perturb")
+            continue
+        if ident.of not in comps:
+            problems.append(f"{key}.of: no component {ident.of!r}{_close(ident.of, comps)}")
+            continue
+        src = comps[ident.of]
+        if any(f not in src.variables for f in FIELDS):
+            problems.append(f"{key}.of: {ident.of!r} has no model parameters")
+            continue
+        true = Params(**{f: float(src.parameters.get(f, src.variables[f].start)) for f in FIELDS})
+        geo, dyn = IDENTIFICATION_LEVELS[ident.level]
+        seed = ident.seed if ident.seed is not None else component_seed(spec.seed, name, 1)
+        est = perturbed(true, geo, dyn, np.random.default_rng(seed), ident.distribution)
+        params = dict(comps[name].parameters)
+        params.update({f: getattr(est, f) for f in FIELDS})
+        comps[name] = Component(name, comps[name].kind, comps[name].fmu_path, comps[name].every,
+                                params, comps[name].variables)
+
+    # connections ---------------------------------------------------------------------------
+    def ref(text: str, key: str, want: tuple[str, ...]) -> tuple[str, str] | None:
+        if "." not in text:
+            problems.append(f"{where}: {key}: expected component.variable instead of {text!r}")
+            return None
+        cname, vname = text.split(".", 1)
+        if cname not in comps:
+            if cname not in spec.components:
+                problems.append(f"{where}: {key}: no component {cname!r}{_close(cname, comps)}")
+            return None
+        var = comps[cname].variables.get(vname)
+        if var is None:
+            problems.append(f"{where}: {key}: {cname} has no variable {vname!r}"
+                            f"{_close(vname, comps[cname].variables)}")
+            return None
+        if var.causality not in want:
+            problems.append(f"{where}: {key}: {cname}.{vname} is an {var.causality}, expected "
+                            f"an {' or '.join(want)}")
+            return None
+        return cname, vname
+
+    conns: list[Connection] = []
+    fed: dict[tuple[str, str], str] = {}
+    for i, text in enumerate(spec.connections):
+        key = f"connections[{i}]"
+        if "->" not in text:
+            problems.append(f"{where}: {key}: expected 'a.out -> b.in' instead of {text!r}")
+            continue
+        left, right = (s.strip() for s in text.split("->", 1))
+        srcs, dsts = expand(left), expand(right)
+        if len(srcs) != len(dsts):
+            problems.append(f"{where}: {key}: {len(srcs)} outputs for {len(dsts)} inputs")
+            continue
+        for s_text, d_text in zip(srcs, dsts):
+            s = ref(s_text, key, ("output",))
+            d = ref(d_text, key, ("input",))
+            if s is None or d is None:
+                continue
+            sv, dv = comps[s[0]].variables[s[1]], comps[d[0]].variables[d[1]]
+            if sv.type != dv.type:
+                problems.append(f"{where}: {key}: {s_text} is {sv.type}, {d_text} is {dv.type}")
+                continue
+            if sv.unit and dv.unit and sv.unit != dv.unit:
+                problems.append(f"{where}: {key}: unit mismatch, {s_text} is in {sv.unit} and "
+                                f"{d_text} in {dv.unit}")
+                continue
+            if d in fed:
+                problems.append(f"{where}: {key}: {d_text} is already fed by {fed[d]}")
+                continue
+            fed[d] = s_text
+            conns.append(Connection(s[0], s[1], d[0], d[1]))
+
+    # record and metrics --------------------------------------------------------------------
+    def refs(texts, key, want) -> tuple[tuple[str, str], ...]:
+        out = []
+        for t in texts:
+            for item in expand(t):
+                r = ref(item, key, want)
+                if r is not None:
+                    out.append(r)
+        return tuple(out)
+
+    if spec.record is None:
+        record = tuple((c.name, v.name) for c in comps.values() for v in c.variables.values()
+                       if v.causality == "output" and v.type in ("Real", "Integer", "Boolean"))
+    else:
+        record = refs(spec.record, "record", ("output",))
+    m = spec.metrics
+    reference = refs([m.reference], "metrics.reference", ("output",))
+    actual = refs([m.actual], "metrics.actual", ("output",))
+    if len(reference) != len(actual):
+        problems.append(f"{where}: metrics: {len(reference)} reference signals for {len(actual)} "
+                        "actual ones")
+    if spec.controller not in spec.components and "controller" in raw:
+        problems.append(f"{where}: controller: no component {spec.controller!r}"
+                        f"{_close(spec.controller, comps)}")
+    lo, hi = m.window
+    hi = spec.stop_time if hi is None else hi
+    if not (0.0 <= lo < hi):
+        problems.append(f"{where}: metrics.window: expected 0 <= start < end instead of "
+                        f"{list(m.window)}")
+
+    n_ticks = spec.stop_time * spec.rate_hz
+    if abs(n_ticks - round(n_ticks)) > 1e-6:
+        problems.append(f"{where}: stop_time: {spec.stop_time:g} s is not a whole number of base "
+                        f"ticks of 1/{spec.rate_hz:g} s")
+    if problems:
+        raise ScenarioError(problems)
+
+    return Scenario(
+        path=path, name=spec.name or path.stem, stop_time=spec.stop_time,
+        step=1.0 / spec.rate_hz, n_ticks=int(round(n_ticks)), seed=spec.seed,
+        algorithm=spec.algorithm,
+        controller=spec.controller if spec.controller in comps else None,
+        components=tuple(comps.values()), connections=tuple(conns), record=record,
+        reference=reference, actual=actual, window=(lo, hi), description=spec.description,
+        spec=spec.model_dump())
+
+
+def label(kind: str | None, fmu_path: Path | None) -> str:
+    return f"component kind {kind!r}" if kind else f"FMU {fmu_path.name if fmu_path else '?'}"
+
+
+def is_finite_number(x) -> bool:
+    return isinstance(x, (int, float)) and math.isfinite(x)
+
+
+__all__ = ["load", "from_dict", "Scenario", "Component", "Connection", "Variable", "expand",
+           "ALGORITHMS", "Var"]
