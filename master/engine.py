@@ -22,6 +22,7 @@ read at once. The first recorded row (t = 0) is taken after that.
 """
 from __future__ import annotations
 
+import operator
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -71,6 +72,16 @@ def _used_outputs(sc: Scenario) -> dict[str, list[str]]:
     return used
 
 
+def _getter(indices):
+    """A fast callable returning a tuple of the items at ``indices`` (None if empty)."""
+    if not indices:
+        return None
+    if len(indices) == 1:
+        i = indices[0]
+        return lambda seq: (seq[i],)
+    return operator.itemgetter(*indices)
+
+
 def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool = False,
         progress=None) -> RunResult:
     """Initialise and step ``instances`` (name -> instance) through the scenario."""
@@ -103,6 +114,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     cache = list(start)
     step = sc.step
     n_done = 0
+    rows: list = []
     reason = None
     t0 = time.perf_counter()
     try:
@@ -122,28 +134,31 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         setup_time_s += time.perf_counter() - t0
 
         # -- the tick loop -----------------------------------------------------------------
+        # everything the loop touches is prepared here: bound methods and index getters
+        plan = [(s.every, s.every * step, _getter(s.src_index), s.inst.set_inputs,
+                 s.inst.do_step, s.inst.get_outputs if s.n_out else None, s.out_offset,
+                 s.out_offset + s.n_out, s) for s in slots]
+        record = _getter(rec_idx) or (lambda seq: ())
         jacobi = sc.algorithm == "jacobi"
         clock = time.perf_counter
         t_start = clock()
         for n in range(sc.n_ticks):
             t = n * step
             src = list(cache) if jacobi else cache
-            for s in slots:
-                if n % s.every:
+            for every, h, inputs, set_inputs, do_step, get_outputs, lo, hi, s in plan:
+                if n % every:
                     continue
                 if profile:
                     c0 = clock()
-                if s.src_index:
-                    s.inst.set_inputs([src[i] for i in s.src_index])
-                s.inst.do_step(t, s.every * step)
-                if s.n_out:
-                    cache[s.out_offset:s.out_offset + s.n_out] = s.inst.get_outputs()
+                if inputs is not None:
+                    set_inputs(inputs(src))
+                do_step(t, h)
+                if get_outputs is not None:
+                    cache[lo:hi] = get_outputs()
                 if profile:
                     s.cost += clock() - c0
             n_done = n + 1
-            row = data[n_done]
-            row[0] = n_done * step
-            row[1:] = [cache[i] for i in rec_idx]
+            rows.append(record(cache))
             if progress is not None:
                 progress(n_done)
         wall = clock() - t_start
@@ -153,6 +168,9 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     finally:
         for s in slots:
             s.inst.terminate()
+    if n_done:
+        data[1:n_done + 1, 0] = np.arange(1, n_done + 1) * step
+        data[1:n_done + 1, 1:] = np.array(rows[:n_done], dtype=float).reshape(n_done, -1)
 
     costs = {}
     if profile and n_done:

@@ -18,6 +18,8 @@ from .errors import RunError
 from .scenario import Component
 
 _FMI_OK, _FMI_WARNING = 0, 1
+#: FMU log messages by instance name (see FmuInstance.__init__)
+_MESSAGES: dict[str, list[tuple[int, str]]] = {}
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
 
 
@@ -51,13 +53,12 @@ class PyInstance:
 
     def bind(self, inputs: list[tuple[str, str]], outputs: list[tuple[str, str]]) -> None:
         self._in_names = [n for n, _ in inputs]
+        self._dict = self.obj.__dict__
         self._get = operator.attrgetter(*[n for n, _ in outputs]) if outputs else None
         self._n_out = len(outputs)
 
     def set_inputs(self, values) -> None:
-        obj = self.obj
-        for n, v in zip(self._in_names, values):
-            setattr(obj, n, v)
+        self._dict.update(zip(self._in_names, values))
 
     def do_step(self, t: float, h: float) -> None:
         try:
@@ -94,13 +95,18 @@ class FmuInstance:
         root = Path(unpack_root) if unpack_root else None
         self._unzipdir = tempfile.mkdtemp(prefix=f"{comp.name}-", dir=root)
         extract(str(path), unzipdir=self._unzipdir)
-        self.messages: list[tuple[int, str]] = []
+        self.messages: list[tuple[int, str]] = _MESSAGES.setdefault(comp.name, [])
+        self.messages.clear()
 
         def logger(env, instance, status, category, message):
-            self.messages.append((status, message.decode("utf-8", "replace")))
+            # pythonfmu FMUs share one library (same soname), and a message may reach the
+            # logger of another instance: file it under the instance name it carries
+            name = instance.decode("utf-8", "replace") if instance else comp.name
+            _MESSAGES.setdefault(name, []).append((status, message.decode("utf-8", "replace")))
 
         cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        self._logger = fmi2CallbackLoggerTYPE(logger)   # must outlive the instance
+        cb.logger = self._logger
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(ctypes.byref(cb))

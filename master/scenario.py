@@ -315,6 +315,8 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         if missing:
             problems.append(f"{key}: {comps[name].label} has no model parameters to perturb")
             continue
+        if ident.of in spec.components and ident.of not in comps:
+            continue    # that component has a problem of its own, already reported
         if ident.of not in comps:
             problems.append(f"{key}.of: no component {ident.of!r}{_close(ident.of, comps)}")
             continue
@@ -401,7 +403,9 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
     m = spec.metrics
     reference = refs([m.reference], "metrics.reference", ("output",))
     actual = refs([m.actual], "metrics.actual", ("output",))
-    if len(reference) != len(actual):
+    broken = any(t.split(".", 1)[0] in spec.components and t.split(".", 1)[0] not in comps
+                 for t in [*expand(m.reference), *expand(m.actual)])
+    if len(reference) != len(actual) and not broken:
         problems.append(f"{where}: metrics: {len(reference)} reference signals for {len(actual)} "
                         "actual ones")
     if spec.controller not in spec.components and "controller" in raw:

@@ -23,7 +23,7 @@ import numpy as np
 
 from . import kernels as k
 from . import trajectory as traj
-from .control import CartesianCTC, VelocityFromFrames, triple_pole_gains
+from .control import CartesianCTC, ReferenceHistory, VelocityFromFrames, triple_pole_gains
 from .model import Workspace
 from .params import FIELDS, META, Params
 
@@ -125,10 +125,9 @@ class Plant(Component):
         self._publish()
 
     def _publish(self) -> None:
-        s, j = self._state, self._joints
-        k.joint_state(s, self._p, j)
-        self.x, self.y, self.z, self.vx, self.vy, self.vz = (float(v) for v in s)
-        self.q1, self.q2, self.q3, self.qd1, self.qd2, self.qd3 = (float(v) for v in j)
+        k.joint_state(self._state, self._p, self._joints)
+        self.x, self.y, self.z, self.vx, self.vy, self.vz = self._state.tolist()
+        self.q1, self.q2, self.q3, self.qd1, self.qd2, self.qd3 = self._joints.tolist()
 
     def step(self, t: float, h: float) -> None:
         st = k.integrate(self._state, float(self.f1), float(self.f2), float(self.f3), h,
@@ -136,13 +135,11 @@ class Plant(Component):
         if st != k.OK:
             raise ComponentError(f"plant at t = {t + h:.6g} s: {k.STATUS_TEXT[st]} near "
                                  f"X = {np.round(self._state[:3] * 1e3, 3).tolist()} mm")
-        s = self._state
-        lo, hi, iso = self._ws.low, self._ws.high, self._iso
-        if not (lo <= s[0] - iso[0] <= hi and lo <= s[1] - iso[1] <= hi
-                and lo <= s[2] - iso[2] <= hi):
-            raise ComponentError(f"plant at t = {t + h:.6g} s: "
-                                 f"{self._ws.problem(s[:3], self._p)}")
         self._publish()
+        lo, hi, a = self._ws.low, self._ws.high, self._iso[2]
+        if not (lo <= self.x <= hi and lo <= self.y <= hi and lo <= self.z - a <= hi):
+            raise ComponentError(f"plant at t = {t + h:.6g} s: "
+                                 f"{self._ws.problem(self._state[:3], self._p)}")
 
 
 class Encoders(Component):
@@ -284,6 +281,11 @@ class VisionCTC(Component):
     Pose from the camera only; velocity by backward difference of consecutive frames
     (:class:`orthoglide.control.VelocityFromFrames`); Cartesian computed torque
     (:class:`orthoglide.control.CartesianCTC`) with the controller's own model parameters.
+    With ``delay_compensation`` = 1 the errors are formed against the reference at the
+    instant each measurement belongs to (the frame's capture time for the pose, the
+    midpoint of the two frames for the velocity), read from the references received so
+    far (:class:`orthoglide.control.ReferenceHistory`); with 0, against the current
+    reference, as drawn in the paper's Fig. 5.
     """
 
     DESCRIPTION = "Vision-based Cartesian computed torque controller (pose from the camera)"
@@ -304,6 +306,9 @@ class VisionCTC(Component):
         Var("f_max", "parameter", "N", "actuator force saturation", 600.0),
         Var("velocity_cutoff_hz", "parameter", "Hz", "low-pass cut-off of the velocity "
             "estimate (0 = plain backward difference)", 0.0),
+        Var("delay_compensation", "parameter", "1", "1: compare each measurement with the "
+            "reference of its own instant (frame time stamps); 0: with the current reference",
+            1, "Integer"),
     )
 
     def initialize(self) -> None:
@@ -313,14 +318,25 @@ class VisionCTC(Component):
                                  triple_pole_gains(float(self.bandwidth_hz)), float(self.f_max))
         self._vel = VelocityFromFrames(float(self.velocity_cutoff_hz))
         self._vel.reset(float(self.t_frame), (self.x_m, self.y_m, self.z_m))
+        self._compensate = int(self.delay_compensation) != 0
+        self._history = ReferenceHistory()
         self._control(0.0, 0.0)
 
     def _control(self, t: float, h: float) -> None:
         pose = (float(self.x_m), float(self.y_m), float(self.z_m))
-        v = self._vel.update(float(self.t_frame), pose)
+        t_frame = float(self.t_frame)
+        v = self._vel.update(t_frame, pose)
+        ref = (self.x_ref, self.y_ref, self.z_ref)
+        vref = (self.vx_ref, self.vy_ref, self.vz_ref)
+        if self._compensate:
+            hist = self._history
+            hist.push(t + h, (*ref, *vref))
+            ref = hist.at(t_frame)[:3]
+            vref = hist.at(self._vel.t_estimate)[3:]
+        e = (ref[0] - pose[0], ref[1] - pose[1], ref[2] - pose[2])
+        ev = (vref[0] - v[0], vref[1] - v[1], vref[2] - v[2])
         (self.f1, self.f2, self.f3), st = self._ctc.command(
-            (self.x_ref, self.y_ref, self.z_ref), (self.vx_ref, self.vy_ref, self.vz_ref),
-            (self.ax_ref, self.ay_ref, self.az_ref), pose, v, h)
+            e, ev, (self.ax_ref, self.ay_ref, self.az_ref), pose, v, h)
         if st == k.UNREACHABLE:
             raise ComponentError(f"controller at t = {t + h:.6g} s: the measured pose "
                                  f"{[round(c * 1e3, 3) for c in pose]} mm is unreachable for "

@@ -11,8 +11,11 @@ sample), and it is frozen on a sample where a force saturates (conditional integ
 """
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
+
+import numpy as np
 
 from . import kernels as k
 
@@ -32,23 +35,63 @@ def triple_pole_gains(bandwidth_hz: float) -> PidGains:
     return PidGains(kp=3.0 * w * w, ki=w ** 3, kd=3.0 * w)
 
 
+class ReferenceHistory:
+    """The references a controller has received, read back at a past instant.
+
+    A controller that knows when its measurement was taken compares it with the
+    reference of that instant rather than of now: the loop then acts on the true, if
+    delayed, error instead of on the distance travelled during the latency.
+    Values between samples are interpolated linearly; before the first sample the first
+    value holds (the robot rests at the start). ``horizon`` (s) bounds what is kept.
+    """
+
+    def __init__(self, horizon: float = 1.0):
+        self.horizon = horizon
+        self.times: list[float] = []
+        self.values: list[tuple] = []
+
+    def push(self, t: float, values: tuple) -> None:
+        self.times.append(t)
+        self.values.append(values)
+        if len(self.times) > 64 and self.times[0] < t - 2.0 * self.horizon:
+            cut = bisect.bisect_left(self.times, t - self.horizon)
+            del self.times[:cut], self.values[:cut]
+
+    def at(self, t: float) -> tuple:
+        times = self.times
+        j = bisect.bisect_left(times, t)
+        if j < len(times) and times[j] - t <= 1e-12:
+            return self.values[j]
+        if j == 0:
+            return self.values[0]
+        if j == len(times):
+            return self.values[-1]
+        t0, t1 = times[j - 1], times[j]
+        w = (t - t0) / (t1 - t0)
+        a, b = self.values[j - 1], self.values[j]
+        return tuple(x + w * (y - x) for x, y in zip(a, b))
+
+
 class VelocityFromFrames:
     """Velocity estimated from a stream of timestamped pose measurements.
 
     A backward difference between the two most recent distinct frames,
     v = (X_k - X_(k-1)) / (t_k - t_(k-1)), held until the next frame arrives; optionally
     smoothed by a first-order low-pass of cut-off ``cutoff_hz`` (0 = no smoothing).
-    It starts at zero velocity (the robot is at rest before t = 0).
+    It starts at zero velocity (the robot is at rest before t = 0). ``t_estimate`` is the
+    instant the estimate belongs to: the midpoint of the two frames it came from.
     """
 
     def __init__(self, cutoff_hz: float = 0.0):
         self.cutoff_hz = cutoff_hz
         self.t_prev = None
+        self.t_estimate = 0.0
         self.x_prev = (0.0, 0.0, 0.0)
         self.v = (0.0, 0.0, 0.0)
 
     def reset(self, t_frame: float, pose) -> None:
         self.t_prev = t_frame
+        self.t_estimate = t_frame
         self.x_prev = tuple(pose)
         self.v = (0.0, 0.0, 0.0)
 
@@ -65,6 +108,7 @@ class VelocityFromFrames:
             alpha = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
             raw = tuple(self.v[i] + alpha * (raw[i] - self.v[i]) for i in range(3))
         self.v = raw
+        self.t_estimate = 0.5 * (self.t_prev + t_frame)
         self.t_prev = t_frame
         self.x_prev = tuple(pose)
         return self.v
@@ -77,31 +121,22 @@ class CartesianCTC:
     w = Xdd_ref + Kd (Xdot_ref - Xdot_hat) + Kp (X_ref - X_hat) + Ki sum(e h),
     IDM_hat being the inverse dynamic model (eq. 9) with the controller's own parameters,
     evaluated at the estimated pose and velocity. Forces are clipped to +/- f_max.
+    The law itself is the compiled :func:`orthoglide.kernels.ctc_law`.
     """
 
     def __init__(self, params_array, gains: PidGains, f_max: float):
-        self.p = params_array
+        self.p = np.asarray(params_array, dtype=np.float64)
         self.g = gains
         self.f_max = f_max
-        self.integral = [0.0, 0.0, 0.0]
+        self.integral = np.zeros(3)
 
-    def command(self, ref, vref, aref, pose, vel, h: float) -> tuple[tuple[float, float, float], int]:
-        """Forces (N) and a kernel status for one sample; h = 0 leaves the integral as is."""
+    def command(self, e, ev, aref, pose, vel, h: float) -> tuple[tuple[float, float, float], int]:
+        """Forces (N) and a kernel status for one sample, from the position error e (m),
+        velocity error ev (m/s), reference acceleration (m/s^2) and the estimated state;
+        h (s) advances the integral (0 at the first sample)."""
         g = self.g
-        e = [ref[i] - pose[i] for i in range(3)]
-        old = list(self.integral)
-        if h > 0.0:
-            self.integral = [self.integral[i] + h * e[i] for i in range(3)]
-        w = [aref[i] + g.kd * (vref[i] - vel[i]) + g.kp * e[i] + g.ki * self.integral[i]
-             for i in range(3)]
-        f1, f2, f3, st = k.inverse_dynamics(pose[0], pose[1], pose[2], vel[0], vel[1], vel[2],
-                                            w[0], w[1], w[2], self.p)
-        if st == k.UNREACHABLE:
-            return (0.0, 0.0, 0.0), st
-        fm = self.f_max
-        if abs(f1) > fm or abs(f2) > fm or abs(f3) > fm:
-            self.integral = old
-            f1 = min(max(f1, -fm), fm)
-            f2 = min(max(f2, -fm), fm)
-            f3 = min(max(f3, -fm), fm)
+        f1, f2, f3, st = k.ctc_law(e[0], e[1], e[2], ev[0], ev[1], ev[2],
+                                   aref[0], aref[1], aref[2], pose[0], pose[1], pose[2],
+                                   vel[0], vel[1], vel[2], self.integral, h,
+                                   g.kp, g.ki, g.kd, self.f_max, self.p)
         return (f1, f2, f3), st

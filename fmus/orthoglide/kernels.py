@@ -255,9 +255,50 @@ def inverse_dynamics(x, y, z, vx, vy, vz, ax, ay, az, p):
 def mass_matrix(x, y, z, p):
     """The Cartesian mass matrix M(X) (kg) as 9 entries row by row, and a status.
 
-    Column j is the platform force for a unit acceleration along axis j with gravity and
-    velocity terms off: the forward dynamics uses the inverse dynamics' own terms.
+    The closed form of the acceleration terms of :func:`_leg_force`: with d_i the rows of
+    D_inv, e_i the leg axes, c = c_bar and k = I_bar / D4^2,
+    M = (m_P + sum_i (c^2 m_bar + k)) I
+        + sum_i [(m_c + (1 - c)^2 m_bar + k) d_i d_i^T + (c (1 - c) m_bar - k)(e_i d_i^T + d_i e_i^T)].
+    (The tests check it against the inverse dynamics and against the kinetic energy.)
     """
+    d1, d2, d3, st = deltas(x, y, z, p)
+    if st == UNREACHABLE:
+        return (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0), st
+    m = _dinv_rows(x, y, z, d1, d2, d3, p)
+    mb = p[_MB]
+    cb = p[_CB]
+    kr = p[_IB] / (p[_D4] * p[_D4])
+    mc = p[_MC] + p[_JR] * (_TWO_PI / p[_LEAD]) ** 2
+    diag = p[_MP] + 3.0 * (cb * cb * mb + kr)
+    wd = mc + (1.0 - cb) ** 2 * mb + kr
+    we = cb * (1.0 - cb) * mb - kr
+    # rows of D_inv: leg 1 (axis Z), leg 2 (axis X), leg 3 (axis Y)
+    a0, a1, a2 = m[0], m[1], m[2]
+    b0, b1, b2 = m[3], m[4], m[5]
+    c0, c1, c2 = m[6], m[7], m[8]
+    # sum_i wd d_i d_i^T
+    m00 = diag + wd * (a0 * a0 + b0 * b0 + c0 * c0)
+    m11 = diag + wd * (a1 * a1 + b1 * b1 + c1 * c1)
+    m22 = diag + wd * (a2 * a2 + b2 * b2 + c2 * c2)
+    m01 = wd * (a0 * a1 + b0 * b1 + c0 * c1)
+    m02 = wd * (a0 * a2 + b0 * b2 + c0 * c2)
+    m12 = wd * (a1 * a2 + b1 * b2 + c1 * c2)
+    # sum_i we (e_i d_i^T + d_i e_i^T): leg 1 adds to row/column Z, leg 2 X, leg 3 Y
+    m00 += we * 2.0 * b0
+    m01 += we * b1
+    m02 += we * b2
+    m11 += we * 2.0 * c1
+    m01 += we * c0
+    m12 += we * c2
+    m22 += we * 2.0 * a2
+    m02 += we * a0
+    m12 += we * a1
+    return (m00, m01, m02, m01, m11, m12, m02, m12, m22), st
+
+
+@njit(cache=True)
+def mass_matrix_from_idm(x, y, z, p):
+    """M(X) extracted column by column from the inverse dynamics' own terms (for tests)."""
     c00, c10, c20, _, _, _, st = _platform_force(x, y, z, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0,
                                                  False, False, p)
     c01, c11, c21, _, _, _, st = _platform_force(x, y, z, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
@@ -367,6 +408,33 @@ def joint_state(state, p, out):
     return st
 
 
+@njit(cache=True)
+def ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, integral, h,
+            kp, ki, kd, f_max, p):
+    """One sample of computed torque control: forces (N) and a status.
+
+    w = a_ref + Kd ev + Kp e + Ki I with I advanced by h e (I is ``integral``, updated in
+    place, and left unchanged on a sample where a force saturates), then
+    Gamma = IDM(X, Xdot, w) with the controller's parameters p, clipped to +/- f_max.
+    """
+    i0 = integral[0] + h * e0
+    i1 = integral[1] + h * e1
+    i2 = integral[2] + h * e2
+    f1, f2, f3, st = inverse_dynamics(x, y, z, vx, vy, vz,
+                                      a0 + kd * ev0 + kp * e0 + ki * i0,
+                                      a1 + kd * ev1 + kp * e1 + ki * i1,
+                                      a2 + kd * ev2 + kp * e2 + ki * i2, p)
+    if st == UNREACHABLE:
+        return 0.0, 0.0, 0.0, st
+    if abs(f1) > f_max or abs(f2) > f_max or abs(f3) > f_max:
+        return (min(max(f1, -f_max), f_max), min(max(f2, -f_max), f_max),
+                min(max(f3, -f_max), f_max), st)
+    integral[0] = i0
+    integral[1] = i1
+    integral[2] = i2
+    return f1, f2, f3, st
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel once."""
     p = np.zeros(len(INDEX))
@@ -377,3 +445,5 @@ def warm_up() -> None:
     inverse_dynamics(0.0, 0.0, 0.31, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p)
     fkm(0.0, 0.0, 0.0, p)
     joint_state(s, p, np.zeros(6))
+    ctc_law(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.31, 0.0, 0.0, 0.0,
+            np.zeros(3), 0.0, 1.0, 1.0, 1.0, 1.0, p)
