@@ -80,7 +80,8 @@ def main() -> None:
               help="Override the scenario's stepping algorithm.")
 @click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
               show_default=True, help="Where our FMUs are built and cached.")
-def run(scenario, out_dir, mode, algorithm, fmu_dir) -> None:
+@click.option("--plot", "plot_it", is_flag=True, help="Also draw path_error.png.")
+def run(scenario, out_dir, mode, algorithm, fmu_dir, plot_it) -> None:
     """Run one SCENARIO (a YAML file) and report its accuracy."""
     from . import results
 
@@ -113,9 +114,29 @@ def run(scenario, out_dir, mode, algorithm, fmu_dir) -> None:
     table.add_row("simulated / wall time", f"{s['sim_time_s']:.3f} s / {s['wall_time_s']:.3f} s")
     out.print(table)
     out.print(f"results: {target / 'results.csv'}, {target / 'summary.json'}")
+    if plot_it and s["completed"]:
+        from .plot import path_and_error
+
+        out.print(f"figure: {path_and_error(target)}")
     if not s["completed"]:
         err.print(f"error: run stopped: {s['reason']}", markup=False, soft_wrap=True)
         sys.exit(1)
+
+
+@main.command()
+@click.argument("results_dir", type=click.Path(file_okay=False))
+@click.option("--out", "out_file", type=click.Path(dir_okay=False), default=None,
+              help="PNG file [default: RESULTS_DIR/path_error.png].")
+def plot(results_dir, out_file) -> None:
+    """Plot a run's XY path against the reference, and its error over time."""
+    from .plot import path_and_error
+
+    try:
+        path = path_and_error(Path(results_dir), Path(out_file) if out_file else None)
+    except MasterError as exc:
+        _fail(exc)
+        return
+    out.print(f"figure: {path}")
 
 
 @main.command("build")

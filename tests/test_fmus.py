@@ -108,14 +108,14 @@ def test_every_variable_has_unit_and_description(fmu_dir, kind):
 
 def test_plant_fmu_against_the_integrator(fmu_dir):
     """The plant FMU under constant forces follows the model package's RK4 integrator."""
-    forces = {"f1": 60.0, "f2": -25.0, "f3": 15.0}
+    forces = {"f1": 120.0, "f2": -60.0, "f3": 45.0}
     seq = [forces] * 41
     fmu, obj, names = drive_both("plant", {"n_substeps": 4}, seq)
     p = Params().to_array()
     state = np.array([0.0, 0.0, 0.31, 0.0, 0.0, 0.0])
     ref = [state[:3].copy()]
     for _ in range(40):
-        assert k.integrate(state, 60.0, -25.0, 15.0, H, 4, p) == k.OK
+        assert k.integrate(state, 120.0, -60.0, 45.0, H, 4, p) == k.OK
         ref.append(state[:3].copy())
     ref = np.array(ref)
     pos = fmu[:, [names.index(a) for a in "xyz"]]

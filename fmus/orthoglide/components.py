@@ -136,7 +136,7 @@ class Plant(Component):
             raise ComponentError(f"plant at t = {t + h:.6g} s: {k.STATUS_TEXT[st]} near "
                                  f"X = {np.round(self._state[:3] * 1e3, 3).tolist()} mm")
         self._publish()
-        lo, hi, a = self._ws.low, self._ws.high, self._iso[2]
+        lo, hi, a = self._ws.low - Workspace.TOL, self._ws.high + Workspace.TOL, self._iso[2]
         if not (lo <= self.x <= hi and lo <= self.y <= hi and lo <= self.z - a <= hi):
             raise ComponentError(f"plant at t = {t + h:.6g} s: "
                                  f"{self._ws.problem(self._state[:3], self._p)}")
@@ -203,6 +203,7 @@ class Camera(Component):
         self._period = 1.0 / float(self.frame_rate)
         self._eps = 1e-9 * self._period
         self._pending = []            # frames taken, not yet delivered: (t_capture, x, y, z)
+        self._latency = float(self.latency)
         self._next_k = 0
         pose = self._noisy()
         self.x_m, self.y_m, self.z_m = pose
@@ -230,7 +231,7 @@ class Camera(Component):
                                  f"step rate {1.0 / h:.6g} Hz; step the camera at the frame rate "
                                  "or faster")
         self._capture(now)
-        lat = float(self.latency)
+        lat = self._latency
         pend = self._pending
         while pend and pend[0][0] + lat <= now + self._eps:
             tc, x, y, z = pend.pop(0)

@@ -59,6 +59,9 @@ class ReferenceHistory:
 
     def at(self, t: float) -> tuple:
         times = self.times
+        for back in (1, 2):             # the usual cases: the latest or the one before
+            if len(times) >= back and abs(times[-back] - t) <= 1e-12:
+                return self.values[-back]
         j = bisect.bisect_left(times, t)
         if j < len(times) and times[j] - t <= 1e-12:
             return self.values[j]
@@ -103,15 +106,18 @@ class VelocityFromFrames:
         dt = t_frame - self.t_prev
         if dt <= 0.0:
             return self.v
-        raw = tuple((pose[i] - self.x_prev[i]) / dt for i in range(3))
+        x0, x1, x2 = self.x_prev
+        v = ((pose[0] - x0) / dt, (pose[1] - x1) / dt, (pose[2] - x2) / dt)
         if self.cutoff_hz > 0.0:
             alpha = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
-            raw = tuple(self.v[i] + alpha * (raw[i] - self.v[i]) for i in range(3))
-        self.v = raw
+            o = self.v
+            v = (o[0] + alpha * (v[0] - o[0]), o[1] + alpha * (v[1] - o[1]),
+                 o[2] + alpha * (v[2] - o[2]))
+        self.v = v
         self.t_estimate = 0.5 * (self.t_prev + t_frame)
         self.t_prev = t_frame
-        self.x_prev = tuple(pose)
-        return self.v
+        self.x_prev = (pose[0], pose[1], pose[2])
+        return v
 
 
 class CartesianCTC:

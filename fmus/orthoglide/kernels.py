@@ -113,6 +113,9 @@ def fkm(q1, q2, q3, p):
     x = 0.5 * p2 + t / (2.0 * p2)
     y = 0.5 * p3 + t / (2.0 * p3)
     z = a + 0.5 * p1 + t / (2.0 * p1)
+    # the working mode has every bar ahead of its carriage: Delta_i = (X - B_i) . e_i > 0
+    if z - a - p1 <= 0.0 or x - p2 <= 0.0 or y - p3 <= 0.0:
+        return x, y, z, UNREACHABLE
     return x, y, z, OK
 
 
@@ -137,7 +140,8 @@ def _leg_force(k, r0, r1, r2, dl, vx, vy, vz, ax, ay, az, gx, gy, gz, vel, p, mc
     """Platform force of one leg (the term J_pi^T J_i^-T H_i of eq. 9), N, and qdot_i.
 
     k is the leg's axis (0 = X, 1 = Y, 2 = Z); (r0, r1, r2) = X - B_i; dl = Delta_i.
-    The leg's bodies are the carriage (mass mc, moving along the axis), and the
+    The leg's bodies are the carriage (inertia mc along the axis: its mass plus the motor
+    rotor's reflected inertia, of which only the mass m_carriage has weight), and the
     parallelogram (mass m_bar, centre of mass at B_i + c_bar (X - B_i), inertia I_bar
     perpendicular to the bars; its bars stay parallel to u_i = r_i / D4, so its rotational
     kinetic energy is I_bar |du_i/dt|^2 / 2). With qddot_i = d_i . Xdd + |w_i|^2 / Delta_i
@@ -182,7 +186,8 @@ def _leg_force(k, r0, r1, r2, dl, vx, vy, vz, ax, ay, az, gx, gy, gz, vel, p, mc
     gk = gx if k == 0 else (gy if k == 1 else gz)
     fbk = fb0 if k == 0 else (fb1 if k == 1 else fb2)
     frk = fr0 if k == 0 else (fr1 if k == 1 else fr2)
-    s = mc * (qdd - gk) + (1.0 - cb) * fbk - frk
+    # the carriage accelerates mc (with the rotor's reflected inertia) but weighs m_carriage
+    s = mc * qdd - p[_MC] * gk + (1.0 - cb) * fbk - frk
     return (d0 * s + cb * fb0 + fr0, d1 * s + cb * fb1 + fr1, d2 * s + cb * fb2 + fr2, qd)
 
 

@@ -199,7 +199,9 @@ def kinetic_energy(X, Xd, p: Params) -> float:
 
 
 def potential_energy(X, p: Params) -> float:
-    """Gravitational potential energy (J), zero at the world origin."""
+    """Gravitational potential energy (J), zero at the world origin.
+
+    The carriages weigh their mass m_carriage: the rotor's reflected inertia has none."""
     pa = p if isinstance(p, Params) else Params(*p)
     X = np.asarray(X, float)
     g = np.array([pa.gx, pa.gy, pa.gz])
@@ -207,7 +209,7 @@ def potential_energy(X, p: Params) -> float:
     V = -pa.m_platform * g @ X
     for i in range(3):
         com = pa.c_bar * X + (1.0 - pa.c_bar) * B[i]
-        V -= pa.m_carriage_eff * g @ B[i] + pa.m_bar * g @ com
+        V -= pa.m_carriage * g @ B[i] + pa.m_bar * g @ com
     return float(V)
 
 
@@ -222,13 +224,15 @@ class Workspace:
 
     low: float = -0.073
     high: float = 0.127
+    #: tolerance on the box bounds, m (so that a corner given exactly is inside)
+    TOL = 1e-12
 
     def problem(self, X, p: Params) -> str | None:
         """None if X is usable, else a sentence saying why not."""
         pa = p if isinstance(p, Params) else Params(*p)
         rel = np.asarray(X, float) - pa.isotropic_pose
         for name, v in zip("xyz", rel):
-            if not (self.low <= v <= self.high):
+            if not (self.low - self.TOL <= v <= self.high + self.TOL):
                 return (f"{name} = {v * 1e3:+.3f} mm from the isotropic pose is outside the "
                         f"workspace [{self.low * 1e3:+.0f}, {self.high * 1e3:+.0f}] mm")
         d1, d2, d3, st = k.deltas(float(X[0]), float(X[1]), float(X[2]), pa.to_array())

@@ -1,0 +1,75 @@
+"""Figures of a run, from its results folder (results.csv and summary.json)."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ScenarioError
+from .results import read_csv
+
+
+def _signal(header, data, name):
+    return data[:, 1 + header.index(name)]
+
+
+def path_and_error(results_dir: Path, out: Path | None = None,
+                   reference: str = "trajectory", actual: str = "plant") -> Path:
+    """XY path against the reference (with a zoom on the first corner) and the error."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    results_dir = Path(results_dir)
+    csv = results_dir / "results.csv"
+    if not csv.is_file():
+        raise ScenarioError(f"{csv}: no such results file (run the scenario first)")
+    header, data = read_csv(csv)
+    summary = json.loads((results_dir / "summary.json").read_text())
+    try:
+        ref = np.column_stack([_signal(header, data, f"{reference}.{a}") for a in "xyz"])
+        act = np.column_stack([_signal(header, data, f"{actual}.{a}") for a in "xyz"])
+    except ValueError as exc:
+        raise ScenarioError(f"{csv}: {exc}") from None
+    t = data[:, 0]
+    origin = ref[0].copy()
+    r, a = (ref - origin) * 1e3, (act - origin) * 1e3
+    err = np.linalg.norm(act - ref, axis=1) * 1e6
+
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 4.6), gridspec_kw={"width_ratios": [1, 1.3]})
+    ax1.plot(r[:, 0], r[:, 1], "k--", lw=1, label="reference")
+    ax1.plot(a[:, 0], a[:, 1], "C0", lw=1.2, label=f"{summary.get('controller') or actual}")
+    ax1.set_xlabel("X - X(0) [mm]")
+    ax1.set_ylabel("Y - Y(0) [mm]")
+    ax1.set_aspect("equal", "datalim")
+    ax1.legend(loc="lower center", bbox_to_anchor=(0.5, 0.08), fontsize=9)
+    ax1.set_title(f"{summary['scenario']}: XY path")
+    # zoom on the first corner: where the reference first slows to a stop after moving
+    speed = np.linalg.norm(np.diff(r[:, :2], axis=0), axis=1)
+    fast = np.flatnonzero(speed > 0.5 * speed.max())
+    slow = np.flatnonzero(speed[fast[0]:] < 0.01 * speed.max()) if len(fast) else []
+    corner = r[fast[0] + slow[0]] if len(slow) else r[-1]
+    ins = ax1.inset_axes([0.3, 0.36, 0.4, 0.4])
+    ins.plot(r[:, 0], r[:, 1], "k--", lw=1)
+    ins.plot(a[:, 0], a[:, 1], "C0", lw=1.2)
+    half = 0.4
+    ins.set_xlim(corner[0] - half, corner[0] + half)
+    ins.set_ylim(corner[1] - half, corner[1] + half)
+    ins.set_title(f"corner ({corner[0]:.0f}, {corner[1]:.0f}) mm, zoomed", fontsize=8)
+    ins.tick_params(labelsize=7)
+    ax2.plot(t, err, "C0", lw=1)
+    ax2.axhline(summary["static_error_um"] or 0, color="C1", lw=1,
+                label=f"mean {summary['static_error_um']:.1f} um, "
+                      f"std {summary['dynamic_error_um']:.1f} um")
+    ax2.set_xlabel("time [s]")
+    ax2.set_ylabel("|X - X_ref| [um]")
+    ax2.set_title("position error")
+    ax2.legend(loc="upper right")
+    ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    out = Path(out) if out else results_dir / "path_error.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
