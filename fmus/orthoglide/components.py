@@ -119,19 +119,20 @@ class Plant(Component):
         self._iso = pa.isotropic_pose
         self._state = np.array([self.x0, self.y0, self.z0, 0.0, 0.0, 0.0], dtype=float)
         self._joints = np.zeros(6)
+        self._n_sub = int(self.n_substeps)
         problem = self._ws.problem(self._state[:3], pa)
         if problem:
             raise ComponentError(f"initial pose: {problem}")
+        k.joint_state(self._state, self._p, self._joints)
         self._publish()
 
     def _publish(self) -> None:
-        k.joint_state(self._state, self._p, self._joints)
         self.x, self.y, self.z, self.vx, self.vy, self.vz = self._state.tolist()
         self.q1, self.q2, self.q3, self.qd1, self.qd2, self.qd3 = self._joints.tolist()
 
     def step(self, t: float, h: float) -> None:
-        st = k.integrate(self._state, float(self.f1), float(self.f2), float(self.f3), h,
-                         int(self.n_substeps), self._p)
+        st = k.plant_step(self._state, self._joints, float(self.f1), float(self.f2),
+                          float(self.f3), h, self._n_sub, self._p)
         if st != k.OK:
             raise ComponentError(f"plant at t = {t + h:.6g} s: {k.STATUS_TEXT[st]} near "
                                  f"X = {np.round(self._state[:3] * 1e3, 3).tolist()} mm")
@@ -324,8 +325,8 @@ class VisionCTC(Component):
         self._control(0.0, 0.0)
 
     def _control(self, t: float, h: float) -> None:
-        pose = (float(self.x_m), float(self.y_m), float(self.z_m))
-        t_frame = float(self.t_frame)
+        pose = (self.x_m, self.y_m, self.z_m)
+        t_frame = self.t_frame
         v = self._vel.update(t_frame, pose)
         ref = (self.x_ref, self.y_ref, self.z_ref)
         vref = (self.vx_ref, self.vy_ref, self.vz_ref)

@@ -440,6 +440,15 @@ def ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, integral
     return f1, f2, f3, st
 
 
+@njit(cache=True)
+def plant_step(state, joints, t1, t2, t3, h, n_sub, p):
+    """:func:`integrate` then :func:`joint_state` in one call (the plant FMU's step)."""
+    st = integrate(state, t1, t2, t3, h, n_sub, p)
+    if st != OK:
+        return st
+    return joint_state(state, p, joints)
+
+
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel once."""
     p = np.zeros(len(INDEX))
@@ -450,5 +459,6 @@ def warm_up() -> None:
     inverse_dynamics(0.0, 0.0, 0.31, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p)
     fkm(0.0, 0.0, 0.0, p)
     joint_state(s, p, np.zeros(6))
+    plant_step(s, np.zeros(6), 0.0, 0.0, 0.0, 1e-3, 1, p)
     ctc_law(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.31, 0.0, 0.0, 0.0,
             np.zeros(3), 0.0, 1.0, 1.0, 1.0, 1.0, p)
