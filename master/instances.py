@@ -17,7 +17,7 @@ from pathlib import Path
 from .errors import RunError
 from .scenario import Component
 
-_FMI_OK, _FMI_WARNING = 0, 1
+_FMI_WARNING = 1
 #: FMU log messages by instance name (see FmuInstance.__init__)
 _MESSAGES: dict[str, list[tuple[int, str]]] = {}
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]

@@ -10,7 +10,6 @@ and the key (with a close match where there is one).
 from __future__ import annotations
 
 import difflib
-import math
 import re
 import zlib
 from dataclasses import dataclass, field
@@ -21,7 +20,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from orthoglide.components import KINDS, Var
+from orthoglide.components import KINDS
 from orthoglide.params import FIELDS, IDENTIFICATION_LEVELS, Params, perturbed
 
 from .errors import ScenarioError
@@ -438,9 +437,5 @@ def label(kind: str | None, fmu_path: Path | None) -> str:
     return f"component kind {kind!r}" if kind else f"FMU {fmu_path.name if fmu_path else '?'}"
 
 
-def is_finite_number(x) -> bool:
-    return isinstance(x, (int, float)) and math.isfinite(x)
-
-
 __all__ = ["load", "from_dict", "Scenario", "Component", "Connection", "Variable", "expand",
-           "ALGORITHMS", "Var"]
+           "ALGORITHMS"]

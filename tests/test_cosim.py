@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import copy
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,7 +11,7 @@ import yaml
 from master import engine, results
 from master import scenario as S
 
-from conftest import REPO, SCENARIOS, run_cli
+from conftest import SCENARIOS, run_cli
 
 SQUARE = SCENARIOS / "square.yaml"
 

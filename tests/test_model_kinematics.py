@@ -91,29 +91,28 @@ def test_isotropic_pose():
 
 # --- first-order kinematics ---------------------------------------------------------------
 
+def central_jacobian(f, x, eps=1e-6):
+    """Central-difference Jacobian of f: R^3 -> R^3 at x."""
+    fd = np.empty((3, 3))
+    for j in range(3):
+        e = np.zeros(3)
+        e[j] = eps
+        fd[:, j] = (f(x + e) - f(x - e)) / (2 * eps)
+    return fd
+
+
 def test_d_inv_matches_finite_differences_of_ikm():
     """D_inv (eq. 7) is the Jacobian dq/dX of the IKM (central differences, rtol 1e-7)."""
-    eps = 1e-6
     for X in random_poses(100, seed=21):
-        fd = np.empty((3, 3))
-        for j in range(3):
-            e = np.zeros(3)
-            e[j] = eps
-            fd[:, j] = (m.ikm(X + e, P) - m.ikm(X - e, P)) / (2 * eps)
+        fd = central_jacobian(lambda x: m.ikm(x, P), X)
         Dinv = m.d_inv(X, P)
         assert_allclose(Dinv, fd, rtol=1e-7, atol=1e-7 * np.abs(Dinv).max())
 
 
 def test_d_matrix_matches_finite_differences_of_fkm():
     """D is the Jacobian dX/dq of the FKM (central differences of eqs. 2-6)."""
-    eps = 1e-6
     for X in random_poses(50, seed=22):
-        q = m.ikm(X, P)
-        fd = np.empty((3, 3))
-        for j in range(3):
-            e = np.zeros(3)
-            e[j] = eps
-            fd[:, j] = (m.fkm(q + e, P) - m.fkm(q - e, P)) / (2 * eps)
+        fd = central_jacobian(lambda q: m.fkm(q, P), m.ikm(X, P))
         D = m.d_matrix(X, P)
         assert_allclose(D, fd, rtol=1e-7, atol=1e-7 * np.abs(D).max())
 
