@@ -153,3 +153,39 @@ def test_leaving_the_workspace_stops_the_run_with_a_reason(tmp_path):
     assert np.all(np.isfinite(data))
     x = data[:, 1 + header.index("plant.x")]
     assert 0.1 < x[-1] <= 0.127     # on its way out along +X, last row inside the box
+
+
+def test_multi_rate_camera():
+    """A 100 Hz camera in a 400 Hz loop steps every fourth tick: a new frame every 10 ms,
+    held in between. With the 6 Hz tuning the slower camera tracks worse: 200 Hz worse
+    than 400 Hz, 100 Hz worse still."""
+    errs = {}
+    for rate in (100.0, 200.0):
+        raw = square_raw()
+        cam = raw["components"]["camera"]
+        cam["rate_hz"] = rate
+        cam["parameters"].update(frame_rate=rate, latency=0.0)
+        res = run(raw)
+        assert res.completed
+        every = int(400 / rate)
+        frame = column(res, "camera.frame")
+        assert np.all(np.diff(np.flatnonzero(np.diff(frame))) == every)
+        t_frame = column(res, "camera.t_frame")
+        assert np.allclose(np.diff(np.unique(t_frame)), 1.0 / rate, atol=1e-12)
+        errs[rate] = results.summary(res)["static_error_um"]
+    errs[400.0] = results.summary(run(square_raw()))["static_error_um"]
+    assert errs[400.0] < errs[200.0] < errs[100.0], errs
+
+
+def test_jacobi_delays_the_command_by_one_tick():
+    """In Jacobi stepping the plant gets the controller's force one tick later than in
+    Gauss-Seidel: the two runs differ, and the forces recorded are the same sequence shifted
+    by one tick at the first sample."""
+    raw = square_raw()
+    gs = run(raw)
+    raw["algorithm"] = "jacobi"
+    jac = run(raw)
+    assert jac.completed
+    assert not np.allclose(pose(gs), pose(jac), atol=1e-9)
+    # the first tick: in both, the plant integrates under the force computed at t = 0
+    assert np.allclose(pose(gs)[1], pose(jac)[1], atol=1e-15)

@@ -211,6 +211,7 @@ class Camera(Component):
         self.t_frame = -self._period
         self.frame = 0
         self._capture(0.0)
+        self._deliver(0.0)
 
     def _noisy(self) -> tuple[float, float, float]:
         if len(self._noise) < 3:
@@ -232,6 +233,9 @@ class Camera(Component):
                                  f"step rate {1.0 / h:.6g} Hz; step the camera at the frame rate "
                                  "or faster")
         self._capture(now)
+        self._deliver(now)
+
+    def _deliver(self, now: float) -> None:
         lat = self._latency
         pend = self._pending
         while pend and pend[0][0] + lat <= now + self._eps:
