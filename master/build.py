@@ -34,6 +34,9 @@ SOURCES: dict[str, FmuSource] = {
         FmuSource("plant", FMUS_DIR / "plant" / "orthoglide_plant.py"),
         FmuSource("encoders", FMUS_DIR / "encoders" / "orthoglide_encoders.py"),
         FmuSource("camera", FMUS_DIR / "camera" / "orthoglide_camera.py"),
+        FmuSource("single_axis", FMUS_DIR / "controller" / "orthoglide_single_axis.py"),
+        FmuSource("joint_ctc", FMUS_DIR / "controller" / "orthoglide_joint_ctc.py"),
+        FmuSource("cartesian_ctc", FMUS_DIR / "controller" / "orthoglide_cartesian_ctc.py"),
         FmuSource("vision_ctc", FMUS_DIR / "controller" / "orthoglide_vision_ctc.py"),
     )
 }

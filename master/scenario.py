@@ -175,14 +175,13 @@ def _loc(loc) -> str:
     return ".".join(str(p) for p in loc)
 
 
-def load(path: str | Path) -> Scenario:
-    """Parse and check a scenario file; raises ScenarioError with every problem found."""
-    path = Path(path)
+def read_yaml(path: Path, what: str = "scenario") -> dict:
+    """A YAML mapping from a file, or a ScenarioError naming the file and the line."""
     where = str(path)
     try:
-        text = path.read_text()
+        text = Path(path).read_text()
     except FileNotFoundError:
-        raise ScenarioError(f"{where}: no such scenario file") from None
+        raise ScenarioError(f"{where}: no such {what} file") from None
     except OSError as exc:
         raise ScenarioError(f"{where}: cannot read it ({exc.strerror})") from None
     try:
@@ -193,8 +192,49 @@ def load(path: str | Path) -> Scenario:
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ScenarioError(f"{where}:{at}: malformed YAML: {problem}") from None
     if not isinstance(raw, dict):
-        raise ScenarioError(f"{where}: expected a mapping of scenario keys at the top level")
-    return from_dict(raw, path)
+        raise ScenarioError(f"{where}: expected a mapping of {what} keys at the top level")
+    return raw
+
+
+def merge(base: dict, over: dict) -> dict:
+    """``over`` laid on ``base``: mappings merge key by key, anything else is replaced."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = merge(out[key], value)
+        else:
+            out[key] = value
+    return out
+
+
+def read_raw(path: str | Path, _seen: tuple = ()) -> dict:
+    """A scenario file as a dict, with its ``base`` files merged under it.
+
+    ``base: other.yaml`` (relative to the file) starts from that scenario and lays this
+    file's keys over it; ``name`` is not inherited.
+    """
+    path = Path(path)
+    raw = read_yaml(path)
+    if "base" not in raw:
+        return raw
+    base = raw.pop("base")
+    if not isinstance(base, str):
+        raise ScenarioError(f"{path}: base: expected the path of a scenario file")
+    base_path = (path.parent / base).resolve()
+    if base_path in _seen:
+        raise ScenarioError(f"{path}: base: {base!r} includes itself")
+    if not base_path.is_file():
+        raise ScenarioError(f"{path}: base: no such scenario file {str(base_path)!r}")
+    under = read_raw(base_path, (*_seen, path.resolve(), base_path))
+    under.pop("name", None)
+    under.pop("description", None)
+    return merge(under, raw)
+
+
+def load(path: str | Path) -> Scenario:
+    """Parse and check a scenario file; raises ScenarioError with every problem found."""
+    path = Path(path)
+    return from_dict(read_raw(path), path)
 
 
 def from_dict(raw: dict, path: Path) -> Scenario:

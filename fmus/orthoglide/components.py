@@ -23,7 +23,7 @@ import numpy as np
 
 from . import kernels as k
 from . import trajectory as traj
-from .control import CartesianCTC, ReferenceHistory, VelocityFromFrames, triple_pole_gains
+from .control import BackwardDifference, ReferenceHistory, triple_pole_gains
 from .model import Workspace
 from .params import FIELDS, META, Params
 
@@ -255,8 +255,11 @@ class TrajectorySource(Component):
         Var("t_end", "output", "s", "time at which the trajectory ends"),
         Var("shape", "parameter", "", f"trajectory shape: {', '.join(traj.SHAPES)}", "square",
             "String"),
-        Var("size", "parameter", "m", "size of the shape (side of the square)", 0.05),
-        Var("peak_accel", "parameter", "m/s2", "peak acceleration of every segment", 3.0),
+        Var("size", "parameter", "m", "size of the shape: side of the square, diameter of the "
+            "circle", 0.05),
+        Var("peak_accel", "parameter", "m/s2", "peak acceleration: of each side of the square; "
+            "of the total (tangential + centripetal) acceleration on the circle", 3.0),
+        Var("max_speed", "parameter", "m/s", "peak speed limit (0 = none)", 0.0),
         *_vec("", "parameter", "m", "start point of the shape", suffix="0", start=tuple(_ISO)),
         Var("t_start", "parameter", "s", "time at which the motion starts", 0.0),
     )
@@ -264,10 +267,12 @@ class TrajectorySource(Component):
     def initialize(self) -> None:
         if not float(self.size) > 0.0 or not float(self.peak_accel) > 0.0:
             raise ComponentError("size and peak_accel: expected values > 0")
+        if float(self.max_speed) < 0.0:
+            raise ComponentError("max_speed: expected a value >= 0 (0 = no limit)")
         try:
             self._traj = traj.make(str(self.shape), (self.x0, self.y0, self.z0),
                                    float(self.size), float(self.peak_accel),
-                                   float(self.t_start))
+                                   float(self.t_start), float(self.max_speed))
         except ValueError as exc:
             raise ComponentError(str(exc)) from None
         self.t_end = self._traj.t_end
@@ -281,76 +286,221 @@ class TrajectorySource(Component):
         self._set(t + h)
 
 
-class VisionCTC(Component):
-    """Vision-based computed torque control (the paper's Fig. 5).
+_REFERENCE_INPUTS = (
+    *_vec("", "input", "m", "reference position", suffix="_ref", start=tuple(_ISO)),
+    *_vec("v", "input", "m/s", "reference velocity", suffix="_ref"),
+    *_vec("a", "input", "m/s2", "reference acceleration", suffix="_ref"),
+)
+_ENCODER_INPUTS = tuple(Var(f"q{i}_m", "input", "m", f"measured joint position of leg {i} "
+                            "(encoder)") for i in (1, 2, 3))
+_CONTROLLER_COMMON = (
+    Var("f1", "output", "N", "actuator force command of leg 1"),
+    Var("f2", "output", "N", "actuator force command of leg 2"),
+    Var("f3", "output", "N", "actuator force command of leg 3"),
+    *_model_params("controller model"),
+    Var("bandwidth_hz", "parameter", "Hz", "PID tuning: triple closed-loop pole at "
+        "2*pi*bandwidth_hz (Kd = 3w, Kp = 3w^2, Ki = w^3)", 6.0),
+    Var("f_max", "parameter", "N", "actuator force saturation", 600.0),
+    Var("velocity_cutoff_hz", "parameter", "Hz", "low-pass cut-off of the velocity "
+        "estimate (0 = plain backward difference)", 0.0),
+    Var("delay_compensation", "parameter", "1", "1: compare each measurement (and velocity "
+        "estimate) with the reference of its own instant; 0: with the current reference", 1,
+        "Integer"),
+)
 
-    Pose from the camera only; velocity by backward difference of consecutive frames
-    (:class:`orthoglide.control.VelocityFromFrames`); Cartesian computed torque
-    (:class:`orthoglide.control.CartesianCTC`) with the controller's own model parameters.
+
+class _Controller(Component):
+    """What the four controllers share: gains, saturation, velocity estimation, and the
+    reference history that aligns each measurement with the reference of its instant.
+
     With ``delay_compensation`` = 1 the errors are formed against the reference at the
-    instant each measurement belongs to (the frame's capture time for the pose, the
-    midpoint of the two frames for the velocity), read from the references received so
-    far (:class:`orthoglide.control.ReferenceHistory`); with 0, against the current
-    reference, as drawn in the paper's Fig. 5.
+    instant each measurement belongs to (the camera frame's capture time, or now for the
+    encoders; for the velocity, the midpoint of the two samples of its backward
+    difference), read back from the references received so far
+    (:class:`orthoglide.control.ReferenceHistory`); with 0, against the current reference.
+    Subclasses define the measurement (:meth:`_measure`), the space of the errors
+    (:meth:`_references`) and the law (:meth:`_law`).
     """
-
-    DESCRIPTION = "Vision-based Cartesian computed torque controller (pose from the camera)"
-    VARIABLES = (
-        *_vec("", "input", "m", "reference position", suffix="_ref", start=tuple(_ISO)),
-        *_vec("v", "input", "m/s", "reference velocity", suffix="_ref"),
-        *_vec("a", "input", "m/s2", "reference acceleration", suffix="_ref"),
-        *_vec("", "input", "m", "measured platform position (camera)", suffix="_m",
-              start=tuple(_ISO)),
-        Var("t_frame", "input", "s", "capture time of the camera frame"),
-        Var("f1", "output", "N", "actuator force command of leg 1"),
-        Var("f2", "output", "N", "actuator force command of leg 2"),
-        Var("f3", "output", "N", "actuator force command of leg 3"),
-        *_vec("v", "output", "m/s", "estimated platform velocity", suffix="_est"),
-        *_model_params("controller model"),
-        Var("bandwidth_hz", "parameter", "Hz", "PID tuning: triple closed-loop pole at "
-            "2*pi*bandwidth_hz (Kd = 3w, Kp = 3w^2, Ki = w^3)", 6.0),
-        Var("f_max", "parameter", "N", "actuator force saturation", 600.0),
-        Var("velocity_cutoff_hz", "parameter", "Hz", "low-pass cut-off of the velocity "
-            "estimate (0 = plain backward difference)", 0.0),
-        Var("delay_compensation", "parameter", "1", "1: compare each measurement with the "
-            "reference of its own instant (frame time stamps); 0: with the current reference",
-            1, "Integer"),
-    )
 
     def initialize(self) -> None:
         if not float(self.bandwidth_hz) > 0.0 or not float(self.f_max) > 0.0:
             raise ComponentError("bandwidth_hz and f_max: expected values > 0")
-        self._ctc = CartesianCTC(self.params().to_array(),
-                                 triple_pole_gains(float(self.bandwidth_hz)), float(self.f_max))
-        self._vel = VelocityFromFrames(float(self.velocity_cutoff_hz))
-        self._vel.reset(float(self.t_frame), (self.x_m, self.y_m, self.z_m))
+        self._p = self.params().to_array()
+        self._g = triple_pole_gains(float(self.bandwidth_hz))
+        self._fmax = float(self.f_max)
+        self._integral = np.zeros(3)
+        self._vel = BackwardDifference(float(self.velocity_cutoff_hz))
         self._compensate = int(self.delay_compensation) != 0
         self._history = ReferenceHistory()
+        self._setup()
+        t_meas, y = self._measure(0.0)
+        self._vel.reset(t_meas, y)
         self._control(0.0, 0.0)
 
+    def _setup(self) -> None:
+        pass
+
     def _control(self, t: float, h: float) -> None:
-        pose = (self.x_m, self.y_m, self.z_m)
-        t_frame = self.t_frame
-        v = self._vel.update(t_frame, pose)
-        ref = (self.x_ref, self.y_ref, self.z_ref)
-        vref = (self.vx_ref, self.vy_ref, self.vz_ref)
+        now = t + h
+        t_meas, y = self._measure(now)
+        v = self._vel.update(t_meas, y)
+        ref, vref, aref = self._references(t)
         if self._compensate:
             hist = self._history
-            hist.push(t + h, (*ref, *vref))
-            ref = hist.at(t_frame)[:3]
+            hist.push(now, (*ref, *vref))
+            ref = hist.at(t_meas)[:3]
             vref = hist.at(self._vel.t_estimate)[3:]
-        e = (ref[0] - pose[0], ref[1] - pose[1], ref[2] - pose[2])
+        e = (ref[0] - y[0], ref[1] - y[1], ref[2] - y[2])
         ev = (vref[0] - v[0], vref[1] - v[1], vref[2] - v[2])
-        (self.f1, self.f2, self.f3), st = self._ctc.command(
-            e, ev, (self.ax_ref, self.ay_ref, self.az_ref), pose, v, h)
+        self.f1, self.f2, self.f3, st = self._law(e, ev, aref, y, v, h)
         if st == k.UNREACHABLE:
-            raise ComponentError(f"controller at t = {t + h:.6g} s: the measured pose "
-                                 f"{[round(c * 1e3, 3) for c in pose]} mm is unreachable for "
-                                 "its model")
-        self.vx_est, self.vy_est, self.vz_est = v
+            raise ComponentError(f"{type(self).__name__} at t = {now:.6g} s: the measured state "
+                                 f"{[round(c * 1e3, 3) for c in y]} mm is unreachable for its "
+                                 "model")
+
+    def _cartesian_refs(self):
+        return ((self.x_ref, self.y_ref, self.z_ref), (self.vx_ref, self.vy_ref, self.vz_ref),
+                (self.ax_ref, self.ay_ref, self.az_ref))
+
+    def _joint_refs(self, t):
+        r = k.joint_reference(self.x_ref, self.y_ref, self.z_ref, self.vx_ref, self.vy_ref,
+                              self.vz_ref, self.ax_ref, self.ay_ref, self.az_ref, self._p)
+        if r[9] == k.UNREACHABLE:
+            raise ComponentError(f"{type(self).__name__} at t = {t:.6g} s: the reference pose "
+                                 "is unreachable for its model")
+        return r[0:3], r[3:6], r[6:9]
+
+    def _encoders(self, now):
+        return now, (self.q1_m, self.q2_m, self.q3_m)
 
     def step(self, t: float, h: float) -> None:
         self._control(t, h)
+
+
+class VisionCTC(_Controller):
+    """Vision-based computed torque control (the paper's Fig. 5).
+
+    The pose comes from the camera only, with the frame's capture time; the velocity by a
+    backward difference of consecutive frames; the Cartesian computed torque law
+    (:func:`orthoglide.kernels.ctc_law`) uses the controller's own model parameters.
+    """
+
+    DESCRIPTION = "Vision-based Cartesian computed torque controller (pose from the camera)"
+    VARIABLES = (
+        *_REFERENCE_INPUTS,
+        *_vec("", "input", "m", "measured platform position (camera)", suffix="_m",
+              start=tuple(_ISO)),
+        Var("t_frame", "input", "s", "capture time of the camera frame"),
+        *_CONTROLLER_COMMON,
+    )
+
+    def _measure(self, now):
+        return self.t_frame, (self.x_m, self.y_m, self.z_m)
+
+    def _references(self, t):
+        return self._cartesian_refs()
+
+    def _law(self, e, ev, a, X, V, h):
+        g = self._g
+        return k.ctc_law(e[0], e[1], e[2], ev[0], ev[1], ev[2], a[0], a[1], a[2],
+                         X[0], X[1], X[2], V[0], V[1], V[2], self._integral, h,
+                         g.kp, g.ki, g.kd, self._fmax, self._p)
+
+
+class CartesianCTC(_Controller):
+    """Cartesian computed torque control with the pose from the encoders by forward
+    kinematics (the paper's Fig. 4): X_hat = FKM(q_m), Xdot_hat = D(X_hat) qdot_hat, with
+    qdot_hat a backward difference of the encoder readings; then the law of
+    :class:`VisionCTC`."""
+
+    DESCRIPTION = "Cartesian computed torque controller, pose by forward kinematics of encoders"
+    VARIABLES = (*_REFERENCE_INPUTS, *_ENCODER_INPUTS, *_CONTROLLER_COMMON)
+
+    def _measure(self, now):
+        return self._encoders(now)
+
+    def _control(self, t: float, h: float) -> None:
+        # the velocity is estimated in joint space, then the errors are Cartesian
+        now = t + h
+        q = (self.q1_m, self.q2_m, self.q3_m)
+        qd = self._vel.update(now, q)
+        x, y, z, vx, vy, vz, st = k.pose_from_joints(q[0], q[1], q[2], qd[0], qd[1], qd[2],
+                                                     self._p)
+        if st != k.OK:
+            raise ComponentError(f"CartesianCTC at t = {now:.6g} s: forward kinematics of the "
+                                 f"joints {[round(c * 1e3, 3) for c in q]} mm: "
+                                 f"{k.STATUS_TEXT[st]}")
+        ref, vref, aref = self._cartesian_refs()
+        if self._compensate:
+            hist = self._history
+            hist.push(now, (*ref, *vref))
+            vref = hist.at(self._vel.t_estimate)[3:]
+        e = (ref[0] - x, ref[1] - y, ref[2] - z)
+        ev = (vref[0] - vx, vref[1] - vy, vref[2] - vz)
+        g = self._g
+        self.f1, self.f2, self.f3, st = k.ctc_law(
+            e[0], e[1], e[2], ev[0], ev[1], ev[2], aref[0], aref[1], aref[2], x, y, z,
+            vx, vy, vz, self._integral, h, g.kp, g.ki, g.kd, self._fmax, self._p)
+
+
+class JointCTC(_Controller):
+    """Joint-space computed torque control (the paper's Fig. 3).
+
+    Joint references q_ref = IKM(X_ref), their rates and accelerations
+    (:func:`orthoglide.kernels.joint_reference`), joint errors from the encoders, and the
+    joint control signal turned into actuator forces through the model at the pose
+    estimated by forward kinematics (:func:`orthoglide.kernels.joint_ctc_law`).
+    """
+
+    DESCRIPTION = "Joint-space computed torque controller (encoders)"
+    VARIABLES = (*_REFERENCE_INPUTS, *_ENCODER_INPUTS, *_CONTROLLER_COMMON)
+
+    def _measure(self, now):
+        return self._encoders(now)
+
+    def _references(self, t):
+        return self._joint_refs(t)
+
+    def _law(self, e, ev, a, q, qd, h):
+        x, y, z, vx, vy, vz, st = k.pose_from_joints(q[0], q[1], q[2], qd[0], qd[1], qd[2],
+                                                     self._p)
+        if st != k.OK:
+            return 0.0, 0.0, 0.0, k.UNREACHABLE
+        g = self._g
+        return k.joint_ctc_law(e[0], e[1], e[2], ev[0], ev[1], ev[2], a[0], a[1], a[2],
+                               x, y, z, vx, vy, vz, self._integral, h,
+                               g.kp, g.ki, g.kd, self._fmax, self._p)
+
+
+class SingleAxisPID(_Controller):
+    """Single-axis control (the paper's Fig. 2): one PID per joint from its encoder.
+
+    Joint references from the inverse kinematics of the trajectory; each axis has the same
+    PID as the other schemes, scaled by a constant axis mass m_i (the joint-space mass
+    matrix's diagonal at the isotropic pose, from the controller's model) and fed forward
+    with the reference joint acceleration. No model of the coupling, gravity or friction.
+    """
+
+    DESCRIPTION = "Single-axis PID controller on each joint (encoders)"
+    VARIABLES = (*_REFERENCE_INPUTS, *_ENCODER_INPUTS, *_CONTROLLER_COMMON)
+
+    def _setup(self) -> None:
+        from .model import joint_mass_matrix
+
+        pa = self.params()
+        self._m = np.diag(joint_mass_matrix(pa.isotropic_pose, pa)).tolist()
+
+    def _measure(self, now):
+        return self._encoders(now)
+
+    def _references(self, t):
+        return self._joint_refs(t)
+
+    def _law(self, e, ev, a, q, qd, h):
+        g, m = self._g, self._m
+        return k.single_axis_law(e[0], e[1], e[2], ev[0], ev[1], ev[2], a[0], a[1], a[2],
+                                 m[0], m[1], m[2], self._integral, h, g.kp, g.ki, g.kd,
+                                 self._fmax)
 
 
 #: every component kind, by the name scenarios and FMUs use
@@ -359,5 +509,11 @@ KINDS: dict[str, type[Component]] = {
     "encoders": Encoders,
     "camera": Camera,
     "trajectory": TrajectorySource,
+    "single_axis": SingleAxisPID,
+    "joint_ctc": JointCTC,
+    "cartesian_ctc": CartesianCTC,
     "vision_ctc": VisionCTC,
 }
+
+#: the controller kinds
+CONTROLLERS = ("single_axis", "joint_ctc", "cartesian_ctc", "vision_ctc")

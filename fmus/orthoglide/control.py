@@ -1,4 +1,6 @@
-"""Control laws shared by the controller FMUs and the linear analysis.
+"""Pieces shared by the controller FMUs and the linear analysis: the tuning, the velocity
+estimator and the reference history. The control laws themselves are compiled kernels
+(:func:`orthoglide.kernels.ctc_law`, ``joint_ctc_law``, ``single_axis_law``).
 
 PID tuning "at 6 Hz" (the paper's words) is read here as a triple closed-loop pole at
 w = 2 pi f on each decoupled axis of a computed-torque loop, whose error obeys
@@ -14,10 +16,6 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
-
-import numpy as np
-
-from . import kernels as k
 
 
 @dataclass(frozen=True)
@@ -75,14 +73,14 @@ class ReferenceHistory:
         return tuple(x + w * (y - x) for x, y in zip(a, b))
 
 
-class VelocityFromFrames:
-    """Velocity estimated from a stream of timestamped pose measurements.
+class BackwardDifference:
+    """Velocity estimated from a stream of time-stamped measurements (poses or joints).
 
-    A backward difference between the two most recent distinct frames,
-    v = (X_k - X_(k-1)) / (t_k - t_(k-1)), held until the next frame arrives; optionally
+    A backward difference between the two most recent distinct samples,
+    v = (y_k - y_(k-1)) / (t_k - t_(k-1)), held until the next sample arrives; optionally
     smoothed by a first-order low-pass of cut-off ``cutoff_hz`` (0 = no smoothing).
     It starts at zero velocity (the robot is at rest before t = 0). ``t_estimate`` is the
-    instant the estimate belongs to: the midpoint of the two frames it came from.
+    instant the estimate belongs to: the midpoint of the two samples it came from.
     """
 
     def __init__(self, cutoff_hz: float = 0.0):
@@ -92,57 +90,29 @@ class VelocityFromFrames:
         self.x_prev = (0.0, 0.0, 0.0)
         self.v = (0.0, 0.0, 0.0)
 
-    def reset(self, t_frame: float, pose) -> None:
-        self.t_prev = t_frame
-        self.t_estimate = t_frame
-        self.x_prev = tuple(pose)
+    def reset(self, t: float, y) -> None:
+        self.t_prev = t
+        self.t_estimate = t
+        self.x_prev = (y[0], y[1], y[2])
         self.v = (0.0, 0.0, 0.0)
 
-    def update(self, t_frame: float, pose) -> tuple[float, float, float]:
-        """Feed the current measurement; returns the velocity estimate (m/s)."""
+    def update(self, t: float, y) -> tuple[float, float, float]:
+        """Feed the current measurement (taken at t); returns the velocity estimate."""
         if self.t_prev is None:
-            self.reset(t_frame, pose)
+            self.reset(t, y)
             return self.v
-        dt = t_frame - self.t_prev
+        dt = t - self.t_prev
         if dt <= 0.0:
             return self.v
         x0, x1, x2 = self.x_prev
-        v = ((pose[0] - x0) / dt, (pose[1] - x1) / dt, (pose[2] - x2) / dt)
+        v = ((y[0] - x0) / dt, (y[1] - x1) / dt, (y[2] - x2) / dt)
         if self.cutoff_hz > 0.0:
             alpha = 1.0 - math.exp(-2.0 * math.pi * self.cutoff_hz * dt)
             o = self.v
             v = (o[0] + alpha * (v[0] - o[0]), o[1] + alpha * (v[1] - o[1]),
                  o[2] + alpha * (v[2] - o[2]))
         self.v = v
-        self.t_estimate = 0.5 * (self.t_prev + t_frame)
-        self.t_prev = t_frame
-        self.x_prev = (pose[0], pose[1], pose[2])
+        self.t_estimate = 0.5 * (self.t_prev + t)
+        self.t_prev = t
+        self.x_prev = (y[0], y[1], y[2])
         return v
-
-
-class CartesianCTC:
-    """Cartesian-space computed torque control (the paper's Figs. 4 and 5).
-
-    Gamma = IDM_hat(X_hat, Xdot_hat, w) with the control signal
-    w = Xdd_ref + Kd (Xdot_ref - Xdot_hat) + Kp (X_ref - X_hat) + Ki sum(e h),
-    IDM_hat being the inverse dynamic model (eq. 9) with the controller's own parameters,
-    evaluated at the estimated pose and velocity. Forces are clipped to +/- f_max.
-    The law itself is the compiled :func:`orthoglide.kernels.ctc_law`.
-    """
-
-    def __init__(self, params_array, gains: PidGains, f_max: float):
-        self.p = np.asarray(params_array, dtype=np.float64)
-        self.g = gains
-        self.f_max = f_max
-        self.integral = np.zeros(3)
-
-    def command(self, e, ev, aref, pose, vel, h: float) -> tuple[tuple[float, float, float], int]:
-        """Forces (N) and a kernel status for one sample, from the position error e (m),
-        velocity error ev (m/s), reference acceleration (m/s^2) and the estimated state;
-        h (s) advances the integral (0 at the first sample)."""
-        g = self.g
-        f1, f2, f3, st = k.ctc_law(e[0], e[1], e[2], ev[0], ev[1], ev[2],
-                                   aref[0], aref[1], aref[2], pose[0], pose[1], pose[2],
-                                   vel[0], vel[1], vel[2], self.integral, h,
-                                   g.kp, g.ki, g.kd, self.f_max, self.p)
-        return (f1, f2, f3), st

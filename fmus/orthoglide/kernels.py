@@ -414,9 +414,21 @@ def joint_state(state, p, out):
 
 
 @njit(cache=True)
+def _saturate(f1, f2, f3, st, i0, i1, i2, integral, f_max):
+    """Clip forces to +/- f_max; store the advanced integral only if none saturates."""
+    if abs(f1) > f_max or abs(f2) > f_max or abs(f3) > f_max:
+        return (min(max(f1, -f_max), f_max), min(max(f2, -f_max), f_max),
+                min(max(f3, -f_max), f_max), st)
+    integral[0] = i0
+    integral[1] = i1
+    integral[2] = i2
+    return f1, f2, f3, st
+
+
+@njit(cache=True)
 def ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, integral, h,
             kp, ki, kd, f_max, p):
-    """One sample of computed torque control: forces (N) and a status.
+    """One sample of Cartesian computed torque control: forces (N) and a status.
 
     w = a_ref + Kd ev + Kp e + Ki I with I advanced by h e (I is ``integral``, updated in
     place, and left unchanged on a sample where a force saturates), then
@@ -431,13 +443,116 @@ def ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, integral
                                       a2 + kd * ev2 + kp * e2 + ki * i2, p)
     if st == UNREACHABLE:
         return 0.0, 0.0, 0.0, st
-    if abs(f1) > f_max or abs(f2) > f_max or abs(f3) > f_max:
-        return (min(max(f1, -f_max), f_max), min(max(f2, -f_max), f_max),
-                min(max(f3, -f_max), f_max), st)
-    integral[0] = i0
-    integral[1] = i1
-    integral[2] = i2
-    return f1, f2, f3, st
+    return _saturate(f1, f2, f3, st, i0, i1, i2, integral, f_max)
+
+
+@njit(cache=True)
+def kappa(x, y, z, vx, vy, vz, p):
+    """Velocity terms of the joint accelerations: qdd = D_inv Xdd + kappa, m/s^2.
+
+    kappa_i = |Xdot - e_i qdot_i|^2 / Delta_i (from differentiating |X - B_i|^2 = D4^2
+    twice); returns (kappa_1..3, status).
+    """
+    d1, d2, d3, st = deltas(x, y, z, p)
+    if st == UNREACHABLE:
+        return 0.0, 0.0, 0.0, st
+    m = _dinv_rows(x, y, z, d1, d2, d3, p)
+    qd1 = m[0] * vx + m[1] * vy + m[2] * vz
+    qd2 = m[3] * vx + m[4] * vy + m[5] * vz
+    qd3 = m[6] * vx + m[7] * vy + m[8] * vz
+    k1 = (vx * vx + vy * vy + (vz - qd1) ** 2) / d1     # leg 1 slides along Z
+    k2 = ((vx - qd2) ** 2 + vy * vy + vz * vz) / d2     # leg 2 along X
+    k3 = (vx * vx + (vy - qd3) ** 2 + vz * vz) / d3     # leg 3 along Y
+    return k1, k2, k3, st
+
+
+@njit(cache=True)
+def joint_reference(x, y, z, vx, vy, vz, ax, ay, az, p):
+    """Joint positions, rates and accelerations of a Cartesian reference motion.
+
+    q = IKM(X) (eq. 1), qdot = D_inv Xdot (eq. 7), qdd = D_inv Xdd + kappa; returns the nine
+    values and a status.
+    """
+    q1, q2, q3, st = ikm(x, y, z, p)
+    if st == UNREACHABLE:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    d1, d2, d3, _ = deltas(x, y, z, p)
+    m = _dinv_rows(x, y, z, d1, d2, d3, p)
+    k1, k2, k3, _ = kappa(x, y, z, vx, vy, vz, p)
+    return (q1, q2, q3,
+            m[0] * vx + m[1] * vy + m[2] * vz,
+            m[3] * vx + m[4] * vy + m[5] * vz,
+            m[6] * vx + m[7] * vy + m[8] * vz,
+            m[0] * ax + m[1] * ay + m[2] * az + k1,
+            m[3] * ax + m[4] * ay + m[5] * az + k2,
+            m[6] * ax + m[7] * ay + m[8] * az + k3, st)
+
+
+@njit(cache=True)
+def pose_from_joints(q1, q2, q3, qd1, qd2, qd3, p):
+    """Pose (FKM, eqs. 2-6) and velocity (D qdot, by solving D_inv Xdot = qdot) from the
+    joints; returns (x, y, z, vx, vy, vz, status)."""
+    x, y, z, st = fkm(q1, q2, q3, p)
+    if st != OK:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    d1, d2, d3, st = deltas(x, y, z, p)
+    if st == UNREACHABLE:
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, st
+    m = _dinv_rows(x, y, z, d1, d2, d3, p)
+    vx, vy, vz, det = _solve3(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8],
+                              qd1, qd2, qd3)
+    if det == 0.0:
+        return x, y, z, 0.0, 0.0, 0.0, SINGULAR
+    return x, y, z, vx, vy, vz, st
+
+
+@njit(cache=True)
+def joint_ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, integral, h,
+                  kp, ki, kd, f_max, p):
+    """One sample of joint-space computed torque control: forces (N) and a status.
+
+    The errors e (m), ev (m/s) and the reference accelerations a (m/s^2) are joint-space;
+    (x..vz) is the pose and velocity estimated from the joints. The joint control signal
+    w_q = a + Kd ev + Kp e + Ki I is turned into the Cartesian acceleration that produces it,
+    Xdd = D (w_q - kappa(X, Xdot)), and Gamma = IDM(X, Xdot, Xdd); I as in :func:`ctc_law`.
+    """
+    i0 = integral[0] + h * e0
+    i1 = integral[1] + h * e1
+    i2 = integral[2] + h * e2
+    k1, k2, k3, st = kappa(x, y, z, vx, vy, vz, p)
+    if st == UNREACHABLE:
+        return 0.0, 0.0, 0.0, st
+    d1, d2, d3, _ = deltas(x, y, z, p)
+    m = _dinv_rows(x, y, z, d1, d2, d3, p)
+    b0 = a0 + kd * ev0 + kp * e0 + ki * i0 - k1
+    b1 = a1 + kd * ev1 + kp * e1 + ki * i1 - k2
+    b2 = a2 + kd * ev2 + kp * e2 + ki * i2 - k3
+    xdd0, xdd1, xdd2, det = _solve3(m[0], m[1], m[2], m[3], m[4], m[5], m[6], m[7], m[8],
+                                    b0, b1, b2)
+    if det == 0.0:
+        return 0.0, 0.0, 0.0, SINGULAR
+    f1, f2, f3, st = inverse_dynamics(x, y, z, vx, vy, vz, xdd0, xdd1, xdd2, p)
+    if st == UNREACHABLE:
+        return 0.0, 0.0, 0.0, st
+    return _saturate(f1, f2, f3, st, i0, i1, i2, integral, f_max)
+
+
+@njit(cache=True)
+def single_axis_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, m0, m1, m2, integral, h,
+                    kp, ki, kd, f_max):
+    """One sample of single-axis PID control with acceleration feed-forward: forces (N).
+
+    Each joint i on its own: Gamma_i = m_i (a_i + Kd ev_i + Kp e_i + Ki I_i), with m_i a
+    constant axis mass (no model of the coupling, of gravity or of friction); I as in
+    :func:`ctc_law`.
+    """
+    i0 = integral[0] + h * e0
+    i1 = integral[1] + h * e1
+    i2 = integral[2] + h * e2
+    f1 = m0 * (a0 + kd * ev0 + kp * e0 + ki * i0)
+    f2 = m1 * (a1 + kd * ev1 + kp * e1 + ki * i1)
+    f3 = m2 * (a2 + kd * ev2 + kp * e2 + ki * i2)
+    return _saturate(f1, f2, f3, OK, i0, i1, i2, integral, f_max)
 
 
 @njit(cache=True)
@@ -460,5 +575,11 @@ def warm_up() -> None:
     fkm(0.0, 0.0, 0.0, p)
     joint_state(s, p, np.zeros(6))
     plant_step(s, np.zeros(6), 0.0, 0.0, 0.0, 1e-3, 1, p)
-    ctc_law(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.31, 0.0, 0.0, 0.0,
-            np.zeros(3), 0.0, 1.0, 1.0, 1.0, 1.0, p)
+    z6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    ctc_law(*z6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.31, 0.0, 0.0, 0.0, np.zeros(3), 0.0, 1.0, 1.0, 1.0,
+            1.0, p)
+    joint_ctc_law(*z6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.31, 0.0, 0.0, 0.0, np.zeros(3), 0.0, 1.0, 1.0,
+                  1.0, 1.0, p)
+    single_axis_law(*z6, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, np.zeros(3), 0.0, 1.0, 1.0, 1.0, 1.0)
+    joint_reference(0.0, 0.0, 0.31, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p)
+    pose_from_joints(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p)
