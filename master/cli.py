@@ -139,6 +139,37 @@ def plot(results_dir, out_file) -> None:
     out.print(f"figure: {path}")
 
 
+@main.command("sweep")
+@click.argument("sweep_file", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for table.csv, tables.md, runs.csv and the figures "
+                   "[default: results/<sweep name>].")
+@click.option("--seeds", type=click.IntRange(1, 1000), default=None,
+              help="Seeds per cell [default: the sweep file's].")
+@click.option("--scheduler", default=None, help="Address of an existing Dask scheduler "
+              "[default: a local cluster, one worker per core].")
+@click.option("--workers", type=click.IntRange(1, 256), default=None,
+              help="Workers of the local cluster [default: one per core].")
+@click.option("--mode", type=click.Choice(["fmu", "in-process"]), default=None,
+              help="Override the sweep file's mode.")
+@click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
+              show_default=True)
+def sweep_cmd(sweep_file, out_dir, seeds, scheduler, workers, mode, fmu_dir) -> None:
+    """Run a grid of scenario variations (SWEEP_FILE) on Dask and tabulate it."""
+    from .sweep_run import run_sweep
+
+    try:
+        failed = run_sweep(Path(sweep_file), out_dir, seeds, scheduler, workers, mode,
+                           Path(fmu_dir), out, err)
+    except MasterError as exc:
+        _fail(exc)
+        return
+    if failed:
+        err.print(f"error: {failed} run(s) failed; see the failure column of table.csv",
+                  markup=False)
+        sys.exit(1)
+
+
 @main.command("build")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False),
               default=str(fmu_build.DEFAULT_OUT), show_default=True)

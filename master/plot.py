@@ -46,11 +46,7 @@ def path_and_error(results_dir: Path, out: Path | None = None,
     ax1.set_aspect("equal", "datalim")
     ax1.legend(loc="lower center", bbox_to_anchor=(0.5, 0.08), fontsize=9)
     ax1.set_title(f"{summary['scenario']}: XY path")
-    # zoom on the first corner: where the reference first slows to a stop after moving
-    speed = np.linalg.norm(np.diff(r[:, :2], axis=0), axis=1)
-    fast = np.flatnonzero(speed > 0.5 * speed.max())
-    slow = np.flatnonzero(speed[fast[0]:] < 0.01 * speed.max()) if len(fast) else []
-    corner = r[fast[0] + slow[0]] if len(slow) else r[-1]
+    corner = _first_corner(r)
     ins = ax1.inset_axes([0.3, 0.36, 0.4, 0.4])
     ins.plot(r[:, 0], r[:, 1], "k--", lw=1)
     ins.plot(a[:, 0], a[:, 1], "C0", lw=1.2)
@@ -70,6 +66,79 @@ def path_and_error(results_dir: Path, out: Path | None = None,
     ax2.grid(alpha=0.3)
     fig.tight_layout()
     out = Path(out) if out else results_dir / "path_error.png"
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def _poses(header, data, comp):
+    return np.column_stack([_signal(header, data, f"{comp}.{a}") for a in "xyz"])
+
+
+def _first_corner(r: np.ndarray) -> np.ndarray:
+    """Where the reference path (mm, rows) first slows to a stop after moving."""
+    speed = np.linalg.norm(np.diff(r[:, :2], axis=0), axis=1)
+    fast = np.flatnonzero(speed > 0.5 * speed.max())
+    slow = np.flatnonzero(speed[fast[0]:] < 0.01 * speed.max()) if len(fast) else []
+    return r[fast[0] + slow[0]] if len(slow) else r[-1]
+
+
+def compare_paths(runs, out: Path, title: str, zoom_mm: float = 0.6) -> Path:
+    """XY paths of several runs against their common reference, with a zoom on the first
+    corner. ``runs``: (label, column names, data) with the trajectory and plant recorded."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    label0, header0, data0 = runs[0]
+    ref = _poses(header0, data0, "trajectory")
+    origin = ref[0].copy()
+    r = (ref - origin) * 1e3
+    fig, ax = plt.subplots(figsize=(7.2, 6.4))
+    ax.plot(r[:, 0], r[:, 1], "k--", lw=1.2, label="reference")
+    corner = _first_corner(r)
+    ins = ax.inset_axes([0.3, 0.3, 0.42, 0.42])
+    ins.plot(r[:, 0], r[:, 1], "k--", lw=1.2)
+    for i, (label, header, data) in enumerate(runs):
+        a = (_poses(header, data, "plant") - origin) * 1e3
+        ax.plot(a[:, 0], a[:, 1], color=f"C{i}", lw=1.1, label=label)
+        ins.plot(a[:, 0], a[:, 1], color=f"C{i}", lw=1.3)
+    ins.set_xlim(corner[0] - zoom_mm, corner[0] + zoom_mm)
+    ins.set_ylim(corner[1] - zoom_mm, corner[1] + zoom_mm)
+    ins.set_title(f"zoom on ({corner[0]:.0f}, {corner[1]:.0f}) mm, {2 * zoom_mm:g} mm wide",
+                  fontsize=8)
+    ins.tick_params(labelsize=7)
+    ax.set_xlabel("X - X(0) [mm]")
+    ax.set_ylabel("Y - Y(0) [mm]")
+    ax.set_aspect("equal", "datalim")
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 0.02), fontsize=8, ncol=2)
+    ax.set_title(title, fontsize=10)
+    fig.tight_layout()
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def compare_z_error(runs, out: Path, title: str) -> Path:
+    """Z error (um) over time of several runs."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for i, (label, header, data) in enumerate(runs):
+        t = data[:, 0]
+        ez = (_signal(header, data, "plant.z") - _signal(header, data, "trajectory.z")) * 1e6
+        ax.plot(t, ez, color=f"C{i}", lw=1, label=f"{label} (rms {np.sqrt(np.mean(ez ** 2)):.0f} um)")
+    ax.axhline(0.0, color="k", lw=0.6)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel("Z - Z_ref [um]")
+    ax.set_title(title, fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
     fig.savefig(out, dpi=110)
     plt.close(fig)
     return out

@@ -16,8 +16,9 @@ import numpy as np
 from .engine import RunResult
 
 
-def error_signal(res: RunResult) -> tuple[np.ndarray, np.ndarray]:
-    """Times (s) and position errors (m) over the metrics window."""
+def error_signal(res: RunResult, full: bool = False):
+    """Times (s) and position errors (m) over the metrics window (and, with ``full``, the
+    reference and actual poses there)."""
     sc = res.scenario
     col = {c: i + 1 for i, c in enumerate(res.columns)}
     data = res.data
@@ -27,20 +28,53 @@ def error_signal(res: RunResult) -> tuple[np.ndarray, np.ndarray]:
     lo, hi = sc.window
     keep = (t >= lo - 1e-12) & (t <= hi + 1e-12)
     err = np.linalg.norm(act[keep] - ref[keep], axis=1)
+    if full:
+        return t[keep], err, ref[keep], act[keep]
     return t[keep], err
+
+
+def start_overshoot(t: np.ndarray, ref: np.ndarray, act: np.ndarray,
+                    settle: float = 0.1) -> float:
+    """How far (m) the platform runs past the point where the reference first stops.
+
+    The reference's first stop after it starts moving (the square's first corner; the
+    circle's end) defines a point, and the reference's direction of motion over the last
+    tenth of the way there a direction; the overshoot is the largest excursion of the
+    actual pose beyond that point along that direction, from that last tenth to ``settle``
+    seconds after the stop (0 if it never gets past).
+    """
+    step = np.linalg.norm(np.diff(ref, axis=0), axis=1)
+    if len(step) == 0 or step.max() <= 0.0:
+        return 0.0
+    moving = np.flatnonzero(step > 0.01 * step.max())
+    start = moving[0]
+    after = np.flatnonzero(step[start:] <= 0.01 * step.max())
+    stop = start + (after[0] if len(after) else len(step) - start)
+    stop = min(stop, len(ref) - 1)
+    last = stop - max(1, (stop - start) // 10)
+    direction = ref[stop] - ref[last]
+    norm = np.linalg.norm(direction)
+    if norm == 0.0:
+        return 0.0
+    direction /= norm
+    window = (t >= t[last]) & (t <= t[stop] + settle)
+    beyond = (act[window] - ref[stop]) @ direction
+    return float(max(beyond.max(), 0.0))
 
 
 def summary(res: RunResult) -> dict:
     sc = res.scenario
     missing = [f"{a}.{b}" for a, b in (*sc.reference, *sc.actual)
                if f"{a}.{b}" not in res.columns]
-    stats = {"static_error_um": None, "dynamic_error_um": None, "max_error_um": None}
+    stats = {"static_error_um": None, "dynamic_error_um": None, "max_error_um": None,
+             "start_overshoot_um": None}
     if not missing and len(res.data):
-        _, err = error_signal(res)
+        t, err, ref, act = error_signal(res, full=True)
         if len(err):
             stats = {"static_error_um": float(np.mean(err) * 1e6),
                      "dynamic_error_um": float(np.std(err) * 1e6),
-                     "max_error_um": float(np.max(err) * 1e6)}
+                     "max_error_um": float(np.max(err) * 1e6),
+                     "start_overshoot_um": start_overshoot(t, ref, act) * 1e6}
     sim_time = res.steps * sc.step
     ctrl = sc.component(sc.controller).label if sc.controller else None
     out = {

@@ -306,12 +306,19 @@ _CONTROLLER_COMMON = (
     Var("delay_compensation", "parameter", "1", "1: compare each measurement (and velocity "
         "estimate) with the reference of its own instant; 0: with the current reference", 1,
         "Integer"),
+    Var("friction_from_reference", "parameter", "1", "1: compensate joint friction at the "
+        "reference joint velocities (feed-forward); 0: at the estimated ones", 1, "Integer"),
 )
 
 
 class _Controller(Component):
     """What the four controllers share: gains, saturation, velocity estimation, and the
     reference history that aligns each measurement with the reference of its instant.
+
+    Joint friction is compensated at the reference joint velocities with
+    ``friction_from_reference`` = 1 (a noise-free feed-forward: compensating the Coulomb
+    term at a noisy velocity estimate that crosses zero flips +/- f_coulomb at random), or
+    at the estimated ones with 0.
 
     With ``delay_compensation`` = 1 the errors are formed against the reference at the
     instant each measurement belongs to (the camera frame's capture time, or now for the
@@ -331,6 +338,7 @@ class _Controller(Component):
         self._integral = np.zeros(3)
         self._vel = BackwardDifference(float(self.velocity_cutoff_hz))
         self._compensate = int(self.delay_compensation) != 0
+        self._ff_friction = int(self.friction_from_reference) != 0
         self._history = ReferenceHistory()
         self._setup()
         t_meas, y = self._measure(0.0)
@@ -370,6 +378,19 @@ class _Controller(Component):
                                  "is unreachable for its model")
         return r[0:3], r[3:6], r[6:9]
 
+    def _friction_velocities(self, qd_est):
+        """Joint velocities the friction is compensated at (reference or estimated)."""
+        if not self._ff_friction:
+            return qd_est
+        r = k.joint_reference(self.x_ref, self.y_ref, self.z_ref, self.vx_ref, self.vy_ref,
+                              self.vz_ref, 0.0, 0.0, 0.0, self._p)
+        return r[3:6]
+
+    def _cartesian_joint_rates(self, X, V):
+        """qdot = D_inv(X) Xdot of the controller's model."""
+        r = k.joint_reference(X[0], X[1], X[2], V[0], V[1], V[2], 0.0, 0.0, 0.0, self._p)
+        return r[3:6]
+
     def _encoders(self, now):
         return now, (self.q1_m, self.q2_m, self.q3_m)
 
@@ -402,9 +423,11 @@ class VisionCTC(_Controller):
 
     def _law(self, e, ev, a, X, V, h):
         g = self._g
+        fq = self._friction_velocities(None) if self._ff_friction else \
+            self._cartesian_joint_rates(X, V)
         return k.ctc_law(e[0], e[1], e[2], ev[0], ev[1], ev[2], a[0], a[1], a[2],
-                         X[0], X[1], X[2], V[0], V[1], V[2], self._integral, h,
-                         g.kp, g.ki, g.kd, self._fmax, self._p)
+                         X[0], X[1], X[2], V[0], V[1], V[2], fq[0], fq[1], fq[2],
+                         self._integral, h, g.kp, g.ki, g.kd, self._fmax, self._p)
 
 
 class CartesianCTC(_Controller):
@@ -437,10 +460,12 @@ class CartesianCTC(_Controller):
             vref = hist.at(self._vel.t_estimate)[3:]
         e = (ref[0] - x, ref[1] - y, ref[2] - z)
         ev = (vref[0] - vx, vref[1] - vy, vref[2] - vz)
+        fq = self._friction_velocities(qd)
         g = self._g
         self.f1, self.f2, self.f3, st = k.ctc_law(
             e[0], e[1], e[2], ev[0], ev[1], ev[2], aref[0], aref[1], aref[2], x, y, z,
-            vx, vy, vz, self._integral, h, g.kp, g.ki, g.kd, self._fmax, self._p)
+            vx, vy, vz, fq[0], fq[1], fq[2], self._integral, h, g.kp, g.ki, g.kd, self._fmax,
+            self._p)
 
 
 class JointCTC(_Controller):
@@ -467,8 +492,9 @@ class JointCTC(_Controller):
         if st != k.OK:
             return 0.0, 0.0, 0.0, k.UNREACHABLE
         g = self._g
+        fq = self._friction_velocities(qd)
         return k.joint_ctc_law(e[0], e[1], e[2], ev[0], ev[1], ev[2], a[0], a[1], a[2],
-                               x, y, z, vx, vy, vz, self._integral, h,
+                               x, y, z, vx, vy, vz, fq[0], fq[1], fq[2], self._integral, h,
                                g.kp, g.ki, g.kd, self._fmax, self._p)
 
 

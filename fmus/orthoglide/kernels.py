@@ -237,22 +237,31 @@ def _dinv_rows(x, y, z, d1, d2, d3, p):
 
 
 @njit(cache=True)
-def inverse_dynamics(x, y, z, vx, vy, vz, ax, ay, az, p):
-    """Actuator forces Gamma (N) for a platform motion, eq. (9), and a status.
+def rigid_inverse_dynamics(x, y, z, vx, vy, vz, ax, ay, az, p):
+    """The rigid-body part of eq. (9): Gamma = D^T (F_P + sum_i J_i^-T H_i), N, without
+    friction; returns the forces, the joint rates qdot (m/s) and a status.
 
-    Gamma = D^T (F_P + sum_i J_i^-T H_i) + friction(qdot); D^T f is computed by solving
-    D_inv^T Gamma = f, never by forming D.
+    D^T f is computed by solving D_inv^T Gamma = f, never by forming D.
     """
     f0, f1, f2, qd1, qd2, qd3, st = _platform_force(x, y, z, vx, vy, vz, ax, ay, az,
                                                     True, True, p)
     if st == UNREACHABLE:
-        return 0.0, 0.0, 0.0, st
+        return 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, st
     d1, d2, d3, st = deltas(x, y, z, p)
     m = _dinv_rows(x, y, z, d1, d2, d3, p)
-    # D_inv^T Gamma = f
     g1, g2, g3, det = _solve3(m[0], m[3], m[6], m[1], m[4], m[7], m[2], m[5], m[8], f0, f1, f2)
     if det == 0.0:
-        return 0.0, 0.0, 0.0, SINGULAR
+        return 0.0, 0.0, 0.0, qd1, qd2, qd3, SINGULAR
+    return g1, g2, g3, qd1, qd2, qd3, st
+
+
+@njit(cache=True)
+def inverse_dynamics(x, y, z, vx, vy, vz, ax, ay, az, p):
+    """Actuator forces Gamma (N) for a platform motion, eq. (9), and a status:
+    the rigid-body forces plus the joint friction at qdot = D_inv Xdot."""
+    g1, g2, g3, qd1, qd2, qd3, st = rigid_inverse_dynamics(x, y, z, vx, vy, vz, ax, ay, az, p)
+    if st == UNREACHABLE:
+        return 0.0, 0.0, 0.0, st
     return g1 + friction(qd1, p), g2 + friction(qd2, p), g3 + friction(qd3, p), st
 
 
@@ -426,24 +435,27 @@ def _saturate(f1, f2, f3, st, i0, i1, i2, integral, f_max):
 
 
 @njit(cache=True)
-def ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, integral, h,
-            kp, ki, kd, f_max, p):
+def ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, fq1, fq2, fq3,
+            integral, h, kp, ki, kd, f_max, p):
     """One sample of Cartesian computed torque control: forces (N) and a status.
 
     w = a_ref + Kd ev + Kp e + Ki I with I advanced by h e (I is ``integral``, updated in
     place, and left unchanged on a sample where a force saturates), then
-    Gamma = IDM(X, Xdot, w) with the controller's parameters p, clipped to +/- f_max.
+    Gamma = IDM(X, Xdot, w) + friction(fq) with the controller's parameters p, clipped to
+    +/- f_max. The friction is evaluated at the joint velocities fq given (m/s): the
+    estimated ones, or the reference's.
     """
     i0 = integral[0] + h * e0
     i1 = integral[1] + h * e1
     i2 = integral[2] + h * e2
-    f1, f2, f3, st = inverse_dynamics(x, y, z, vx, vy, vz,
-                                      a0 + kd * ev0 + kp * e0 + ki * i0,
-                                      a1 + kd * ev1 + kp * e1 + ki * i1,
-                                      a2 + kd * ev2 + kp * e2 + ki * i2, p)
+    f1, f2, f3, _, _, _, st = rigid_inverse_dynamics(x, y, z, vx, vy, vz,
+                                                     a0 + kd * ev0 + kp * e0 + ki * i0,
+                                                     a1 + kd * ev1 + kp * e1 + ki * i1,
+                                                     a2 + kd * ev2 + kp * e2 + ki * i2, p)
     if st == UNREACHABLE:
         return 0.0, 0.0, 0.0, st
-    return _saturate(f1, f2, f3, st, i0, i1, i2, integral, f_max)
+    return _saturate(f1 + friction(fq1, p), f2 + friction(fq2, p), f3 + friction(fq3, p), st,
+                     i0, i1, i2, integral, f_max)
 
 
 @njit(cache=True)
@@ -507,14 +519,15 @@ def pose_from_joints(q1, q2, q3, qd1, qd2, qd3, p):
 
 
 @njit(cache=True)
-def joint_ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, integral, h,
-                  kp, ki, kd, f_max, p):
+def joint_ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, fq1, fq2, fq3,
+                  integral, h, kp, ki, kd, f_max, p):
     """One sample of joint-space computed torque control: forces (N) and a status.
 
     The errors e (m), ev (m/s) and the reference accelerations a (m/s^2) are joint-space;
     (x..vz) is the pose and velocity estimated from the joints. The joint control signal
     w_q = a + Kd ev + Kp e + Ki I is turned into the Cartesian acceleration that produces it,
-    Xdd = D (w_q - kappa(X, Xdot)), and Gamma = IDM(X, Xdot, Xdd); I as in :func:`ctc_law`.
+    Xdd = D (w_q - kappa(X, Xdot)), and Gamma = IDM(X, Xdot, Xdd) + friction(fq); I and fq
+    as in :func:`ctc_law`.
     """
     i0 = integral[0] + h * e0
     i1 = integral[1] + h * e1
@@ -531,10 +544,11 @@ def joint_ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, in
                                     b0, b1, b2)
     if det == 0.0:
         return 0.0, 0.0, 0.0, SINGULAR
-    f1, f2, f3, st = inverse_dynamics(x, y, z, vx, vy, vz, xdd0, xdd1, xdd2, p)
+    f1, f2, f3, _, _, _, st = rigid_inverse_dynamics(x, y, z, vx, vy, vz, xdd0, xdd1, xdd2, p)
     if st == UNREACHABLE:
         return 0.0, 0.0, 0.0, st
-    return _saturate(f1, f2, f3, st, i0, i1, i2, integral, f_max)
+    return _saturate(f1 + friction(fq1, p), f2 + friction(fq2, p), f3 + friction(fq3, p), st,
+                     i0, i1, i2, integral, f_max)
 
 
 @njit(cache=True)
@@ -576,10 +590,9 @@ def warm_up() -> None:
     joint_state(s, p, np.zeros(6))
     plant_step(s, np.zeros(6), 0.0, 0.0, 0.0, 1e-3, 1, p)
     z6 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
-    ctc_law(*z6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.31, 0.0, 0.0, 0.0, np.zeros(3), 0.0, 1.0, 1.0, 1.0,
-            1.0, p)
-    joint_ctc_law(*z6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.31, 0.0, 0.0, 0.0, np.zeros(3), 0.0, 1.0, 1.0,
-                  1.0, 1.0, p)
+    ctc_law(*z6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.31, *z6, np.zeros(3), 0.0, 1.0, 1.0, 1.0, 1.0, p)
+    joint_ctc_law(*z6, 0.0, 0.0, 0.0, 0.0, 0.0, 0.31, *z6, np.zeros(3), 0.0, 1.0, 1.0, 1.0, 1.0,
+                  p)
     single_axis_law(*z6, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, np.zeros(3), 0.0, 1.0, 1.0, 1.0, 1.0)
     joint_reference(0.0, 0.0, 0.31, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p)
     pose_from_joints(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p)

@@ -1,0 +1,342 @@
+"""Sweeps: a grid of scenario variations, several seeds per cell, run on Dask.
+
+A sweep file names a base scenario per cell (a template filled with the grid's values),
+the grid's axes, and for each axis value the scenario keys it sets (dotted paths such as
+``components.camera.parameters.sigma``). Every cell and seed is built and checked before
+anything runs; a key whose component is absent from a cell's scenario is skipped for that
+cell (the vision scenarios have no encoders), but a key that matches no component of any
+cell, or no scenario key at all, is an error.
+
+Each run is seeded by its seed number (the scenario's ``seed``), so a rerun gives the same
+numbers, and every cell sees the same identification draws and noise streams for a given
+seed (common random numbers across controllers).
+"""
+from __future__ import annotations
+
+import copy
+import csv
+import itertools
+import math
+import os
+import re
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from orthoglide.components import CONTROLLERS, KINDS
+
+from . import scenario as S
+from .errors import ScenarioError
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class FigureSpec(_Strict):
+    name: str
+    kind: str = Field(pattern="^(paths|z_error)$")
+    title: str | None = None
+    cells: dict[str, str | list[str]] | None = None     # pick runs from the grid (seed 0)
+    scenarios: list[str] | None = None                   # or run these files (seed 0)
+
+
+class SweepSpec(_Strict):
+    name: str | None = None
+    description: str | None = None
+    seeds: int = Field(default=3, ge=1)
+    scenario: str
+    grid: dict[str, list[str] | dict[str, dict[str, Any]]]
+    set: dict[str, Any] = Field(default_factory=dict)
+    mode: str = Field(default="fmu", pattern="^(fmu|in-process)$")
+    figures: list[FigureSpec] = Field(default_factory=list)
+
+
+@dataclass(frozen=True)
+class Run:
+    cell: tuple[tuple[str, str], ...]       # (axis, value) pairs
+    seed: int
+    raw: dict = field(compare=False)
+    path: str = ""                          # the cell's base scenario file
+
+
+@dataclass
+class Sweep:
+    path: Path
+    name: str
+    axes: dict[str, list[str]]
+    runs: list[Run]
+    cells: list[tuple[tuple[str, str], ...]]
+    sensor_um: dict[tuple, float | None]
+    mode: str
+    figures: list[FigureSpec]
+    seeds: int
+
+
+def _set_path(raw: dict, dotted: str, value) -> None:
+    keys = dotted.split(".")
+    node = raw
+    for k in keys[:-1]:
+        nxt = node.get(k)
+        if not isinstance(nxt, dict):
+            nxt = {}
+            node[k] = nxt
+        node = nxt
+    node[keys[-1]] = value
+
+
+def load(path: str | Path, seeds: int | None = None) -> Sweep:
+    """Read and check a sweep file; every cell's scenario is checked, nothing is run."""
+    path = Path(path)
+    where = str(path)
+    raw = S.read_yaml(path, "sweep")
+    try:
+        spec = SweepSpec.model_validate(raw)
+    except ValidationError as exc:
+        problems = []
+        for err in exc.errors():
+            loc = ".".join(str(p) for p in err["loc"])
+            if err["type"] == "extra_forbidden":
+                key = str(err["loc"][-1])
+                problems.append(f"{where}: {loc}: unknown key"
+                                f"{S._close(key, SweepSpec.model_fields)}")
+            elif err["type"] == "missing":
+                problems.append(f"{where}: {loc}: required key is missing")
+            else:
+                problems.append(f"{where}: {loc}: {err['msg']}")
+        raise ScenarioError(problems) from None
+    problems: list[str] = []
+    if not spec.grid or any(len(v) == 0 for v in spec.grid.values()):
+        raise ScenarioError(f"{where}: grid: expected at least one axis with at least one value")
+    axes: dict[str, list[str]] = {}
+    overrides: dict[tuple[str, str], dict] = {}
+    for axis, values in spec.grid.items():
+        if isinstance(values, list):
+            axes[axis] = [str(v) for v in values]
+            for v in values:
+                overrides[(axis, str(v))] = {}
+        else:
+            axes[axis] = list(values)
+            for v, sets in values.items():
+                overrides[(axis, v)] = dict(sets or {})
+    if "controller" in axes:
+        for c in axes["controller"]:
+            if c not in CONTROLLERS:
+                problems.append(f"{where}: grid.controller: unknown controller {c!r}"
+                                f"{S._close(c, CONTROLLERS)}; expected one of "
+                                f"{', '.join(CONTROLLERS)}")
+    fields = set(S.ScenarioSpec.model_fields)
+    every_key = [(f"set.{k}", k) for k in spec.set] + \
+        [(f"grid.{a}.{v}.{k}", k) for (a, v), d in overrides.items() for k in d]
+    for loc, key in every_key:
+        head = key.split(".", 1)[0]
+        if head not in fields:
+            problems.append(f"{where}: {loc}: {head!r} is not a scenario key"
+                            f"{S._close(head, fields)}")
+    template_names = set(re.findall(r"\{(\w+)\}", spec.scenario))
+    for name in template_names - set(axes):
+        problems.append(f"{where}: scenario: {{{name}}} is not a grid axis"
+                        f"{S._close(name, axes)}")
+    if problems:
+        raise ScenarioError(problems)
+
+    n_seeds = seeds or spec.seeds
+    cells = [tuple(zip(axes, combo)) for combo in itertools.product(*axes.values())]
+    runs: list[Run] = []
+    sensor_um: dict[tuple, float | None] = {}
+    matched: set[str] = set()
+    bases: dict[Path, dict] = {}
+    for cell in cells:
+        label = ", ".join(f"{a}={v}" for a, v in cell)
+        base_path = (path.parent / spec.scenario.format(**dict(cell))).resolve()
+        try:
+            if base_path not in bases:
+                bases[base_path] = S.read_raw(base_path)
+        except ScenarioError as exc:
+            problems.extend(f"{where}: cell {label}: {p}" for p in exc.problems)
+            continue
+        base = bases[base_path]
+        cell_raw = copy.deepcopy(base)
+        comps = set(base.get("components", {}))
+        sets = [(k, v) for k, v in spec.set.items()] + \
+            [(k, v) for a, val in cell for k, v in overrides[(a, val)].items()]
+        for key, value in sets:
+            parts = key.split(".")
+            if parts[0] == "components" and len(parts) > 1:
+                if parts[1] not in comps:
+                    continue
+                matched.add(key)
+            _set_path(cell_raw, key, value)
+        try:
+            sc = S.from_dict(cell_raw, base_path)
+        except ScenarioError as exc:
+            problems.extend(f"{where}: cell {label}: {p}" for p in exc.problems)
+            continue
+        sensor_um[cell] = sensor_accuracy_um(sc)
+        for seed in range(n_seeds):
+            r = copy.deepcopy(cell_raw)
+            r["seed"] = seed
+            runs.append(Run(cell, seed, r, str(base_path)))
+    for loc, key in every_key:
+        if key.startswith("components.") and key not in matched and not problems:
+            comp = key.split(".")[1]
+            problems.append(f"{where}: {loc}: no cell's scenario has a component {comp!r}")
+    if problems:
+        raise ScenarioError(problems)
+    return Sweep(path, spec.name or path.stem, axes, runs, cells, sensor_um, spec.mode,
+                 list(spec.figures), n_seeds)
+
+
+def sensor_accuracy_um(sc: S.Scenario) -> float | None:
+    """Accuracy (um) of the sensor that feeds the controller: the camera's noise sigma or
+    the encoders' resolution."""
+    if sc.controller is None:
+        return None
+    feeders = {c.src for c in sc.connections if c.dst == sc.controller}
+    for kind, param in (("camera", "sigma"), ("encoders", "resolution")):
+        for comp in sc.components:
+            if comp.name in feeders and comp.kind == kind:
+                value = comp.parameters.get(param, comp.variables[param].start)
+                return float(value) * 1e6
+    return None
+
+
+# ------------------------------------------------------------------------------------------
+def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
+    """One run, as a Dask task: the scenario's summary, or the reason it failed."""
+    from orthoglide import kernels
+
+    from . import engine, results
+
+    kernels.warm_up()
+    sc = S.from_dict(raw, Path(path))
+    t0 = time.perf_counter()
+    try:
+        instances = engine.make_instances(sc, mode, Path(fmu_dir))
+        res = engine.run(sc, instances)
+    except Exception as exc:  # a run that fails is recorded, the sweep goes on
+        return {"completed": False, "reason": f"{type(exc).__name__}: {exc}",
+                "run_wall_s": time.perf_counter() - t0}
+    out = results.summary(res)
+    out["run_wall_s"] = time.perf_counter() - t0
+    return out
+
+
+def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
+            workers: int | None = None, progress=None, mode: str | None = None) -> list[dict]:
+    """Run every run of the sweep on Dask; returns one row per run, in the sweep's order."""
+    from dask.distributed import Client, LocalCluster, as_completed
+
+    mode = mode or sw.mode
+    cluster = None
+    if scheduler:
+        client = Client(scheduler)
+    else:
+        n = workers or os.cpu_count() or 1
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                               dashboard_address=None, silence_logs=50)
+        client = Client(cluster)
+    try:
+        futures = [client.submit(run_one, r.raw, r.path, mode, str(fmu_dir), pure=False)
+                   for r in sw.runs]
+        index = {f.key: i for i, f in enumerate(futures)}
+        out: list[dict | None] = [None] * len(futures)
+        for fut in as_completed(futures):
+            i = index[fut.key]
+            try:
+                out[i] = fut.result()
+            except Exception as exc:
+                out[i] = {"completed": False, "reason": f"{type(exc).__name__}: {exc}"}
+            if progress:
+                progress(out[i])
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()
+    rows = []
+    for run, res in zip(sw.runs, out):
+        rows.append({**dict(run.cell), "seed": run.seed,
+                     "sensor_accuracy_um": sw.sensor_um.get(run.cell), **res})
+    return rows
+
+
+def _ci95(values: np.ndarray) -> float | None:
+    n = len(values)
+    if n < 2:
+        return None
+    from scipy.stats import t
+
+    return float(t.ppf(0.975, n - 1) * np.std(values, ddof=1) / math.sqrt(n))
+
+
+def table(sw: Sweep, rows: list[dict]) -> list[dict]:
+    """One row per cell: mean and 95 % confidence half-width over its completed seeds."""
+    out = []
+    axes = list(sw.axes)
+    for cell in sw.cells:
+        mine = [r for r in rows if tuple((a, r[a]) for a in axes) == cell]
+        done = [r for r in mine if r.get("completed")]
+        row: dict[str, Any] = {}
+        for a, v in cell:
+            if a == "sensor":
+                continue
+            row[a] = v
+        row["sensor_accuracy_um"] = sw.sensor_um.get(cell)
+        # the columns the paper's tables are read by come first, in the issue's order
+        ordered = {k: row[k] for k in ("trajectory", "controller") if k in row}
+        ordered["sensor_accuracy_um"] = row.pop("sensor_accuracy_um")
+        ordered.update({k: v for k, v in row.items() if k not in ordered})
+        row = ordered
+        for metric, col in (("static_error_um", "static_um"), ("dynamic_error_um", "dynamic_um"),
+                            ("start_overshoot_um", "start_overshoot_um")):
+            vals = np.array([r[metric] for r in done if r.get(metric) is not None], float)
+            row[col] = float(vals.mean()) if len(vals) else None
+            if col != "start_overshoot_um":
+                row[f"{col}_ci95"] = _ci95(vals) if len(vals) else None
+        row["n_seeds"] = len(done)
+        failed = [r for r in mine if not r.get("completed")]
+        row["n_failed"] = len(failed)
+        row["failure"] = failed[0].get("reason", "") if failed else ""
+        out.append(row)
+    # static_um_ci95 after static_um etc.: reorder keys
+    order = [k for k in out[0] if k not in ("static_um", "dynamic_um", "static_um_ci95",
+                                            "dynamic_um_ci95", "start_overshoot_um",
+                                            "n_seeds", "n_failed", "failure")]
+    order += ["static_um", "dynamic_um", "static_um_ci95", "dynamic_um_ci95", "n_seeds",
+              "start_overshoot_um", "n_failed", "failure"]
+    return [{k: r.get(k) for k in order} for r in out]
+
+
+def write_csv(path: Path, rows: list[dict]) -> None:
+    if not rows:
+        return
+    keys = list(rows[0])
+    for r in rows:
+        keys += [k for k in r if k not in keys]
+    with open(path, "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: ("" if r.get(k) is None else r.get(k)) for k in keys})
+
+
+def read_csv(path: Path) -> list[dict]:
+    """table.csv back as dicts with numbers where numbers were written."""
+    def conv(v: str):
+        if v == "":
+            return None
+        try:
+            f = float(v)
+            return int(f) if f.is_integer() and "." not in v and "e" not in v else f
+        except ValueError:
+            return v
+
+    with open(path) as f:
+        return [{k: conv(v) for k, v in row.items()} for row in csv.DictReader(f)]
+
+
+__all__ = ["load", "execute", "table", "write_csv", "read_csv", "Sweep", "Run", "KINDS"]

@@ -1,0 +1,147 @@
+"""The ``sweep`` command: check, build, run on Dask, tabulate, draw the figures."""
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich import box
+from rich.table import Table
+
+from . import build as fmu_build
+from . import engine, findings, plot, sweep, tables
+from . import scenario as S
+from .errors import ScenarioError
+
+NOTES = {
+    ("single_axis_overshoot", "accurate"): (
+        "**Why 'single-axis overshoots most' can fail with accurate identification.** The "
+        "overshoot is the largest excursion past the square's first corner along the "
+        "motion; with the 100 um camera the vision scheme's position wanders by that much "
+        "everywhere, corner included, so its noise can exceed the single-axis overshoot. "
+        "The paper reads the finding off its Fig. 6, with classical identification, where "
+        "it holds for both sensor levels."),
+    ("vision_best", "accurate"): (
+        "**Why 'vision most accurate on the square' can fail with accurate identification.** "
+        "With an identification error of 10 um and 1 % the encoder-based schemes' pose "
+        "estimate and model are nearly exact, and their error is of the same order as the "
+        "vision scheme's, which the camera's noise sets."),
+}
+
+
+def _cells_matching(sw: sweep.Sweep, want: dict) -> list:
+    def ok(cell):
+        d = dict(cell)
+        for k, v in want.items():
+            vals = v if isinstance(v, list) else [v]
+            if d.get(k) not in vals:
+                return False
+        return True
+    return [c for c in sw.cells if ok(c)]
+
+
+def _figure_runs(sw: sweep.Sweep, fig, fmu_dir: Path, mode: str):
+    """(label, columns, data) of each run a figure needs (seed 0 of its cells, or files)."""
+    items = []
+    if fig.cells:
+        for cell in _cells_matching(sw, fig.cells):
+            run = next(r for r in sw.runs if r.cell == cell and r.seed == 0)
+            label = dict(cell).get("controller", ", ".join(v for _, v in cell))
+            items.append((label, S.from_dict(run.raw, Path(run.path))))
+    for f in fig.scenarios or []:
+        path = (sw.path.parent / f).resolve()
+        sc = S.load(path)
+        items.append((sc.component(sc.controller).label if sc.controller else sc.name, sc))
+    out = []
+    for label, sc in items:
+        res = engine.run(sc, engine.make_instances(sc, mode, fmu_dir))
+        if not res.completed:
+            raise ScenarioError(f"{sw.path}: figures.{fig.name}: {sc.name} failed: {res.reason}")
+        out.append((label, res.columns, res.data))
+    return out
+
+
+def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Path,
+              out, err) -> int:
+    sw = sweep.load(path, seeds)
+    mode = mode or sw.mode
+    target = Path(out_dir) if out_dir else Path("results") / sw.name
+    n_workers = workers or os.cpu_count() or 1
+    # check the figures' scenario files too, before anything runs
+    for fig in sw.figures:
+        for f in fig.scenarios or []:
+            S.load((sw.path.parent / f).resolve())
+        if fig.cells and not _cells_matching(sw, fig.cells):
+            raise ScenarioError(f"{path}: figures.{fig.name}.cells: no cell matches "
+                                f"{fig.cells}")
+    out.print(f"[bold]{sw.name}[/]: {len(sw.cells)} cells x {sw.seeds} seeds = {len(sw.runs)} "
+              f"runs, {mode} mode, "
+              + (f"scheduler {scheduler}" if scheduler else f"{n_workers} local worker(s)"))
+    if mode == "fmu":
+        kinds = {c.kind for r in sw.runs[:: max(1, sw.seeds)]
+                 for c in S.from_dict(r.raw, Path(r.path)).components if c.kind}
+        stale = [k for k in fmu_build.SOURCES if k in kinds and not fmu_build.is_fresh(k, fmu_dir)]
+        if stale:
+            out.print(f"building {len(stale)} FMU(s) into {fmu_dir}: {', '.join(stale)} ...")
+            fmu_build.build_all(fmu_dir, stale)
+    t0 = time.perf_counter()
+    with Progress(TextColumn("runs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  console=out, transient=False) as bar:
+        task = bar.add_task("runs", total=len(sw.runs))
+        rows = sweep.execute(sw, fmu_dir, scheduler, workers, lambda r: bar.advance(task),
+                             mode)
+    wall = time.perf_counter() - t0
+    target.mkdir(parents=True, exist_ok=True)
+    sweep.write_csv(target / "runs.csv", rows)
+    tab = sweep.table(sw, rows)
+    sweep.write_csv(target / "table.csv", tab)
+    paper_grid = {"trajectory", "controller", "identification"} <= set(sw.axes)
+    found = findings.evaluate(tab) if paper_grid else []
+    failed = sum(1 for r in rows if not r.get("completed"))
+    notes = "\n\n".join(NOTES[(f.name, f.scope)] for f in found
+                        if not f.holds and (f.name, f.scope) in NOTES)
+    tables.write(target / "tables.md", tab, found,
+                 {"name": sw.name, "seeds": sw.seeds, "runs": len(rows), "failed": failed,
+                  "wall_time_s": wall, "workers": "scheduler" if scheduler else n_workers,
+                  "mode": mode, "notes": notes})
+    (target / "sweep.json").write_text(json.dumps(
+        {"sweep": sw.name, "file": str(path), "runs": len(rows), "failed": failed,
+         "wall_time_s": wall, "workers": n_workers if not scheduler else None,
+         "scheduler": scheduler, "mode": mode, "seeds": sw.seeds}, indent=2) + "\n")
+
+    for fig in sw.figures:
+        runs = _figure_runs(sw, fig, fmu_dir, mode)
+        png = target / f"{fig.name}.png"
+        if fig.kind == "paths":
+            plot.compare_paths(runs, png, fig.title or fig.name)
+        else:
+            plot.compare_z_error(runs, png, fig.title or fig.name)
+        out.print(f"figure: {png}")
+
+    show = Table(title=f"{sw.name}: position error (um), mean ± 95 % CI over {sw.seeds} seeds",
+                 header_style="bold", box=box.SIMPLE_HEAD, pad_edge=False, padding=(0, 1))
+    names = [a for a in tab[0] if a in sw.axes]
+    for a in names:
+        show.add_column(a, no_wrap=True)
+    for c in ("sensor", "static", "dynamic"):
+        show.add_column(c, justify="right", no_wrap=True)
+
+    def num(v, fmt):
+        return "-" if v is None else format(v, fmt)
+
+    for r in tab:
+        show.add_row(*[str(r[a]) for a in names], num(r["sensor_accuracy_um"], "g"),
+                     num(r["static_um"], ".1f") + (f" ±{r['static_um_ci95']:.0f}"
+                                                   if r["static_um_ci95"] else ""),
+                     num(r["dynamic_um"], ".1f") + (f" ±{r['dynamic_um_ci95']:.0f}"
+                                                    if r["dynamic_um_ci95"] else "")
+                     + (f" ({r['n_failed']} failed)" if r["n_failed"] else ""))
+    out.print(show)
+    for f in found:
+        out.print(f"{'holds' if f.holds else 'DOES NOT HOLD'} ({f.scope}): {f.statement}: "
+                  f"{f.detail}", markup=False)
+    out.print(f"{len(rows)} runs in {wall:.1f} s; {target / 'table.csv'}, "
+              f"{target / 'tables.md'}, {target / 'runs.csv'}")
+    return failed

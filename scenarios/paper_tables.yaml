@@ -1,0 +1,34 @@
+# The paper's simulation study (section III, Tables I and II): 2 trajectories x 4 controllers
+# x 2 sensor accuracies x 2 identification levels, several seeds per cell (Monte Carlo over
+# the identification draws and the sensor noise).
+#   python -m master sweep scenarios/paper_tables.yaml [--seeds N] [--out DIR]
+name: paper_tables
+description: the paper's Tables I and II, and its Figures 6, 9 and 10
+seeds: 5
+scenario: "{trajectory}_{controller}.yaml"     # a cell's base scenario, next to this file
+grid:
+  trajectory: [square, circle]
+  controller: [single_axis, joint_ctc, cartesian_ctc, vision_ctc]
+  sensor:                                        # the paper's coarse / fine sensors
+    coarse:
+      components.encoders.parameters.resolution: 10.0e-6    # m
+      components.camera.parameters.sigma: 100.0e-6          # m
+    fine:
+      components.encoders.parameters.resolution: 1.0e-6
+      components.camera.parameters.sigma: 10.0e-6
+  identification:
+    classical: {components.controller.identification.level: classical}   # 100 um, 10 %
+    accurate: {components.controller.identification.level: accurate}     # 10 um, 1 %
+figures:
+  - name: fig6_square_paths
+    kind: paths
+    title: "Fig. 6: the 50 mm square at 3 m/s^2, classical identification, fine sensors"
+    cells: {trajectory: square, sensor: fine, identification: classical}
+  - name: fig9_experiment_circle
+    kind: paths
+    title: "Fig. 9: the experiment's 60 mm circle, Cartesian CTC with FKM against vision-based CTC"
+    scenarios: [experiment_circle_cartesian_ctc.yaml, experiment_circle_vision_ctc.yaml]
+  - name: fig10_experiment_z_error
+    kind: z_error
+    title: "Fig. 10: Z error on the experiment's 60 mm circle"
+    scenarios: [experiment_circle_cartesian_ctc.yaml, experiment_circle_vision_ctc.yaml]
