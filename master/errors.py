@@ -30,4 +30,4 @@ class RunError(MasterError):
         self.component = component
         self.message = message
         self.time = time
-        super().__init__(f"{component} failed at t = {time:.6g} s: {message}")
+        super().__init__(f"{component} failed in its step from t = {time:.6g} s: {message}")

@@ -44,7 +44,26 @@ def table_md(rows: list[dict], trajectory: str, title: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def generic_md(rows: list[dict]) -> str:
+    """Every column of the table, for a grid that is not the paper's."""
+    cols = [c for c in rows[0] if c not in ("failure",)]
+    lines = ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+    for r in rows:
+        lines.append("| " + " | ".join("-" if r[c] is None else
+                                       (f"{r[c]:.1f}" if isinstance(r[c], float) else str(r[c]))
+                                       for c in cols) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def write(path, rows: list[dict], findings: list[Finding], meta: dict) -> None:
+    if not rows or not {"trajectory", "controller", "identification"} <= set(rows[0]):
+        with open(path, "w") as fh:
+            fh.write(f"# {meta.get('name', 'sweep')}\n\nPosition error in um, mean over "
+                     f"{meta.get('seeds')} seeds (ci95: 95 % confidence half-width).\n\n"
+                     + (generic_md(rows) if rows else "") +
+                     f"\nRuns: {meta.get('runs')} ({meta.get('failed', 0)} failed), wall time "
+                     f"{meta.get('wall_time_s', 0):.1f} s, mode {meta.get('mode')}.\n")
+        return
     parts = [
         f"# {meta.get('name', 'sweep')}: the paper's Tables I and II",
         "",

@@ -1,0 +1,150 @@
+"""Sweeps on Dask: the paper's findings as tests on our sweep's numbers, determinism, and
+bad sweep files."""
+from __future__ import annotations
+
+import json
+
+import pytest
+import yaml
+
+from master import findings, sweep
+
+from conftest import SCENARIOS, run_cli
+
+GRID = {
+    "trajectory": ["square"],
+    "controller": ["single_axis", "joint_ctc", "cartesian_ctc", "vision_ctc"],
+    "sensor": {
+        "coarse": {"components.encoders.parameters.resolution": 10.0e-6,
+                   "components.camera.parameters.sigma": 100.0e-6},
+        "fine": {"components.encoders.parameters.resolution": 1.0e-6,
+                 "components.camera.parameters.sigma": 10.0e-6},
+    },
+    "identification": {
+        "classical": {"components.controller.identification.level": "classical"},
+        "accurate": {"components.controller.identification.level": "accurate"},
+    },
+}
+
+
+def sweep_file(tmp_path, **changes) -> str:
+    spec = {"name": "small", "seeds": 2,
+            "scenario": str(SCENARIOS / "{trajectory}_{controller}.yaml"), "grid": GRID}
+    spec.update(changes)
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def small_sweep(tmp_path_factory, fmu_dir):
+    """The paper's grid on the square, 2 seeds per cell, FMUs on 2 local Dask workers."""
+    tmp = tmp_path_factory.mktemp("sweep")
+    fig = [{"name": "fig6", "kind": "paths", "title": "square",
+            "cells": {"trajectory": "square", "sensor": "fine", "identification": "classical"}}]
+    path = sweep_file(tmp, figures=fig)
+    out = tmp / "out"
+    proc = run_cli("sweep", path, "--out", str(out), "--workers", "2")
+    assert proc.returncode == 0, proc.stderr
+    return out, proc
+
+
+def test_sweep_writes_the_table(small_sweep):
+    out, proc = small_sweep
+    rows = sweep.read_csv(out / "table.csv")
+    assert len(rows) == 16
+    assert list(rows[0])[:9] == ["trajectory", "controller", "sensor_accuracy_um",
+                                 "identification", "static_um", "dynamic_um", "static_um_ci95",
+                                 "dynamic_um_ci95", "n_seeds"]
+    assert {r["sensor_accuracy_um"] for r in rows if r["controller"] == "vision_ctc"} == {100, 10}
+    assert {r["sensor_accuracy_um"] for r in rows if r["controller"] != "vision_ctc"} == {10, 1}
+    assert all(r["n_seeds"] == 2 and r["n_failed"] == 0 for r in rows)
+    assert all(r["static_um"] > 0 and r["static_um_ci95"] >= 0 for r in rows)
+    md = (out / "tables.md").read_text()
+    assert "Table I" in md and "(84)" in md          # the paper's value beside ours
+    assert (out / "fig6.png").stat().st_size > 10_000
+    assert len(sweep.read_csv(out / "runs.csv")) == 32
+    assert json.loads((out / "sweep.json").read_text())["runs"] == 32
+
+
+@pytest.fixture(scope="module")
+def table(small_sweep):
+    return sweep.read_csv(small_sweep[0] / "table.csv")
+
+
+def test_vision_depends_on_camera_not_identification(table):
+    f = findings.vision_depends_on_camera(table)
+    assert f.holds, f.detail
+
+
+@pytest.mark.parametrize("controller", ["single_axis", "joint_ctc", "cartesian_ctc"])
+def test_encoder_schemes_depend_on_identification_not_resolution(table, controller):
+    f = next(f for f in findings.encoder_schemes_depend_on_identification(table)
+             if f.name.startswith(controller))
+    assert f.holds, f.detail
+
+
+@pytest.mark.parametrize("identification", ["classical", "accurate"])
+def test_vision_with_10um_camera_is_most_accurate_on_square(table, identification):
+    f = findings.vision_most_accurate_on_square(table, identification)
+    assert f.holds, f.detail
+
+
+def test_single_axis_overshoots_at_start_of_square(table):
+    """The paper's Fig. 6 (classical identification): single-axis runs past the first
+    corner further than the three others, with either sensor level."""
+    f = findings.single_axis_overshoots(table, "classical")
+    assert f.holds, f.detail
+
+
+def test_rerun_gives_identical_numbers(tmp_path, fmu_dir):
+    grid = {"trajectory": ["square"], "controller": ["vision_ctc", "joint_ctc"],
+            "identification": GRID["identification"]}
+    path = sweep_file(tmp_path, grid=grid, seeds=1)
+    outs = []
+    for workers, name in ((1, "a"), (2, "b")):
+        out = tmp_path / name
+        proc = run_cli("sweep", path, "--out", str(out), "--workers", str(workers))
+        assert proc.returncode == 0, proc.stderr
+        outs.append([{k: v for k, v in r.items() if k != "run_wall_s" and k != "wall_time_s"
+                      and k != "real_time_factor" and k != "setup_time_s"}
+                     for r in sweep.read_csv(out / "runs.csv")])
+    assert outs[0] == outs[1]
+
+
+def test_failed_run_is_recorded_and_the_rest_completes(tmp_path, fmu_dir):
+    """A cell whose plant is pushed out of the workspace fails; the table marks it, the
+    other cells complete, the exit code is 1."""
+    grid = {"trajectory": ["square"], "controller": ["vision_ctc"],
+            "push": {"none": {}, "out": {"components.plant.parameters.gx": 400.0}}}
+    path = sweep_file(tmp_path, grid=grid, seeds=1)
+    out = tmp_path / "out"
+    proc = run_cli("sweep", path, "--out", str(out), "--workers", "1", "--mode", "in-process")
+    assert proc.returncode == 1
+    assert "failed" in proc.stderr and "Traceback" not in proc.stderr
+    rows = {r["push"]: r for r in sweep.read_csv(out / "table.csv")}
+    assert rows["none"]["n_failed"] == 0 and rows["none"]["static_um"] > 0
+    assert rows["out"]["n_failed"] == 1 and rows["out"]["static_um"] is None
+    assert "outside the workspace" in rows["out"]["failure"]
+
+
+@pytest.mark.parametrize("change, needle", [
+    ({"grid": {**GRID, "sensor": {"fine": {"stoptime": 1.0}}}}, "'stoptime' is not a scenario key"),
+    ({"grid": {}}, "grid: expected at least one axis"),
+    ({"grid": {**GRID, "controller": ["vision_ctc", "visoin_ctc"]}},
+     "unknown controller 'visoin_ctc' (did you mean 'vision_ctc'?)"),
+    ({"grid": {**GRID, "sensor": {"fine": {"components.camera.parameters.sigm": 1e-5}}}},
+     "sigm"),
+    ({"grid": {**GRID, "sensor": {"fine": {"components.kamera.parameters.sigma": 1e-5}}}},
+     "no cell's scenario has a component 'kamera'"),
+    ({"seeds": 0}, "seeds"),
+])
+def test_bad_sweep_file(tmp_path, change, needle):
+    path = sweep_file(tmp_path, **change)
+    out = tmp_path / "out"
+    proc = run_cli("sweep", path, "--out", str(out))
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
+    assert needle in proc.stderr, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not out.exists()
+    assert "runs" not in proc.stdout     # nothing started
