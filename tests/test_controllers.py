@@ -225,12 +225,14 @@ def test_saturation_and_anti_windup(law):
         assert np.all(np.abs(f) == F_MAX), f
         assert np.all(np.sign(f) == sign), f
         assert np.array_equal(integral, i0)
-    # one saturating axis also freezes the other two axes' integrals
-    e = np.array([10.0, 1e-4, 1e-4])
-    integral = i0.copy()
-    f, st = run(e, integral)
-    assert np.max(np.abs(f)) == F_MAX and np.min(np.abs(f)) < F_MAX
-    assert np.array_equal(integral, i0)
+    # any one saturating axis also freezes the other two axes' integrals
+    for axis in range(3):
+        e = np.full(3, 1e-4)
+        e[axis] = 10.0
+        integral = i0.copy()
+        f, st = run(e, integral)
+        assert np.sum(np.abs(f) == F_MAX) == 1, f
+        assert np.array_equal(integral, i0)
 
 
 def test_saturation_clips_only_the_saturating_force():
@@ -351,3 +353,14 @@ def test_single_axis_outputs_zero_at_rest():
     first sample at rest with zero error."""
     comp = _at_rest("single_axis")
     assert (comp.f1, comp.f2, comp.f3) == (0.0, 0.0, 0.0)
+
+
+def test_single_axis_first_sample_has_no_integral_term():
+    """The integral is not advanced at the first sample (h = 0 at initialisation): with an
+    encoder error e1 at rest, f1 = m1 Kp e1 exactly, m1 the joint mass matrix diagonal."""
+    comp = C.KINDS["single_axis"]()
+    comp.q1_m, comp.q2_m, comp.q3_m = -2e-4, 0.0, 0.0
+    comp.initialize()
+    m1 = m.joint_mass_matrix(ISO, P)[0, 0]
+    assert_allclose(comp.f1, m1 * G.kp * 2e-4, rtol=1e-12)
+    assert (comp.f2, comp.f3) == (0.0, 0.0)
