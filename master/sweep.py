@@ -229,9 +229,16 @@ def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
 def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
             workers: int | None = None, progress=None, mode: str | None = None) -> list[dict]:
     """Run every run of the sweep on Dask; returns one row per run, in the sweep's order."""
+    import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
     mode = mode or sw.mode
+    # the workers' sampling profiler, event-loop tick and system monitor interrupt our
+    # pure-Python stepping loops (a run took 97 ms with them, 76 ms without, against 63 ms
+    # outside Dask, measured here); we use none of their output
+    dask.config.set({"distributed.worker.profile.enabled": False,
+                     "distributed.admin.tick.interval": "1s",
+                     "distributed.admin.system-monitor.interval": "5s"})
     cluster = None
     if scheduler:
         client = Client(scheduler)
