@@ -50,6 +50,13 @@ def _vec(prefix: str, causality: str, unit: str, what: str, suffix: str = "",
                      s) for ax, s in zip("xyz", start))
 
 
+def _joints(name: str, causality: str, unit: str, what: str) -> tuple[Var, ...]:
+    """Variables q1.. (``name`` with {i} for the leg) for the three legs."""
+    axes = {1: "Z", 2: "X", 3: "Y"}
+    return tuple(Var(name.format(i=i), causality, unit, f"{what} of leg {i} (slides along "
+                     f"{axes[i]})") for i in (1, 2, 3))
+
+
 def _model_params(role: str) -> tuple[Var, ...]:
     true = Params()
     return tuple(Var(n, "parameter", META[n]["unit"], f"{role}: {META[n]['description']}",
@@ -89,17 +96,11 @@ class Plant(Component):
     DESCRIPTION = ("Orthoglide 3-axis translational parallel robot: full rigid-body dynamics "
                    "(eq. 9), fixed-step RK4 integration")
     VARIABLES = (
-        Var("f1", "input", "N", "actuator force of leg 1 (slides along Z)"),
-        Var("f2", "input", "N", "actuator force of leg 2 (slides along X)"),
-        Var("f3", "input", "N", "actuator force of leg 3 (slides along Y)"),
+        *_joints("f{i}", "input", "N", "actuator force"),
         *_vec("", "output", "m", "platform position", start=tuple(_ISO)),
         *_vec("v", "output", "m/s", "platform velocity"),
-        Var("q1", "output", "m", "actuated joint position of leg 1 (eq. 1)"),
-        Var("q2", "output", "m", "actuated joint position of leg 2 (eq. 1)"),
-        Var("q3", "output", "m", "actuated joint position of leg 3 (eq. 1)"),
-        Var("qd1", "output", "m/s", "actuated joint velocity of leg 1"),
-        Var("qd2", "output", "m/s", "actuated joint velocity of leg 2"),
-        Var("qd3", "output", "m/s", "actuated joint velocity of leg 3"),
+        *_joints("q{i}", "output", "m", "actuated joint position (eq. 1)"),
+        *_joints("qd{i}", "output", "m/s", "actuated joint velocity"),
         *_model_params("true plant"),
         *_vec("", "parameter", "m", "initial platform position", suffix="0", start=tuple(_ISO)),
         Var("n_substeps", "parameter", "1", "RK4 sub-steps per communication step", 4,
@@ -148,12 +149,8 @@ class Encoders(Component):
 
     DESCRIPTION = "Linear encoders of the three actuated joints, quantised at a resolution"
     VARIABLES = (
-        Var("q1", "input", "m", "true joint position of leg 1"),
-        Var("q2", "input", "m", "true joint position of leg 2"),
-        Var("q3", "input", "m", "true joint position of leg 3"),
-        Var("q1_m", "output", "m", "measured joint position of leg 1"),
-        Var("q2_m", "output", "m", "measured joint position of leg 2"),
-        Var("q3_m", "output", "m", "measured joint position of leg 3"),
+        *_joints("q{i}", "input", "m", "true joint position"),
+        *_joints("q{i}_m", "output", "m", "measured joint position"),
         Var("resolution", "parameter", "m", "encoder resolution: the reading is the count "
             "nearest the position times the resolution", 10e-6),
     )
@@ -291,12 +288,9 @@ _REFERENCE_INPUTS = (
     *_vec("v", "input", "m/s", "reference velocity", suffix="_ref"),
     *_vec("a", "input", "m/s2", "reference acceleration", suffix="_ref"),
 )
-_ENCODER_INPUTS = tuple(Var(f"q{i}_m", "input", "m", f"measured joint position of leg {i} "
-                            "(encoder)") for i in (1, 2, 3))
+_ENCODER_INPUTS = _joints("q{i}_m", "input", "m", "measured joint position (encoder)")
 _CONTROLLER_COMMON = (
-    Var("f1", "output", "N", "actuator force command of leg 1"),
-    Var("f2", "output", "N", "actuator force command of leg 2"),
-    Var("f3", "output", "N", "actuator force command of leg 3"),
+    *_joints("f{i}", "output", "N", "actuator force command"),
     *_model_params("controller model"),
     Var("bandwidth_hz", "parameter", "Hz", "PID tuning: triple closed-loop pole at "
         "2*pi*bandwidth_hz (Kd = 3w, Kp = 3w^2, Ki = w^3)", 6.0),
