@@ -253,7 +253,7 @@ class TrajectorySource(Component):
         Var("shape", "parameter", "", f"trajectory shape: {', '.join(traj.SHAPES)}", "square",
             "String"),
         Var("size", "parameter", "m", "size of the shape: side of the square, diameter of the "
-            "circle", 0.05),
+            "circle, height of the step (along X)", 0.05),
         Var("peak_accel", "parameter", "m/s2", "peak acceleration: of each side of the square; "
             "of the total (tangential + centripetal) acceleration on the circle", 3.0),
         Var("max_speed", "parameter", "m/s", "peak speed limit (0 = none)", 0.0),

@@ -25,7 +25,7 @@ PEAK_ACCEL_FACTOR = 10.0 / math.sqrt(3.0)
 #: peak of s'(tau): 15 / 8
 PEAK_SPEED_FACTOR = 1.875
 
-SHAPES = ("square", "circle")
+SHAPES = ("square", "circle", "step")
 
 
 def segment_duration(length: float, peak_accel: float, max_speed: float = 0.0) -> float:
@@ -138,6 +138,26 @@ class Circle:
                 (-sdd * si - cen * c, sdd * c - cen * si, 0.0))
 
 
+class Step:
+    """A step of the reference: ``start`` until ``t_start``, then start + (size, 0, 0), with
+    zero velocity and acceleration (to measure a loop's step response)."""
+
+    def __init__(self, start, size: float, t_start: float = 0.0):
+        self.start = tuple(float(v) for v in start)
+        self.size = float(size)
+        self.t_start = float(t_start)
+
+    @property
+    def t_end(self) -> float:
+        return self.t_start
+
+    def evaluate(self, t: float):
+        x, y, z = self.start
+        if t >= self.t_start:
+            x += self.size
+        return (x, y, z), (0.0, 0.0, 0.0), (0.0, 0.0, 0.0)
+
+
 def through(waypoints, peak_accel: float, t_start: float = 0.0,
             max_speed: float = 0.0) -> Trajectory:
     """Quintic segments through ``waypoints``, each at peak acceleration ``peak_accel``."""
@@ -166,10 +186,12 @@ def circle(start, diameter: float, peak_accel: float, t_start: float = 0.0,
 
 def make(shape: str, start, size: float, peak_accel: float, t_start: float = 0.0,
          max_speed: float = 0.0):
-    """A named trajectory (one of :data:`SHAPES`); ``size`` is the square's side or the
-    circle's diameter, m."""
+    """A named trajectory (one of :data:`SHAPES`); ``size`` is the square's side, the
+    circle's diameter or the step's height along X, m."""
     if shape == "square":
         return square(start, size, peak_accel, t_start, max_speed)
     if shape == "circle":
         return circle(start, size, peak_accel, t_start, max_speed)
+    if shape == "step":
+        return Step(start, size, t_start)
     raise ValueError(f"trajectory shape: expected one of {', '.join(SHAPES)} instead of {shape!r}")
