@@ -73,6 +73,12 @@ class Loop:
         return replace(self, **changes)
 
 
+def mean_frame_age(f_ctrl: float, f_cam: float, periods: int = 1000) -> float:
+    """Mean age (s) of the newest frame at the controller's samples (no latency)."""
+    t = np.arange(periods) / f_ctrl
+    return float(np.mean(t - np.floor(t * f_cam + 1e-9) / f_cam))
+
+
 def _params(comp) -> Params:
     return Params(**{f: float(comp.parameters.get(f, comp.variables[f].start)) for f in FIELDS})
 
@@ -119,15 +125,17 @@ def loops(sc: Scenario, where: str) -> list[Loop]:
         if ratio >= 1.0 and abs(ratio - round(ratio)) > 1e-9:
             raise ScenarioError(f"{where}: components.{cam.name}: a {fr:g} Hz camera does not "
                                 f"divide the controller's {f_ctrl:g} Hz")
-        if ratio < 1.0 and abs(1.0 / ratio - round(1.0 / ratio)) > 1e-9:
-            raise ScenarioError(f"{where}: components.{cam.name}: a {fr:g} Hz camera is not a "
-                                f"multiple of the controller's {f_ctrl:g} Hz")
         T = max(1.0 / f_ctrl, 1.0 / fr)
         frames = latency * fr
         if abs(frames - round(frames)) > 1e-6:
             raise ScenarioError(f"{where}: components.{cam.name}.parameters.latency: "
                                 f"{latency:g} s is not a whole number of frames at {fr:g} Hz")
         delay, spacing, frame_rate = round(frames) / fr, 1.0 / fr, fr
+        if ratio < 1.0:
+            # a faster camera: the newest frame at a controller sample is up to a frame old;
+            # exact when the rates are multiples (age 0), else its mean age is added (the
+            # one approximation for such rates: the age then varies from sample to sample)
+            delay += mean_frame_age(f_ctrl, fr)
     else:
         T, delay, spacing, frame_rate = 1.0 / f_ctrl, 0.0, 1.0 / f_ctrl, None
     M, Mh = mass_matrix(iso, true), mass_matrix(iso, model)

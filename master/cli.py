@@ -170,6 +170,86 @@ def sweep_cmd(sweep_file, out_dir, seeds, scheduler, workers, mode, fmu_dir) -> 
         sys.exit(1)
 
 
+@main.command()
+@click.argument("scenario", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for analysis.json and the plots [default: results/<name>/analysis].")
+@click.option("--studies", is_flag=True, help="Also margins and co-simulated square accuracy "
+              "against camera latency, camera rate and tuning bandwidth.")
+@click.option("--seeds", type=click.IntRange(1, 100), default=3, show_default=True,
+              help="Seeds per study point.")
+@click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
+              show_default=True)
+def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
+    """Linear analysis of SCENARIO's control loop (python-control), checked against a
+    co-simulated step of the same loop."""
+    import warnings
+
+    from . import analyze_cmd
+
+    warnings.filterwarnings("ignore", module="control")
+    try:
+        sc = _load(scenario)
+        from . import analysis
+        analysis.loops(sc, scenario)            # a bad loop fails here, before any build
+        target = Path(out_dir) if out_dir else Path("results") / sc.name / "analysis"
+        _prebuild(sc, Path(fmu_dir))
+        rep = analyze_cmd.analyse_scenario(Path(scenario), target, True, "fmu", Path(fmu_dir))
+    except MasterError as exc:
+        _fail(exc)
+        return
+    table = Table(title=f"{rep['scenario']}: {rep['controller']}, axis x, tuning "
+                  f"{rep['gains']['bandwidth_hz']:g} Hz", header_style="bold")
+    table.add_column("linear model (python-control)")
+    table.add_column("value", justify="right")
+
+    def v(x, fmt, unit=""):
+        return "-" if x is None else f"{format(x, fmt)}{unit}"
+
+    table.add_row("phase margin", v(rep["phase_margin_deg"], ".1f", " deg"))
+    table.add_row("gain margin", v(rep["gain_margin_db"], ".1f", " dB"))
+    table.add_row("delay margin", v(rep["delay_margin_s"] and rep["delay_margin_s"] * 1e3,
+                                    ".2f", " ms"))
+    table.add_row("crossover", v(rep["crossover_hz"], ".1f", " Hz"))
+    table.add_row("closed-loop bandwidth (-3 dB)", v(rep["bandwidth_hz"], ".1f", " Hz"))
+    table.add_row("largest stable latency", v(rep["max_stable_latency_s"] and
+                                              rep["max_stable_latency_s"] * 1e3, ".1f", " ms"))
+    st, cs = rep["step"], rep["cosim_step"]
+    table.add_row("step rise time: linear / co-sim",
+                  f"{st['rise_time_s'] * 1e3:.1f} / {cs['rise_time_s'] * 1e3:.1f} ms")
+    table.add_row("step overshoot: linear / co-sim",
+                  f"{st['overshoot_percent']:.1f} / {cs['overshoot_percent']:.1f} %")
+    table.add_row("settling time (2 %): linear / co-sim",
+                  f"{st['settling_time_s'] * 1e3:.0f} / {cs['settling_time_s'] * 1e3:.0f} ms")
+    out.print(table)
+    out.print(f"written: {target / 'analysis.json'}, "
+              + ", ".join(str(p) for p in rep["_files"]))
+    if studies:
+        from rich.progress import Progress
+
+        try:
+            with Progress(console=out, transient=True) as bar:
+                task = bar.add_task("studies", total=None)
+                res = analyze_cmd.studies(Path(scenario), target, seeds, "fmu", Path(fmu_dir),
+                                          lambda: bar.advance(task))
+        except MasterError as exc:
+            _fail(exc)
+            return
+        for name, rows in res["tables"].items():
+            t = Table(title=f"study: {name}", header_style="bold")
+            cols = [c for c in rows[0] if c not in ("cosim_completed", "stable", "best",
+                                                     "gain_margin_db", "delay_margin_s")]
+            for c in cols:
+                t.add_column(c, justify="right")
+            for r in rows:
+                t.add_row(*[analyze_cmd._fmt(r[c]) + (" *" if c == cols[0] and r.get("best")
+                                                      else "") for c in cols])
+            out.print(t)
+        if res["best_tuning_hz"]:
+            out.print(f"best tuning (lowest static error, marked *): {res['best_tuning_hz']:g} Hz")
+        out.print(f"written: {target / 'studies.md'} and study_*.csv, study_*.png")
+
+
 @main.command("build")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False),
               default=str(fmu_build.DEFAULT_OUT), show_default=True)

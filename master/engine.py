@@ -2,7 +2,10 @@
 
 Time is ``t_n = n * step`` from the integer tick n (never an accumulated sum). A
 component with ``rate_hz`` steps every ``every = rate_hz_base / rate_hz`` ticks, with a
-step of ``every * step``, at the ticks n that ``every`` divides.
+step of ``every * step``, in the tick that reaches its next communication point: at tick n
+when ``every`` divides n + 1, over [t_(n+1-every), t_(n+1)]. So its step ends where the
+components before it in the order have just arrived, and a slow sampler (a 100 Hz camera)
+reads the pose of the instant it stamps its frame with.
 
 Order and data exchange (``gauss-seidel``, the default): at each tick the components
 step in the order the scenario lists them; just before its step, a component's inputs
@@ -143,16 +146,15 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         clock = time.perf_counter
         t_start = clock()
         for n in range(sc.n_ticks):
-            t = n * step
             src = list(cache) if jacobi else cache
             for every, h, inputs, set_inputs, do_step, get_outputs, lo, hi, s in plan:
-                if n % every:
+                if (n + 1) % every:
                     continue
                 if profile:
                     c0 = clock()
                 if inputs is not None:
                     set_inputs(inputs(src))
-                do_step(t, h)
+                do_step((n + 1 - every) * step, h)
                 if get_outputs is not None:
                     cache[lo:hi] = get_outputs()
                 if profile:

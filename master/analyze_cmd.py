@@ -1,0 +1,291 @@
+"""The ``analyze`` command: the linear analysis of a scenario's loop, its co-simulated step,
+the plots, and (with ``--studies``) margins and co-simulated accuracy against camera latency,
+camera rate and tuning bandwidth."""
+from __future__ import annotations
+
+import copy
+import csv
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from . import analysis as A
+from . import engine, results
+from . import scenario as S
+from .errors import ScenarioError
+
+
+def _public(d: dict) -> dict:
+    return {k: v for k, v in d.items() if not k.startswith("_")}
+
+
+def _lcm_rate(a: float, b: float) -> float:
+    """The smallest rate both a and b divide (rates in Hz, whole numbers)."""
+    ia, ib = round(a), round(b)
+    if abs(a - ia) > 1e-9 or abs(b - ib) > 1e-9:
+        raise ScenarioError(f"rates {a:g} and {b:g} Hz: expected whole numbers of Hz")
+    return float(ia * ib // math.gcd(ia, ib))
+
+
+def plots(out: Path, name: str, loop: A.Loop, res: dict, cosim: dict | None) -> list[Path]:
+    import control as ct
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    files = []
+    # Bode of the open loop, margins marked
+    L = A.open_loop(loop)
+    w = np.logspace(-1, math.log10(0.999 * math.pi / loop.T), 3000)
+    fr = ct.frequency_response(L, w)
+    g = np.asarray(fr.complex).ravel()
+    hz = w / (2 * math.pi)
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(7.5, 6), sharex=True)
+    a1.semilogx(hz, 20 * np.log10(np.abs(g)), "C0")
+    a1.axhline(0, color="k", lw=0.6)
+    a1.set_ylabel("|L| [dB]")
+    a1.grid(alpha=0.3, which="both")
+    ph = np.degrees(np.unwrap(np.angle(g)))
+    ph -= 360.0 * np.round((ph[np.argmin(np.abs(hz - (res["crossover_hz"] or 1)))] + 180) / 360)
+    a2.semilogx(hz, ph, "C0")
+    a2.axhline(-180, color="k", lw=0.6)
+    a2.set_ylabel("phase of L [deg]")
+    a2.set_xlabel("frequency [Hz]")
+    a2.grid(alpha=0.3, which="both")
+    if res["crossover_hz"]:
+        for ax in (a1, a2):
+            ax.axvline(res["crossover_hz"], color="C1", lw=0.8, ls="--")
+    a1.set_title(f"{name}: open loop of axis {loop.axis} (PM {res['phase_margin_deg']:.1f} deg at "
+                 f"{res['crossover_hz']:.1f} Hz, GM {res['gain_margin_db']:.1f} dB)", fontsize=9)
+    fig.tight_layout()
+    files.append(out / "bode.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    # step, linear against co-simulated
+    fig, ax = plt.subplots(figsize=(7.5, 4))
+    ax.plot(res["_t"], res["_y"], "C0", lw=1.4, label="linear model")
+    if cosim:
+        ax.plot(cosim["_t"], cosim["_y"], "C1--", lw=1.2,
+                label=f"co-simulation ({cosim['step_size_m'] * 1e3:g} mm step, FMUs)")
+    ax.axhline(1.0, color="k", lw=0.6)
+    ax.set_xlim(0, min(0.5, res["_t"][-1]))
+    ax.set_xlabel("time after the step [s]")
+    ax.set_ylabel("x / step")
+    ax.grid(alpha=0.3)
+    s = res["step"]
+    ax.set_title(f"{name}: step response (rise {s['rise_time_s'] * 1e3:.1f} ms, overshoot "
+                 f"{s['overshoot_percent']:.1f} %)", fontsize=9)
+    ax.legend()
+    fig.tight_layout()
+    files.append(out / "step.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    # pole-zero map of the closed loop
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    th = np.linspace(0, 2 * math.pi, 400)
+    ax.plot(np.cos(th), np.sin(th), "k", lw=0.6)
+    poles = np.array([complex(*p) for p in res["closed_loop_poles"]])
+    sys, _ = A.closed_loop(loop)
+    zeros = ct.zeros(ct.minreal(ct.ss2tf(sys), verbose=False))
+    zeros = zeros[np.abs(zeros) < 3]
+    ax.plot(poles.real, poles.imag, "x", color="C3", ms=8, label="closed-loop poles")
+    ax.plot(zeros.real, zeros.imag, "o", mfc="none", color="C0", label="zeros")
+    ax.set_aspect("equal")
+    ax.set_xlabel("Re z")
+    ax.set_ylabel("Im z")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower left", fontsize=8)
+    ax.set_title(f"{name}: closed loop, T = {loop.T * 1e3:g} ms", fontsize=9)
+    fig.tight_layout()
+    files.append(out / "poles.png")
+    fig.savefig(files[-1], dpi=110)
+    plt.close(fig)
+    return files
+
+
+def analyse_scenario(path: Path, out: Path, with_cosim: bool = True, mode: str = "fmu",
+                     fmu_dir: Path | None = None) -> dict:
+    raw = S.read_raw(path)
+    sc = S.from_dict(raw, path)
+    loops = A.loops(sc, str(path))
+    per_axis = {lp.axis: A.analyse(lp) for lp in loops}
+    main = per_axis["x"]
+    cosim = A.cosim_step(raw, path, mode, fmu_dir) if with_cosim else None
+    lp = loops[0]
+    report = {
+        "scenario": sc.name,
+        "controller": lp.controller,
+        "axis": "x",
+        "gains": {"bandwidth_hz": float(sc.component(sc.controller).parameters.get(
+                      "bandwidth_hz", sc.component(sc.controller).variables["bandwidth_hz"].start)),
+                  "kp": lp.kp, "ki": lp.ki, "kd": lp.kd},
+        "phase_margin_deg": main["phase_margin_deg"],
+        "gain_margin_db": main["gain_margin_db"],
+        "delay_margin_s": main["delay_margin_s"],
+        "crossover_hz": main["crossover_hz"],
+        "bandwidth_hz": main["bandwidth_hz"],
+        "max_stable_latency_s": main["max_stable_latency_s"],
+        "stable": main["stable"],
+        "closed_loop_poles": main["closed_loop_poles"],
+        "step": main["step"],
+        "cosim_step": _public(cosim) if cosim else None,
+        "loop": main["loop"],
+        "axes": {a: {k: v for k, v in _public(r).items() if k not in ("loop",)}
+                 for a, r in per_axis.items()},
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "analysis.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
+    report["_files"] = plots(out, sc.name, lp, main, cosim)
+    return report
+
+
+# -- studies ----------------------------------------------------------------------------------
+def _camera(raw):
+    comps = raw["components"]
+    name = next((n for n, c in comps.items() if c.get("fmu") == "camera"), None)
+    return name
+
+
+def _variant_margins(raw, path):
+    sc = S.from_dict(raw, path)
+    return A.analyse(A.loops(sc, str(path))[0])
+
+
+def _accuracy(raw, path, seeds, mode, fmu_dir) -> tuple[float, float, bool]:
+    st, dy, ok = [], [], True
+    for seed in range(seeds):
+        r = copy.deepcopy(raw)
+        r["seed"] = seed
+        sc = S.from_dict(r, path)
+        res = engine.run(sc, engine.make_instances(sc, mode, fmu_dir))
+        s = results.summary(res)
+        ok = ok and res.completed
+        if res.completed:
+            st.append(s["static_error_um"])
+            dy.append(s["dynamic_error_um"])
+    return (float(np.mean(st)) if st else float("nan"), float(np.mean(dy)) if dy else
+            float("nan"), ok)
+
+
+def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=None,
+            progress=None) -> dict:
+    """Margins and co-simulated accuracy against latency, camera rate and bandwidth."""
+    base = S.read_raw(path)
+    sc = S.from_dict(base, path)
+    ctrl = sc.controller
+    cam = _camera(base)
+    f_ctrl = 1.0 / (sc.step * sc.component(ctrl).every)
+    tables: dict[str, list[dict]] = {}
+
+    def point(raw, **labels):
+        lin = _variant_margins(raw, path)
+        static, dynamic, ok = _accuracy(raw, path, seeds, mode, fmu_dir)
+        if progress:
+            progress()
+        return {**labels, "phase_margin_deg": lin["phase_margin_deg"],
+                "gain_margin_db": lin["gain_margin_db"], "delay_margin_s": lin["delay_margin_s"],
+                "crossover_hz": lin["crossover_hz"], "bandwidth_hz": lin["bandwidth_hz"],
+                "stable": lin["stable"], "static_um": static, "dynamic_um": dynamic,
+                "cosim_completed": ok}
+
+    if cam is not None:
+        cp = base["components"][cam].setdefault("parameters", {})
+        fr = float(cp.get("frame_rate", 400.0))
+        rows = []
+        for frames in range(0, 7):
+            r = copy.deepcopy(base)
+            r["components"][cam]["parameters"]["latency"] = frames / fr
+            rows.append(point(r, latency_frames=frames, latency_s=frames / fr))
+        tables["latency"] = rows
+        rows = []
+        for rate in (100.0, 200.0, 400.0, 500.0, 800.0, 1000.0):
+            r = copy.deepcopy(base)
+            lcm = _lcm_rate(f_ctrl, rate)
+            # the base tick serves both rates; the plant and the trajectory run at it (so
+            # the accuracy is measured against the exact reference at every tick)
+            r["rate_hz"] = lcm
+            r["components"][ctrl]["rate_hz"] = f_ctrl
+            r["components"][cam]["rate_hz"] = rate
+            r["components"][cam]["parameters"].update(frame_rate=rate, latency=1.0 / rate)
+            rows.append(point(r, camera_rate_hz=rate, latency_s=1.0 / rate))
+        tables["camera_rate"] = rows
+    rows = []
+    for bw in (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0):
+        r = copy.deepcopy(base)
+        r["components"][ctrl].setdefault("parameters", {})["bandwidth_hz"] = bw
+        rows.append(point(r, tuning_hz=bw))
+    done = [x for x in rows if x["cosim_completed"] and math.isfinite(x["static_um"])]
+    best = min(done, key=lambda x: x["static_um"]) if done else None
+    for x in rows:
+        x["best"] = x is best
+    tables["bandwidth"] = rows
+    out.mkdir(parents=True, exist_ok=True)
+    for name, rows in tables.items():
+        with open(out / f"study_{name}.csv", "w", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(rows[0]))
+            w.writeheader()
+            w.writerows(rows)
+        _study_plot(out / f"study_{name}.png", name, rows, sc.name)
+    md = [f"# {sc.name}: margins and co-simulated accuracy ({seeds} seeds, {mode})", ""]
+    for name, rows in tables.items():
+        cols = list(rows[0])
+        md += [f"## {name}", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
+        for x in rows:
+            md.append("| " + " | ".join(_fmt(x[c]) for c in cols) + " |")
+        md.append("")
+    if best:
+        md.append(f"Best tuning for this scenario: {best['tuning_hz']:g} Hz "
+                  f"(static {best['static_um']:.1f} um, dynamic {best['dynamic_um']:.1f} um).")
+    (out / "studies.md").write_text("\n".join(md) + "\n")
+    return {"tables": tables, "best_tuning_hz": best["tuning_hz"] if best else None}
+
+
+def _fmt(v) -> str:
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, float):
+        return "-" if not math.isfinite(v) else f"{v:.4g}"
+    return "-" if v is None else str(v)
+
+
+def _study_plot(path: Path, name: str, rows: list[dict], scenario: str) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    key = {"latency": "latency_frames", "camera_rate": "camera_rate_hz",
+           "bandwidth": "tuning_hz"}[name]
+    label = {"latency": "camera latency [frames]", "camera_rate": "camera rate [Hz] "
+             "(latency one frame)", "bandwidth": "PID tuning [Hz] (triple pole)"}[name]
+    x = [r[key] for r in rows]
+    pm = [r["phase_margin_deg"] if r["stable"] and r["phase_margin_deg"] is not None
+          else float("nan") for r in rows]
+    st = [r["static_um"] for r in rows]
+    dy = [r["dynamic_um"] for r in rows]
+    fig, a1 = plt.subplots(figsize=(7.5, 4.2))
+    a1.plot(x, st, "o-", color="C0", label="static error (mean)")
+    a1.plot(x, dy, "s--", color="C0", alpha=0.6, label="dynamic error (std)")
+    a1.set_yscale("log")
+    a1.set_xlabel(label)
+    a1.set_ylabel("co-simulated square error [um]", color="C0")
+    a2 = a1.twinx()
+    a2.plot(x, pm, "^-", color="C1", label="phase margin (linear)")
+    a2.axhline(0, color="C1", lw=0.5)
+    a2.set_ylabel("phase margin [deg] (unstable: no point)", color="C1")
+    for r in rows:
+        if r.get("best"):
+            a1.axvline(r[key], color="C2", lw=1.2, ls=":")
+            a1.annotate(f"best: {r[key]:g} Hz", (r[key], r["static_um"]),
+                        textcoords="offset points", xytext=(6, 10), color="C2")
+    h1, l1 = a1.get_legend_handles_labels()
+    h2, l2 = a2.get_legend_handles_labels()
+    a1.legend(h1 + h2, l1 + l2, fontsize=8, loc="upper center")
+    a1.grid(alpha=0.3)
+    a1.set_title(f"{scenario}: {name.replace('_', ' ')} study", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
