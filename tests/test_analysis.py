@@ -1,7 +1,6 @@
 """The linear analysis (python-control) against theory and against the co-simulation."""
 from __future__ import annotations
 
-import copy
 import json
 import math
 import warnings
