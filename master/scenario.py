@@ -303,12 +303,13 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
             if not fmu_path.is_file():
                 problems.append(f"{where}: {key}.fmu: no such FMU file {str(fmu_path)!r}")
                 continue
-            try:
-                variables = fmu_variables(fmu_path)
-            except Exception as exc:  # corrupt zip, bad XML...
-                problems.append(f"{where}: {key}.fmu: cannot read {fmu_path.name}: "
-                                f"{str(exc).splitlines()[0]}")
+            from .fmu_info import problem as fmu_problem
+
+            trouble = fmu_problem(fmu_path)
+            if trouble:
+                problems.append(f"{where}: {key}.fmu: {fmu_path.name}: {trouble}")
                 continue
+            variables = fmu_variables(fmu_path)
         else:
             problems.append(f"{where}: {key}.fmu: expected one of {', '.join(KINDS)} or a path "
                             f"to an .fmu file instead of {cs.fmu!r}{_close(cs.fmu, KINDS)}")
@@ -328,9 +329,10 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
             if var is None:
                 problems.append(f"{where}: {key}.parameters.{pname}: {label(kind, fmu_path)} has "
                                 f"no such variable{_close(pname, variables)}")
-            elif var.causality != "parameter":
-                problems.append(f"{where}: {key}.parameters.{pname}: is an {var.causality}, not "
-                                "a parameter")
+            elif var.causality != "parameter" or var.variability == "constant":
+                what = "a constant" if var.variability == "constant" else f"an {var.causality}"
+                problems.append(f"{where}: {key}.parameters.{pname}: is {what}, not a "
+                                "parameter the scenario may set")
             elif var.type in ("Real",) and isinstance(value, str):
                 problems.append(f"{where}: {key}.parameters.{pname}: expected a number instead "
                                 f"of {value!r}")
@@ -343,6 +345,21 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
                 and "seed" not in params:
             params["seed"] = component_seed(spec.seed, name)
         comps[name] = Component(name, kind, fmu_path, every, params, variables)
+
+    # an FMU that may be instantiated only once per process -------------------------------
+    once: dict[Path, list[str]] = {}
+    for c in comps.values():
+        if c.fmu_path is not None:
+            from fmpy import read_model_description
+
+            md = read_model_description(str(c.fmu_path), validate=False)
+            if md.coSimulation.canBeInstantiatedOnlyOncePerProcess:
+                once.setdefault(c.fmu_path, []).append(c.name)
+    for fmu, names in once.items():
+        if len(names) > 1:
+            problems.append(f"{where}: components.{names[1]}.fmu: {fmu.name} can be "
+                            f"instantiated only once per process, and {names[0]} uses it "
+                            "already")
 
     # identification (needs every component's parameters) ----------------------------------
     for name, cs in spec.components.items():

@@ -1,0 +1,90 @@
+"""What an FMU file is and can do: for ``inspect``, the variable tables and load-time checks."""
+from __future__ import annotations
+
+import platform
+import sys
+import zipfile
+from pathlib import Path
+
+
+def platform_dir() -> str:
+    """The FMI 2.0 binaries folder for this machine (linux64, win64, darwin64)."""
+    bits = "64" if sys.maxsize > 2 ** 32 else "32"
+    system = {"Linux": "linux", "Windows": "win", "Darwin": "darwin"}.get(platform.system(),
+                                                                            "linux")
+    return system + bits
+
+
+def problem(path: Path) -> str | None:
+    """None if our master can run this file, else a sentence saying why not."""
+    from fmpy import read_model_description
+
+    try:
+        with zipfile.ZipFile(path) as z:
+            names = set(z.namelist())
+    except (zipfile.BadZipFile, OSError) as exc:
+        return f"not an FMU (not a zip archive: {exc})"
+    if "modelDescription.xml" not in names:
+        return "not an FMU (no modelDescription.xml in the archive)"
+    try:
+        md = read_model_description(str(path), validate=False)
+    except Exception as exc:
+        return f"its modelDescription.xml cannot be read: {str(exc).splitlines()[0]}"
+    if md.fmiVersion != "2.0":
+        return f"FMI {md.fmiVersion} is not supported (this master runs FMI 2.0)"
+    if md.coSimulation is None:
+        return "it has no co-simulation interface (model exchange only)"
+    ident = md.coSimulation.modelIdentifier
+    lib = {"linux": ".so", "win": ".dll", "darwin": ".dylib"}[platform_dir()[:-2]]
+    want = f"binaries/{platform_dir()}/{ident}{lib}"
+    if want not in names:
+        have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/")
+                       and n.count("/") >= 2})
+        return (f"it has no binary for this platform ({want} missing; it has "
+                f"{', '.join(have) or 'no binaries'})")
+    return None
+
+
+def describe(path: Path) -> dict:
+    """The FMU's identity, capabilities and variables (for ``inspect`` and the tables)."""
+    from fmpy import read_model_description
+
+    md = read_model_description(str(path), validate=False)
+    cs = md.coSimulation
+    caps = {}
+    if cs is not None:
+        for name in ("modelIdentifier", "canHandleVariableCommunicationStepSize",
+                     "canInterpolateInputs", "maxOutputDerivativeOrder",
+                     "canBeInstantiatedOnlyOncePerProcess", "canGetAndSetFMUstate",
+                     "canSerializeFMUstate", "needsExecutionTool"):
+            if hasattr(cs, name):
+                caps[name] = getattr(cs, name)
+    de = md.defaultExperiment
+    return {
+        "file": str(path),
+        "fmi_version": md.fmiVersion,
+        "model_name": md.modelName,
+        "description": md.description,
+        "generation_tool": md.generationTool,
+        "guid": getattr(md, "guid", None) or getattr(md, "instantiationToken", None),
+        "co_simulation": caps if cs is not None else None,
+        "model_exchange": md.modelExchange is not None,
+        "default_experiment": ({"start": de.startTime, "stop": de.stopTime,
+                                "step": de.stepSize} if de else None),
+        "variables": [{"name": v.name, "causality": v.causality, "variability": v.variability,
+                       "type": v.type, "unit": v.unit or "", "start": v.start,
+                       "description": v.description or ""} for v in md.modelVariables],
+    }
+
+
+def variables_md(info: dict, title: str | None = None) -> str:
+    """A markdown table of one FMU's variables."""
+    lines = [f"### {title or info['model_name']}", "",
+             (info["description"] or "").strip(), "",
+             "| name | causality | variability | type | unit | start | description |",
+             "|---|---|---|---|---|---|---|"]
+    for v in info["variables"]:
+        start = "" if v["start"] is None else str(v["start"])
+        lines.append(f"| `{v['name']}` | {v['causality']} | {v['variability']} | {v['type']} | "
+                     f"{v['unit']} | {start} | {v['description'].replace('|', '/')} |")
+    return "\n".join(lines) + "\n"
