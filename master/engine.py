@@ -96,7 +96,10 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         for v in used[c.name]:
             names.append((c.name, v))
             s = c.variables[v].start
-            start.append(float(s) if isinstance(s, (int, float)) else 0.0)
+            try:                        # fmpy gives a foreign FMU's start values as strings
+                start.append(float(s) if s is not None else 0.0)
+            except (TypeError, ValueError):
+                start.append(1.0 if str(s).lower() == "true" else 0.0)
     index = {n: i for i, n in enumerate(names)}
     feeds: dict[str, list] = {c.name: [] for c in sc.components}
     for con in sc.connections:

@@ -26,8 +26,10 @@ class RunError(MasterError):
 
     exit_code = 1
 
-    def __init__(self, component: str, message: str, time: float):
+    def __init__(self, component: str, message: str, time: float, during: str = "step"):
         self.component = component
         self.message = message
         self.time = time
-        super().__init__(f"{component} failed in its step from t = {time:.6g} s: {message}")
+        where = {"step": f"in its step from t = {time:.6g} s", "initialisation":
+                 "during initialisation", "loading": "to load"}[during]
+        super().__init__(f"{component} failed {where}: {message}")

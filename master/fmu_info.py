@@ -72,7 +72,9 @@ def describe(path: Path) -> dict:
         "default_experiment": ({"start": de.startTime, "stop": de.stopTime,
                                 "step": de.stepSize} if de else None),
         "variables": [{"name": v.name, "causality": v.causality, "variability": v.variability,
-                       "type": v.type, "unit": v.unit or "", "start": v.start,
+                       "type": v.type, "unit": v.unit or (v.declaredType.unit if v.declaredType
+                                                         is not None else None) or "",
+                       "start": v.start,
                        "description": v.description or ""} for v in md.modelVariables],
     }
 

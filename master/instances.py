@@ -49,7 +49,7 @@ class PyInstance:
         try:
             self.obj.initialize()
         except self._error as exc:
-            raise RunError(self.name, str(exc), 0.0) from None
+            raise RunError(self.name, str(exc), 0.0, during="initialisation") from None
 
     def bind(self, inputs: list[tuple[str, str]], outputs: list[tuple[str, str]]) -> None:
         self._in_names = [n for n, _ in inputs]
@@ -102,7 +102,10 @@ class FmuInstance:
             # pythonfmu FMUs share one library (same soname), and a message may reach the
             # logger of another instance: file it under the instance name it carries
             name = instance.decode("utf-8", "replace") if instance else comp.name
-            _MESSAGES.setdefault(name, []).append((status, message.decode("utf-8", "replace")))
+            kept = _MESSAGES.setdefault(name, [])
+            kept.append((status, message.decode("utf-8", "replace")))
+            if len(kept) > 200:          # keep the recent ones: a chatty FMU must not grow
+                del kept[:100]
 
         cb = fmi2CallbackFunctions()
         self._logger = fmi2CallbackLoggerTYPE(logger)   # must outlive the instance
@@ -111,34 +114,56 @@ class FmuInstance:
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(ctypes.byref(cb))
         self._callbacks = cb     # keep the callbacks alive as long as the instance
-        self.slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipdir,
-                               modelIdentifier=md.coSimulation.modelIdentifier,
-                               instanceName=comp.name)
-        self.slave.instantiate(callbacks=cb, loggingOn=True)
+        # the FMI state of the instance, so that only calls the standard allows are made:
+        # none -> instantiated -> initialising -> ready, or error after a failed call
+        self.state = "none"
+        self._t = 0.0
+        self.slave = None
+        try:
+            self.slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipdir,
+                                   modelIdentifier=md.coSimulation.modelIdentifier,
+                                   instanceName=comp.name)
+            self.slave.instantiate(callbacks=cb, loggingOn=True)
+        except Exception as exc:  # a missing FMI function, or fmi2Instantiate returned NULL
+            reason = self._last_message() or f"{type(exc).__name__}: {exc}"
+            if self.slave is not None:
+                try:
+                    self.slave.freeLibrary()
+                except Exception:
+                    pass
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            raise RunError(self.name, f"{self.path.name} could not be instantiated: {reason}",
+                           0.0, during="loading") from None
+        self.state = "instantiated"
         self._c = self.slave.component
         f = self.slave._functions
         self._fGetReal, self._fSetReal = f["fmi2GetReal"], f["fmi2SetReal"]
         self._fGetInteger, self._fSetInteger = f["fmi2GetInteger"], f["fmi2SetInteger"]
+        self._fGetBoolean, self._fSetBoolean = f["fmi2GetBoolean"], f["fmi2SetBoolean"]
         self._fDoStep = f["fmi2DoStep"]
-        self._terminated = False
 
     # -- errors --------------------------------------------------------------------------
     def _last_message(self) -> str:
-        for status, msg in reversed(self.messages):
-            if status >= 2:
-                return msg.strip().splitlines()[-1] if msg.strip() else msg
-        return ""
+        """The newest warning-or-worse message, preferring the FMU's own words to
+        pythonfmu's generic 'Fatal py exception' wrapper that may follow them."""
+        bad = [m.strip() for st, m in self.messages if st >= 2 and m.strip()]
+        own = [m for m in bad if not m.startswith("Fatal py exception")]
+        if own:
+            return own[-1].splitlines()[-1]
+        return bad[-1].splitlines()[-1] if bad else ""
 
-    def _fail(self, what: str, status: int, t: float):
+    def _fail(self, what: str, status: int, t: float | None = None):
         detail = self._last_message() or f"{what} returned {_STATUS[status]}"
-        raise RunError(self.name, detail, t)
+        during = "initialisation" if self.state in ("instantiated", "initialising") else "step"
+        self.state = "error"
+        raise RunError(self.name, detail, self._t if t is None else t, during=during)
 
-    def _call(self, what: str, fn, *args, t: float = 0.0) -> None:
+    def _call(self, what: str, fn, *args) -> None:
         try:
             fn(*args)
         except Exception as exc:  # fmpy raises FMICallException on error statuses
             status = getattr(exc, "status", 3)
-            self._fail(what, status, t)
+            self._fail(what, status)
 
     # -- set-up --------------------------------------------------------------------------
     def set_parameters(self, params: dict) -> None:
@@ -157,9 +182,11 @@ class FmuInstance:
     def enter_initialization(self, start: float, stop: float) -> None:
         self._call("fmi2SetupExperiment", self.slave.setupExperiment, None, start, stop)
         self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
+        self.state = "initialising"
 
     def exit_initialization(self) -> None:
         self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
+        self.state = "ready"
 
     def bind(self, inputs: list[tuple[str, str]], outputs: list[tuple[str, str]]) -> None:
         """Prepare value-reference and value arrays for the loop (names, types)."""
@@ -167,14 +194,19 @@ class FmuInstance:
             vrs = [self.vars[n].valueReference for n, t in items]
             return ((ctypes.c_uint * len(vrs))(*vrs), len(vrs), (ctype * len(vrs))())
 
-        self._in_real_pos = [i for i, (_, t) in enumerate(inputs) if t == "Real"]
-        self._in_int_pos = [i for i, (_, t) in enumerate(inputs) if t != "Real"]
-        self._in_real = arrays([inputs[i] for i in self._in_real_pos], ctypes.c_double)
-        self._in_int = arrays([inputs[i] for i in self._in_int_pos], ctypes.c_int)
-        self._out_types = [t for _, t in outputs]
-        self._out_real = arrays([o for o in outputs if o[1] == "Real"], ctypes.c_double)
-        self._out_int = arrays([o for o in outputs if o[1] != "Real"], ctypes.c_int)
-        self._all_real_in = len(self._in_int_pos) == 0
+        def kind(t):
+            return "Boolean" if t == "Boolean" else ("Real" if t == "Real" else "Integer")
+
+        self._in_pos = {k: [i for i, (_, t) in enumerate(inputs) if kind(t) == k]
+                        for k in ("Real", "Integer", "Boolean")}
+        self._in_real = arrays([inputs[i] for i in self._in_pos["Real"]], ctypes.c_double)
+        self._in_int = arrays([inputs[i] for i in self._in_pos["Integer"]], ctypes.c_int)
+        self._in_bool = arrays([inputs[i] for i in self._in_pos["Boolean"]], ctypes.c_int)
+        self._out_types = [kind(t) for _, t in outputs]
+        self._out_real = arrays([o for o in outputs if kind(o[1]) == "Real"], ctypes.c_double)
+        self._out_int = arrays([o for o in outputs if kind(o[1]) == "Integer"], ctypes.c_int)
+        self._out_bool = arrays([o for o in outputs if kind(o[1]) == "Boolean"], ctypes.c_int)
+        self._all_real_in = not self._in_pos["Integer"] and not self._in_pos["Boolean"]
         self._all_real_out = all(t == "Real" for t in self._out_types)
 
     def set_inputs(self, values) -> None:
@@ -182,41 +214,63 @@ class FmuInstance:
         if self._all_real_in:
             buf[:] = values
         else:
-            buf[:] = [values[i] for i in self._in_real_pos]
-            ivr, ni, ibuf = self._in_int
-            ibuf[:] = [int(values[i]) for i in self._in_int_pos]
-            if self._fSetInteger(self._c, ivr, ni, ibuf) > _FMI_WARNING:
-                self._fail("fmi2SetInteger", 3, 0.0)
-        if n and self._fSetReal(self._c, vr, n, buf) > _FMI_WARNING:
-            self._fail("fmi2SetReal", 3, 0.0)
+            buf[:] = [values[i] for i in self._in_pos["Real"]]
+            for key, (ivr, ni, ibuf), fn, name in (
+                    ("Integer", self._in_int, self._fSetInteger, "fmi2SetInteger"),
+                    ("Boolean", self._in_bool, self._fSetBoolean, "fmi2SetBoolean")):
+                if ni:
+                    ibuf[:] = [int(values[i]) for i in self._in_pos[key]]
+                    status = fn(self._c, ivr, ni, ibuf)
+                    if status > _FMI_WARNING:
+                        self._fail(name, status)
+        if n:
+            status = self._fSetReal(self._c, vr, n, buf)
+            if status > _FMI_WARNING:
+                self._fail("fmi2SetReal", status)
 
     def do_step(self, t: float, h: float) -> None:
+        self._t = t
         status = self._fDoStep(self._c, t, h, 1)
         if status > _FMI_WARNING:
             self._fail("fmi2DoStep", status, t)
 
     def get_outputs(self):
         vr, n, buf = self._out_real
-        if n and self._fGetReal(self._c, vr, n, buf) > _FMI_WARNING:
-            self._fail("fmi2GetReal", 3, 0.0)
+        if n:
+            status = self._fGetReal(self._c, vr, n, buf)
+            if status > _FMI_WARNING:
+                self._fail("fmi2GetReal", status)
         if self._all_real_out:
             return buf[:]
-        ivr, ni, ibuf = self._out_int
-        if ni and self._fGetInteger(self._c, ivr, ni, ibuf) > _FMI_WARNING:
-            self._fail("fmi2GetInteger", 3, 0.0)
-        reals, ints = iter(buf[:]), iter(ibuf[:])
-        return [next(reals) if t == "Real" else next(ints) for t in self._out_types]
+        got = {"Real": iter(buf[:])}
+        for key, (ivr, ni, ibuf), fn, name in (
+                ("Integer", self._out_int, self._fGetInteger, "fmi2GetInteger"),
+                ("Boolean", self._out_bool, self._fGetBoolean, "fmi2GetBoolean")):
+            if ni:
+                status = fn(self._c, ivr, ni, ibuf)
+                if status > _FMI_WARNING:
+                    self._fail(name, status)
+            got[key] = iter(ibuf[:])
+        return [next(got[t]) for t in self._out_types]
 
     def terminate(self) -> None:
-        if self._terminated:
+        """End the instance with the calls its state allows: fmi2Terminate only after a
+        complete initialisation with no error since, then fmi2FreeInstance."""
+        if self.state == "done":
             return
-        self._terminated = True
-        try:
-            self.slave.terminate()
-        except Exception:
-            pass
-        try:
-            self.slave.freeInstance()
-        except Exception:
-            pass
+        if self.state == "ready":
+            try:
+                self.slave.terminate()
+            except Exception:
+                pass
+        if self.state != "error" or not self._pythonfmu():
+            try:
+                self.slave.freeInstance()
+            except Exception:
+                pass
+        self.state = "done"
+        del self.messages[:]
         shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+    def _pythonfmu(self) -> bool:
+        return (self.md.generationTool or "").startswith("PythonFMU")

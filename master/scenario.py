@@ -160,8 +160,8 @@ def fmu_variables(path: Path) -> dict[str, Variable]:
         raise ValueError("it has no co-simulation interface (model exchange only)")
     out = {}
     for v in md.modelVariables:
-        out[v.name] = Variable(v.name, v.causality, v.type, v.unit or "", v.variability or "",
-                               v.start)
+        unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+        out[v.name] = Variable(v.name, v.causality, v.type, unit, v.variability or "", v.start)
     return out
 
 
