@@ -251,6 +251,31 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
 
 
 @main.command()
+@click.argument("scenario", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True,
+              help="Folder for <name>.ssp.")
+@click.option("--ssv", is_flag=True, help="Parameter values in resources/<component>.ssv files "
+              "instead of inline.")
+@click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
+              show_default=True)
+def export(scenario, out_dir, ssv, fmu_dir) -> None:
+    """Export SCENARIO's system as an SSP package (SystemStructure.ssd and the FMUs) that
+    libcosim and ecos run."""
+    from . import ssp
+
+    try:
+        sc = _load(scenario)
+        _prebuild(sc, Path(fmu_dir))
+        path = ssp.export(sc, Path(out_dir) / f"{sc.name}.ssp", ssv_files=ssv,
+                          fmu_dir=Path(fmu_dir))
+    except MasterError as exc:
+        _fail(exc)
+        return
+    out.print(f"SSP package: {path} ({len(sc.components)} components, "
+              f"{len(sc.connections)} connections, step {sc.step:g} s, stop {sc.stop_time:g} s)")
+
+
+@main.command()
 @click.argument("fmu", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print the description as JSON.")
 def inspect(fmu, as_json) -> None:

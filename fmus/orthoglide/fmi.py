@@ -108,7 +108,50 @@ class ComponentSlave(Fmi2Slave):
                 SubElement(initial, "Unknown", index=u.get("index"))
         return root
 
+    # -- FMI 2.0 initialization mode: outputs computed from the current inputs/parameters --
+    # A master that exchanges values in initialization mode (libcosim, ecos) reads outputs
+    # before fmi2ExitInitializationMode; they must already be the initialised ones.
+    _in_init = False
+    _dirty = True
+
+    def enter_initialization_mode(self):
+        self._in_init = True
+        self._dirty = True
+
+    def _refresh(self):
+        if self._in_init and self._dirty:
+            self._dirty = False
+            try:
+                self.comp.initialize()
+            except ComponentError:
+                pass   # inputs not consistent yet (an upstream output still at its start)
+
+    def get_real(self, vrs):
+        self._refresh()
+        return super().get_real(vrs)
+
+    def get_integer(self, vrs):
+        self._refresh()
+        return super().get_integer(vrs)
+
+    def get_string(self, vrs):
+        self._refresh()
+        return super().get_string(vrs)
+
+    def set_real(self, vrs, values):
+        super().set_real(vrs, values)
+        self._dirty = True
+
+    def set_integer(self, vrs, values):
+        super().set_integer(vrs, values)
+        self._dirty = True
+
+    def set_string(self, vrs, values):
+        super().set_string(vrs, values)
+        self._dirty = True
+
     def exit_initialization_mode(self):
+        self._in_init = False
         try:
             self.comp.initialize()
         except ComponentError as exc:

@@ -1,0 +1,132 @@
+"""Run an SSP package in another master, libcosim (libcosimpy) or ecos (ecospy), and write
+its outputs as our results.csv: ``time``, then ``component.variable``.
+
+    python -m master.external libcosim|ecos SSP OUT.csv --step H --steps N
+
+It runs in its own process on purpose: an FMU error aborts these libraries' host process,
+and pythonfmu FMUs share ``sys.modules``, so a process that has imported our model package
+would run every FMU on that copy instead of the one each FMU carries. This module imports
+neither ``orthoglide`` nor the rest of ``master``.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+_SSD = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription"}
+
+
+def outputs(ssp: Path) -> list[tuple[str, str, str]]:
+    """(component, variable, type) of every output connector of the package."""
+    root = ET.fromstring(zipfile.ZipFile(ssp).read("SystemStructure.ssd"))
+    out = []
+    for comp in root.iterfind(".//ssd:Component", _SSD):
+        for con in comp.iterfind("ssd:Connectors/ssd:Connector", _SSD):
+            if con.get("kind") == "output":
+                out.append((comp.get("name"), con.get("name"), con[0].tag.split("}")[1]))
+    return out
+
+
+def run_libcosim(ssp: Path, step: float, steps: int) -> tuple[list[str], list[list]]:
+    from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
+
+    from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy._internal import libcosimc, wrap_function
+
+    step_ns = round(step * 1e9)               # libcosim's time is integer nanoseconds
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_ssp_file(str(ssp), step_size=step_ns)
+    index = {i.name.decode(): i.index for i in ex.slave_infos()}
+    ts = CosimObserver.create_time_series()   # step 0 = the values after initialisation
+    ex.add_observer(ts)
+    cols = []
+    for name, idx in index.items():
+        for v in ex.slave_variables(idx):
+            if CosimVariableCausality(v.causality) == CosimVariableCausality.OUTPUT:
+                typ = CosimVariableType(v.type)
+                if typ in (CosimVariableType.REAL, CosimVariableType.INTEGER):
+                    cols.append((f"{name}.{v.name.decode()}", idx, v.reference, typ))
+                    ts.start_time_series(idx, v.reference, typ)
+    if not ex.simulate_until(steps * step_ns):
+        raise RuntimeError("libcosim: the simulation failed")
+
+    def samples(idx, vr, typ):
+        # libcosimpy's own wrapper drops a real sample when step 0 is included: call the C
+        # function and use the count it returns
+        ctype = c_double if typ == CosimVariableType.REAL else c_int
+        fn = wrap_function(lib=libcosimc(), funcname="cosim_observer_slave_get_real_samples"
+                           if ctype is c_double else "cosim_observer_slave_get_integer_samples",
+                           argtypes=[POINTER(CosimObserver), c_int, c_uint32, c_int64, c_size_t,
+                                     ctype * (steps + 1), c_int64 * (steps + 1),
+                                     c_int64 * (steps + 1)], restype=c_int64)
+        vals, st, tm = (ctype * (steps + 1))(), (c_int64 * (steps + 1))(), \
+            (c_int64 * (steps + 1))()
+        n = fn(ts.ptr(), idx, vr, 0, steps + 1, vals, st, tm)
+        if n < 0:
+            raise RuntimeError("libcosim: cannot read the samples")
+        by_step = dict(zip(st[:n], vals[:n]))
+        row, last = [], None
+        for k in range(steps + 1):               # a slower component holds its last value
+            last = by_step.get(k, last)
+            row.append(last)
+        return row
+
+    series = [samples(idx, vr, typ) for _, idx, vr, typ in cols]
+    rows = [[k * step, *[s[k] for s in series]] for k in range(steps + 1)]
+    return [c[0] for c in cols], rows
+
+
+def run_ecos(ssp: Path, step: float, steps: int) -> tuple[list[str], list[list]]:
+    from ecospy import EcosLib, EcosSimulation
+
+    cols = [(f"{c}.{v}", f"{c}::{v}", t) for c, v, t in outputs(ssp)
+            if t in ("Real", "Integer")]
+    EcosLib.set_log_level("warn")
+    sim = EcosSimulation(step_size=step, ssp_path=str(ssp))
+    # ecos applies a parameter set only when its name is given here
+    if not sim.init(0.0, "initialValues"):
+        raise RuntimeError("ecos: initialisation failed")
+
+    def read():
+        return [sim.get_real(i) if t == "Real" else sim.get_integer(i) for _, i, t in cols]
+
+    rows = [[0.0, *read()]]
+    for k in range(steps):
+        sim.step(1)
+        rows.append([(k + 1) * step, *read()])   # ecos accumulates its clock: use ours
+    sim.terminate()
+    sim.free()
+    return [c[0] for c in cols], rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(prog="python -m master.external")
+    ap.add_argument("tool", choices=["libcosim", "ecos"])
+    ap.add_argument("ssp", type=Path)
+    ap.add_argument("out", type=Path)
+    ap.add_argument("--step", type=float, required=True)
+    ap.add_argument("--steps", type=int, required=True)
+    a = ap.parse_args(argv)
+    run = run_libcosim if a.tool == "libcosim" else run_ecos
+    names, rows = run(a.ssp, a.step, a.steps)
+    a.out.parent.mkdir(parents=True, exist_ok=True)
+    with open(a.out, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["time", *names])
+        w.writerows(rows)
+    sys.stdout.flush()
+    # ecos with pythonfmu FMUs: glibc aborted at exit in about one run in three (inside an
+    # exit handler, after the results were written); skip the exit handlers
+    os._exit(0)
+
+
+if __name__ == "__main__":
+    main()

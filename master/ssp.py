@@ -1,0 +1,139 @@
+"""Export a scenario's system as an SSP 1.0 package for other co-simulation tools.
+
+The package is a zip: ``SystemStructure.ssd`` and ``resources/<component>.fmu``. Component
+names are the scenario's, so ``component.variable`` means the same in every tool. Every
+parameter value the scenario resolves (its own values, the controller's identification-
+perturbed model, each component's derived seed) is an inline ``ssv:ParameterSet`` named
+``initialValues`` in the component's parameter bindings (or, with ``ssv_files``,
+``resources/<component>.ssv``). The default experiment carries the stop time and, as an
+Open Simulation Platform annotation, the fixed base step; a component with its own rate a
+step-size hint.
+
+Measured here (see tests/test_cross_master.py): libcosim (libcosimpy) reads the package
+with ``CosimExecution.from_ssp_file`` and applies each component's first parameter set;
+ecos (ecospy) needs the set's name at ``init(0.0, "initialValues")``, matches the XML
+prefixes ``ssd:``/``ssc:``/``ssv:`` literally and ignores the annotations (its step is
+given to its API). Both exchange values in initialisation mode, which our FMUs support.
+"""
+from __future__ import annotations
+
+import zipfile
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+from . import build, scenario
+
+NS = {
+    "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
+    "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
+    "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+    "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations",
+}
+#: one name for every component's parameter set: ecos applies a set only when its name is
+#: passed to init(); libcosim takes each component's first set
+PARAMETER_SET = "initialValues"
+_TYPES = {"Real": "Real", "Integer": "Integer", "Boolean": "Boolean", "String": "String",
+          "Enumeration": "Integer"}
+
+
+def _value(vtype: str, value) -> str:
+    if vtype == "Real":
+        return repr(float(value))          # repr: shortest round-trip form, no digits lost
+    if vtype in ("Integer", "Enumeration"):
+        return str(int(value))
+    if vtype == "Boolean":
+        return "true" if value else "false"
+    return str(value)
+
+
+def parameter_set(comp: scenario.Component, name: str, indent: str, standalone=False) -> str:
+    ns = "".join(f' xmlns:{k}="{v}"' for k, v in NS.items() if k in ("ssv", "ssc")) \
+        if standalone else ""
+    lines = [f'{indent}<ssv:ParameterSet version="1.0" name={quoteattr(name)}{ns}>',
+             f"{indent}  <ssv:Parameters>"]
+    for pname, value in comp.parameters.items():
+        vtype = _TYPES[comp.variables[pname].type]
+        lines.append(f"{indent}    <ssv:Parameter name={quoteattr(pname)}>"
+                     f"<ssv:{vtype} value={quoteattr(_value(vtype, value))}/></ssv:Parameter>")
+    lines += [f"{indent}  </ssv:Parameters>", f"{indent}</ssv:ParameterSet>"]
+    return "\n".join(lines)
+
+
+def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = True) -> str:
+    used = {(c.src, c.src_var) for c in sc.connections} | \
+           {(c.dst, c.dst_var) for c in sc.connections}
+    out = ['<?xml version="1.0" encoding="UTF-8"?>',
+           '<ssd:SystemStructureDescription version="1.0" name=' + quoteattr(sc.name)
+           + "".join(f'\n    xmlns:{k}="{v}"' for k, v in NS.items()) + ">",
+           f"  <ssd:System name={quoteattr(sc.name)}>",
+           "    <ssd:Elements>"]
+    for comp in sc.components:
+        out.append(f"      <ssd:Component name={quoteattr(comp.name)} "
+                   f'type="application/x-fmu-sharedlibrary" '
+                   f'source="resources/{comp.name}.fmu">')
+        out.append("        <ssd:Connectors>")
+        for v in comp.variables.values():
+            if v.causality not in ("input", "output", "parameter"):
+                continue
+            if not all_connectors and (comp.name, v.name) not in used \
+                    and v.name not in comp.parameters:
+                continue
+            out.append(f"          <ssd:Connector name={quoteattr(v.name)} "
+                       f'kind="{v.causality}"><ssc:{_TYPES[v.type]}/></ssd:Connector>')
+        out.append("        </ssd:Connectors>")
+        if comp.parameters:
+            out.append("        <ssd:ParameterBindings>")
+            if ssv_files:
+                out.append(f'          <ssd:ParameterBinding source="resources/{comp.name}.ssv"/>')
+            else:
+                out.append("          <ssd:ParameterBinding>")
+                out.append("            <ssd:ParameterValues>")
+                out.append(parameter_set(comp, PARAMETER_SET, " " * 14))
+                out.append("            </ssd:ParameterValues>")
+                out.append("          </ssd:ParameterBinding>")
+            out.append("        </ssd:ParameterBindings>")
+        if comp.every > 1:   # multi-rate: libcosim reads this hint (ecos' SSP loader ignores it)
+            out.append("        <ssd:Annotations>")
+            out.append('          <ssc:Annotation type="com.opensimulationplatform">')
+            out.append(f'            <osp:StepSizeHint value="{comp.every * sc.step!r}"/>')
+            out.append("          </ssc:Annotation>")
+            out.append("        </ssd:Annotations>")
+        out.append("      </ssd:Component>")
+    out.append("    </ssd:Elements>")
+    out.append("    <ssd:Connections>")
+    for c in sc.connections:
+        out.append(f"      <ssd:Connection startElement={quoteattr(c.src)} "
+                   f"startConnector={quoteattr(c.src_var)} endElement={quoteattr(c.dst)} "
+                   f"endConnector={quoteattr(c.dst_var)}/>")
+    out.append("    </ssd:Connections>")
+    out.append("  </ssd:System>")
+    out.append(f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{sc.stop_time!r}">')
+    out.append("    <ssd:Annotations>")
+    out.append('      <ssc:Annotation type="com.opensimulationplatform">')
+    out.append(f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{sc.step!r}"/>'
+               "</osp:Algorithm>")
+    out.append("      </ssc:Annotation>")
+    out.append("    </ssd:Annotations>")
+    out.append("  </ssd:DefaultExperiment>")
+    out.append("</ssd:SystemStructureDescription>")
+    return "\n".join(out) + "\n"
+
+
+def export(sc: scenario.Scenario, out_path, ssv_files: bool = False,
+           all_connectors: bool = True, fmu_dir: Path = build.DEFAULT_OUT) -> Path:
+    """Write the scenario's system as an .ssp package at out_path; returns the path."""
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    with zipfile.ZipFile(out_path, "w", zipfile.ZIP_DEFLATED) as z:
+        z.writestr("SystemStructure.ssd", ssd(sc, ssv_files, all_connectors))
+        for comp in sc.components:
+            fmu = comp.fmu_path or build.fmu_path(comp.kind, fmu_dir)
+            if not fmu.is_file():
+                fmu = build.build(comp.kind, fmu_dir)[0]
+            # FMUs are stored uncompressed: they are zips already
+            z.write(fmu, f"resources/{comp.name}.fmu", compress_type=zipfile.ZIP_STORED)
+            if ssv_files and comp.parameters:
+                z.writestr(f"resources/{comp.name}.ssv",
+                           '<?xml version="1.0" encoding="UTF-8"?>\n'
+                           + parameter_set(comp, PARAMETER_SET, "", True) + "\n")
+    return out_path

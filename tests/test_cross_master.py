@@ -1,0 +1,64 @@
+"""Cross-master agreement: the square exported as SSP and run by libcosim (libcosimpy) and by
+ecos (ecospy) gives the trajectory of our master in its matching (Jacobi) mode."""
+from __future__ import annotations
+
+import subprocess
+import sys
+import zipfile
+
+import numpy as np
+import pytest
+
+from master import results
+
+from conftest import SCENARIOS, run_cli
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, fmu_dir):
+    tmp = tmp_path_factory.mktemp("ssp")
+    proc = run_cli("export", str(SCENARIOS / "square.yaml"), "--out", str(tmp))
+    assert proc.returncode == 0, proc.stderr
+    ssp = tmp / "square.ssp"
+    ours = tmp / "ours"
+    proc = run_cli("run", str(SCENARIOS / "square.yaml"), "--algorithm", "jacobi", "--out",
+                   str(ours))
+    assert proc.returncode == 0, proc.stderr
+    return ssp, results.read_csv(ours / "results.csv")
+
+
+def test_ssp_package_content(exported):
+    ssp, _ = exported
+    with zipfile.ZipFile(ssp) as z:
+        names = set(z.namelist())
+        ssd = z.read("SystemStructure.ssd").decode()
+    assert {"SystemStructure.ssd", "resources/plant.fmu", "resources/camera.fmu",
+            "resources/trajectory.fmu", "resources/controller.fmu"} <= names
+    for needle in ('<ssd:Component name="plant"', 'startElement="controller"',
+                   'ssv:ParameterSet version="1.0" name="initialValues"',
+                   'baseStepSize="0.0025"', 'stopTime="1.25"'):
+        assert needle in ssd, needle
+
+
+@pytest.mark.parametrize("tool", ["libcosim", "ecos"])
+def test_other_master_gives_our_trajectory(exported, tmp_path, tool):
+    ssp, (cols, ours) = exported
+    out = tmp_path / f"{tool}.csv"
+    proc = subprocess.run([sys.executable, "-m", "master.external", tool, str(ssp), str(out),
+                           "--step", "0.0025", "--steps", "500"], capture_output=True,
+                          text=True, timeout=300)
+    assert proc.returncode == 0, (proc.returncode, proc.stdout[-2000:], proc.stderr[-2000:])
+    theirs_cols, theirs = results.read_csv(out)
+    assert theirs.shape[0] == ours.shape[0] == 501
+    assert np.allclose(theirs[:, 0], ours[:, 0], atol=1e-12)
+    pos = [f"plant.{a}" for a in "xyz"]
+    a = theirs[:, [1 + theirs_cols.index(c) for c in pos]]
+    b = ours[:, [1 + cols.index(c) for c in pos]]
+    assert np.max(np.abs(a - b)) < 1e-9
+    assert np.max(np.abs(b[:, 0] - b[0, 0])) > 0.049      # the square was run
+    # every output both record agrees too (the forces to a few 1e-10 N)
+    common = [c for c in cols if c in theirs_cols]
+    assert len(common) >= 30
+    for c in common:
+        x, y = theirs[:, 1 + theirs_cols.index(c)], ours[:, 1 + cols.index(c)]
+        assert np.allclose(x, y, rtol=1e-9, atol=1e-8), c
