@@ -83,7 +83,6 @@ def main() -> None:
 @click.option("--plot", "plot_it", is_flag=True, help="Also draw path_error.png.")
 def run(scenario, out_dir, mode, algorithm, fmu_dir, plot_it) -> None:
     """Run one SCENARIO (a YAML file) and report its accuracy."""
-    from . import results
 
     try:
         sc = _load(scenario)
@@ -95,14 +94,20 @@ def run(scenario, out_dir, mode, algorithm, fmu_dir, plot_it) -> None:
             raise ScenarioError(f"{scenario}: components.{foreign}: a foreign FMU cannot run "
                                 "in-process; use --mode fmu")
         target = Path(out_dir) if out_dir else Path("results") / sc.name
-        ctrl = sc.component(sc.controller).label if sc.controller else "no controller"
-        out.print(f"[bold]{sc.name}[/]: {ctrl}, {sc.stop_time:g} s at {1 / sc.step:g} Hz, "
-                  f"{len(sc.components)} components, {mode} mode, {sc.algorithm}")
-        res = execute(sc, mode, Path(fmu_dir))
-        s = results.write(res, target)
+        _run_and_report(sc, target, mode, Path(fmu_dir), plot_it)
     except MasterError as exc:
         _fail(exc)
-        return
+
+
+def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -> None:
+    """Run a checked scenario, write its results, print the table; exit 1 if it failed."""
+    from . import results
+
+    ctrl = sc.component(sc.controller).label if sc.controller else "no controller"
+    out.print(f"[bold]{sc.name}[/]: {ctrl}, {sc.stop_time:g} s at {1 / sc.step:g} Hz, "
+              f"{len(sc.components)} components, {mode} mode, {sc.algorithm}")
+    res = execute(sc, mode, fmu_dir)
+    s = results.write(res, target)
     table = Table(show_header=True, header_style="bold")
     table.add_column("accuracy over the trajectory")
     table.add_column("value", justify="right")
@@ -114,7 +119,7 @@ def run(scenario, out_dir, mode, algorithm, fmu_dir, plot_it) -> None:
     table.add_row("simulated / wall time", f"{s['sim_time_s']:.3f} s / {s['wall_time_s']:.3f} s")
     out.print(table)
     out.print(f"results: {target / 'results.csv'}, {target / 'summary.json'}")
-    if plot_it and s["completed"]:
+    if plot_it and s["completed"] and s["static_error_um"] is not None:
         from .plot import path_and_error
 
         out.print(f"figure: {path_and_error(target)}")
@@ -248,6 +253,33 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
         if res["best_tuning_hz"]:
             out.print(f"best tuning (lowest static error, marked *): {res['best_tuning_hz']:g} Hz")
         out.print(f"written: {target / 'studies.md'} and study_*.csv, study_*.png")
+
+
+@main.command("import")
+@click.argument("system", type=click.Path())
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for the results [default: results/<system name>].")
+@click.option("--step", type=float, default=None, help="Base step, s [default: the package's "
+              "fixed-step annotation].")
+@click.option("--stop-time", type=float, default=None, help="s [default: the package's].")
+@click.option("--algorithm", type=click.Choice(["gauss-seidel", "jacobi"]), default="jacobi",
+              show_default=True)
+def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
+    """Run an SSP system (SYSTEM.ssp, or its unpacked folder) made by another tool."""
+    import yaml
+
+    from . import scenario as sc_mod
+    from . import ssp_import
+
+    try:
+        raw, where = ssp_import.read(Path(system), None, step, stop_time, algorithm)
+        where.write_text(yaml.safe_dump(raw, sort_keys=False))
+        sc = sc_mod.load(where)
+        target = Path(out_dir) if out_dir else Path("results") / sc.name
+        out.print(f"imported {system} as {where}")
+        _run_and_report(sc, target, "fmu", fmu_build.DEFAULT_OUT, False)
+    except MasterError as exc:
+        _fail(exc)
 
 
 @main.command()

@@ -68,7 +68,7 @@ def summary(res: RunResult) -> dict:
                if f"{a}.{b}" not in res.columns]
     stats = {"static_error_um": None, "dynamic_error_um": None, "max_error_um": None,
              "start_overshoot_um": None}
-    if not missing and len(res.data):
+    if sc.reference and not missing and len(res.data):
         t, err, ref, act = error_signal(res, full=True)
         if len(err):
             stats = {"static_error_um": float(np.mean(err) * 1e6),

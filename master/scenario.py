@@ -63,7 +63,7 @@ class ScenarioSpec(_Strict):
     components: dict[str, ComponentSpec] = Field(min_length=1)
     connections: list[str] = Field(default_factory=list)
     record: list[str] | None = None
-    metrics: MetricsSpec = Field(default_factory=MetricsSpec)
+    metrics: MetricsSpec | None = Field(default_factory=MetricsSpec)
 
 
 # ------------------------------------------------------------------------------------------
@@ -456,11 +456,15 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
                        if v.causality == "output" and v.type in ("Real", "Integer", "Boolean"))
     else:
         record = refs(spec.record, "record", ("output",))
-    m = spec.metrics
-    reference = refs([m.reference], "metrics.reference", ("output",))
-    actual = refs([m.actual], "metrics.actual", ("output",))
-    broken = any(t.split(".", 1)[0] in spec.components and t.split(".", 1)[0] not in comps
-                 for t in [*expand(m.reference), *expand(m.actual)])
+    m = spec.metrics if spec.metrics is not None else MetricsSpec()
+    if spec.metrics is None:            # metrics: null -- no accuracy for this system
+        reference = actual = ()
+        broken = False
+    else:
+        reference = refs([m.reference], "metrics.reference", ("output",))
+        actual = refs([m.actual], "metrics.actual", ("output",))
+        broken = any(t.split(".", 1)[0] in spec.components and t.split(".", 1)[0] not in comps
+                     for t in [*expand(m.reference), *expand(m.actual)])
     if len(reference) != len(actual) and not broken:
         problems.append(f"{where}: metrics: {len(reference)} reference signals for {len(actual)} "
                         "actual ones")

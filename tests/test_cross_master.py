@@ -62,3 +62,35 @@ def test_other_master_gives_our_trajectory(exported, tmp_path, tool):
     for c in common:
         x, y = theirs[:, 1 + theirs_cols.index(c)], ours[:, 1 + cols.index(c)]
         assert np.allclose(x, y, rtol=1e-9, atol=1e-8), c
+
+
+@pytest.mark.parametrize("ssv", [False, True], ids=["inline", "ssv-files"])
+def test_import_runs_an_ssp_system(exported, tmp_path, ssv):
+    """`import` runs an SSP package (ours, written with inline values or .ssv files) and gives
+    the Jacobi run of the scenario it came from, exactly."""
+    _, (cols, ours) = exported
+    pkg = tmp_path / "pkg"
+    args = ["export", str(SCENARIOS / "square.yaml"), "--out", str(pkg)] + (["--ssv"] if ssv
+                                                                            else [])
+    assert run_cli(*args).returncode == 0
+    out = tmp_path / "out"
+    proc = run_cli("import", str(pkg / "square.ssp"), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    theirs_cols, theirs = results.read_csv(out / "results.csv")
+    common = [c for c in cols if c in theirs_cols]
+    assert len(common) >= 30
+    for c in common:
+        assert np.array_equal(theirs[:, 1 + theirs_cols.index(c)], ours[:, 1 + cols.index(c)]), c
+
+
+def test_import_bad_package(tmp_path):
+    bad = tmp_path / "bad.ssp"
+    bad.write_text("not a zip")
+    proc = run_cli("import", str(bad))
+    assert proc.returncode == 2 and "not an SSP package" in proc.stderr
+    empty = tmp_path / "empty.ssp"
+    with zipfile.ZipFile(empty, "w") as z:
+        z.writestr("readme.txt", "nothing")
+    proc = run_cli("import", str(empty))
+    assert proc.returncode == 2 and "no SystemStructure.ssd" in proc.stderr
+    assert "Traceback" not in proc.stderr
