@@ -25,6 +25,7 @@ DEFAULT_OUT = REPO_DIR / "build" / "fmus"
 class FmuSource:
     kind: str
     script: Path
+    fmi: str = "2.0"            # "3.0": built with pythonfmu3
 
 
 #: our component FMUs: kind -> slave script
@@ -33,6 +34,8 @@ SOURCES: dict[str, FmuSource] = {
         FmuSource("trajectory", FMUS_DIR / "trajectory" / "orthoglide_trajectory.py"),
         FmuSource("plant", FMUS_DIR / "plant" / "orthoglide_plant.py"),
         FmuSource("encoders", FMUS_DIR / "encoders" / "orthoglide_encoders.py"),
+        FmuSource("encoders_fmi3", FMUS_DIR / "encoders" / "orthoglide_encoders_fmi3.py",
+                  "3.0"),
         FmuSource("camera", FMUS_DIR / "camera" / "orthoglide_camera.py"),
         FmuSource("single_axis", FMUS_DIR / "controller" / "orthoglide_single_axis.py"),
         FmuSource("joint_ctc", FMUS_DIR / "controller" / "orthoglide_joint_ctc.py"),
@@ -43,10 +46,13 @@ SOURCES: dict[str, FmuSource] = {
 
 
 def source_hash(src: FmuSource) -> str:
-    import pythonfmu
+    if src.fmi == "3.0":
+        import pythonfmu3 as tool
+    else:
+        import pythonfmu as tool
 
     h = hashlib.sha256()
-    h.update(f"pythonfmu {pythonfmu.__version__}\n".encode())
+    h.update(f"{tool.__name__} {tool.__version__}\n".encode())
     for f in [src.script, *sorted(MODEL_DIR.glob("*.py"))]:
         h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
@@ -65,9 +71,12 @@ def is_fresh(kind: str, out: Path = DEFAULT_OUT) -> bool:
 
 def build(kind: str, out: Path = DEFAULT_OUT, force: bool = False) -> tuple[Path, bool]:
     """Build one FMU if its sources changed; returns (path, whether it was built)."""
-    from pythonfmu.builder import FmuBuilder
-
     src = SOURCES[kind]
+    if src.fmi == "3.0":
+        from pythonfmu3.builder import FmuBuilder
+    else:
+        from pythonfmu.builder import FmuBuilder
+
     out = Path(out)
     path = fmu_path(kind, out)
     if not force and is_fresh(kind, out):
@@ -76,7 +85,15 @@ def build(kind: str, out: Path = DEFAULT_OUT, force: bool = False) -> tuple[Path
     tmp = path.with_name(path.name + f".tmp{os.getpid()}.fmu")
     added = str(src.script.parent)
     try:
-        FmuBuilder.build_FMU(src.script, dest=tmp, project_files=[MODEL_DIR])
+        if src.fmi == "3.0":
+            # pythonfmu3's builder takes a folder and names the file after the model
+            import tempfile
+
+            with tempfile.TemporaryDirectory(dir=out) as d:
+                made = FmuBuilder.build_FMU(src.script, dest=d, project_files=[MODEL_DIR])
+                os.replace(made, tmp)
+        else:
+            FmuBuilder.build_FMU(src.script, dest=tmp, project_files=[MODEL_DIR])
     finally:
         # the builder leaves the script's folder on sys.path; take it back off
         while added in sys.path:

@@ -190,8 +190,10 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
 def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,
                    unpack_root: Path | None = None) -> dict:
     """Instantiate every component: ``fmu`` (building our FMUs if needed) or ``in-process``."""
+    from fmpy import read_model_description
+
     from . import build
-    from .instances import FmuInstance, PyInstance
+    from .instances import FmuInstance, FmuInstance3, PyInstance
 
     out = {}
     try:
@@ -200,7 +202,8 @@ def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,
                 out[c.name] = PyInstance(c)
             else:
                 path = c.fmu_path or build.build(c.kind, fmu_dir or build.DEFAULT_OUT)[0]
-                out[c.name] = FmuInstance(c, path, unpack_root)
+                fmi3 = read_model_description(str(path), validate=False).fmiVersion == "3.0"
+                out[c.name] = (FmuInstance3 if fmi3 else FmuInstance)(c, path, unpack_root)
     except BaseException:
         for inst in out.values():
             inst.terminate()

@@ -30,13 +30,17 @@ def problem(path: Path) -> str | None:
         md = read_model_description(str(path), validate=False)
     except Exception as exc:
         return f"its modelDescription.xml cannot be read: {str(exc).splitlines()[0]}"
-    if md.fmiVersion != "2.0":
-        return f"FMI {md.fmiVersion} is not supported (this master runs FMI 2.0)"
+    if md.fmiVersion not in ("2.0", "3.0"):
+        return f"FMI {md.fmiVersion} is not supported (this master runs FMI 2.0 and 3.0)"
     if md.coSimulation is None:
         return "it has no co-simulation interface (model exchange only)"
     ident = md.coSimulation.modelIdentifier
     lib = {"linux": ".so", "win": ".dll", "darwin": ".dylib"}[platform_dir()[:-2]]
-    want = f"binaries/{platform_dir()}/{ident}{lib}"
+    if md.fmiVersion == "3.0":
+        from fmpy import platform_tuple
+        want = f"binaries/{platform_tuple}/{ident}{lib}"
+    else:
+        want = f"binaries/{platform_dir()}/{ident}{lib}"
     if want not in names:
         have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/")
                        and n.count("/") >= 2})

@@ -274,3 +274,125 @@ class FmuInstance:
 
     def _pythonfmu(self) -> bool:
         return (self.md.generationTool or "").startswith("PythonFMU")
+
+
+class FmuInstance3:
+    """An FMI 3.0 co-simulation FMU loaded with fmpy (its Pythonic calls: these FMUs are few
+    in a scenario, and FMI 3.0 numbers value references across types)."""
+
+    mode = "fmu"
+
+    def __init__(self, comp: Component, path: Path, unpack_root: Path | None = None):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi3 import FMU3Slave
+
+        self.name = comp.name
+        self.path = Path(path)
+        self.md = md = read_model_description(str(path), validate=False)
+        self.vars = {v.name: v for v in md.modelVariables}
+        root = Path(unpack_root) if unpack_root else None
+        self._unzipdir = tempfile.mkdtemp(prefix=f"{comp.name}-", dir=root)
+        extract(str(path), unzipdir=self._unzipdir)
+        self.messages: list[tuple[int, str]] = []
+
+        def logger(env, status, category, message):
+            self.messages.append((status, message.decode("utf-8", "replace")))
+            if len(self.messages) > 200:
+                del self.messages[:100]
+
+        self.state = "none"
+        self._t = 0.0
+        try:
+            self.slave = FMU3Slave(guid=md.guid, unzipDirectory=self._unzipdir,
+                                   modelIdentifier=md.coSimulation.modelIdentifier,
+                                   instanceName=comp.name)
+            self.slave.instantiate(loggingOn=True, logMessage=logger)
+        except Exception as exc:
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            reason = self._last_message() or f"{type(exc).__name__}: {exc}"
+            raise RunError(self.name, f"{self.path.name} could not be instantiated: {reason}",
+                           0.0, during="loading") from None
+        self.state = "instantiated"
+
+    _last_message = FmuInstance._last_message
+
+    def _fail(self, what: str, status: int = 3):
+        detail = self._last_message() or f"{what} returned {_STATUS[status]}"
+        during = "initialisation" if self.state in ("instantiated", "initialising") else "step"
+        self.state = "error"
+        raise RunError(self.name, detail, self._t, during=during)
+
+    def _call(self, what, fn, *args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:
+            self._fail(what, getattr(exc, "status", 3))
+
+    def _accessor(self, prefix: str, fmi_type: str):
+        name = {"Float64": "Float64", "Float32": "Float32", "Int32": "Int32",
+                "Int64": "Int64", "Boolean": "Boolean", "String": "String"}.get(fmi_type)
+        if name is None:
+            raise RunError(self.name, f"FMI 3.0 type {fmi_type} is not supported", self._t)
+        return getattr(self.slave, prefix + name)
+
+    def set_parameters(self, params: dict) -> None:
+        for name, value in params.items():
+            v = self.vars[name]
+            conv = {"Boolean": bool, "String": str}.get(v.type, float if v.type.startswith(
+                "Float") else int)
+            self._call(f"setting {name}", self._accessor("set", v.type), [v.valueReference],
+                       [conv(value)])
+
+    def enter_initialization(self, start: float, stop: float) -> None:
+        self._call("fmi3EnterInitializationMode", self.slave.enterInitializationMode,
+                   startTime=start, stopTime=stop)
+        self.state = "initialising"
+
+    def exit_initialization(self) -> None:
+        self._call("fmi3ExitInitializationMode", self.slave.exitInitializationMode)
+        self.state = "ready"
+
+    def bind(self, inputs, outputs) -> None:
+        def groups(items):
+            by: dict[str, list] = {}
+            for pos, (n, _) in enumerate(items):
+                v = self.vars[n]
+                by.setdefault(v.type, []).append((pos, v.valueReference))
+            return [(self._accessor("set", t), self._accessor("get", t), [p for p, _ in g],
+                     [r for _, r in g]) for t, g in by.items()]
+
+        self._in = groups(inputs)
+        self._out = groups(outputs)
+        self._n_out = len(outputs)
+
+    def set_inputs(self, values) -> None:
+        for setter, _, pos, vrs in self._in:
+            self._call("fmi3Set", setter, vrs, [values[p] for p in pos])
+
+    def do_step(self, t: float, h: float) -> None:
+        self._t = t
+        _, terminate, _, _ = self._call("fmi3DoStep", self.slave.doStep, t, h)
+        if terminate:
+            self._fail("fmi3DoStep (terminateSimulation)")
+
+    def get_outputs(self):
+        out = [0.0] * self._n_out
+        for _, getter, pos, vrs in self._out:
+            for p, value in zip(pos, self._call("fmi3Get", getter, vrs)):
+                out[p] = value
+        return out
+
+    def terminate(self) -> None:
+        if self.state == "done":
+            return
+        if self.state == "ready":
+            try:
+                self.slave.terminate()
+            except Exception:
+                pass
+        try:
+            self.slave.freeInstance()
+        except Exception:
+            pass
+        self.state = "done"
+        shutil.rmtree(self._unzipdir, ignore_errors=True)

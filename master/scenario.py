@@ -151,6 +151,15 @@ def _builtin_variables(kind: str) -> dict[str, Variable]:
     return out
 
 
+def normal_type(t: str) -> str:
+    """FMI 3.0's types as FMI 2.0's, for connection checks (Float64 -> Real, Int32 -> Integer)."""
+    if t.startswith("Float"):
+        return "Real"
+    if t.startswith(("Int", "UInt")) or t == "Enumeration":
+        return "Integer"
+    return t
+
+
 def fmu_variables(path: Path) -> dict[str, Variable]:
     """Variables of an FMU file, read from its model description (nothing is loaded)."""
     from fmpy import read_model_description
@@ -161,7 +170,8 @@ def fmu_variables(path: Path) -> dict[str, Variable]:
     out = {}
     for v in md.modelVariables:
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
-        out[v.name] = Variable(v.name, v.causality, v.type, unit, v.variability or "", v.start)
+        out[v.name] = Variable(v.name, v.causality, normal_type(v.type), unit,
+                               v.variability or "", v.start)
     return out
 
 

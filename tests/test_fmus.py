@@ -100,10 +100,11 @@ def test_every_variable_has_unit_and_description(fmu_dir, kind):
     assert md.coSimulation is not None and md.description
     for v in md.modelVariables:
         assert v.description, v.name
-        if v.type == "Real":
+        if v.type in ("Real", "Float64") and v.causality != "independent":
             assert v.unit, f"{kind}.{v.name} has no unit"
     declared = {v.name for v in C.KINDS[kind].VARIABLES}
-    assert declared == {v.name for v in md.modelVariables}
+    # FMI 3.0 adds its independent variable, time
+    assert declared == {v.name for v in md.modelVariables if v.causality != "independent"}
 
 
 def test_plant_fmu_against_the_integrator(fmu_dir):

@@ -527,6 +527,7 @@ class SingleAxisPID(_Controller):
 KINDS: dict[str, type[Component]] = {
     "plant": Plant,
     "encoders": Encoders,
+    "encoders_fmi3": Encoders,          # the same encoders, as an FMI 3.0 FMU (pythonfmu3)
     "camera": Camera,
     "trajectory": TrajectorySource,
     "single_axis": SingleAxisPID,
