@@ -14,17 +14,26 @@ from master import results
 from conftest import SCENARIOS, run_cli
 
 
-@pytest.fixture(scope="module")
-def exported(tmp_path_factory, fmu_dir):
-    tmp = tmp_path_factory.mktemp("ssp")
-    proc = run_cli("export", str(SCENARIOS / "square.yaml"), "--out", str(tmp))
+def export_and_run(tmp, name):
+    proc = run_cli("export", str(SCENARIOS / f"{name}.yaml"), "--out", str(tmp))
     assert proc.returncode == 0, proc.stderr
-    ssp = tmp / "square.ssp"
     ours = tmp / "ours"
-    proc = run_cli("run", str(SCENARIOS / "square.yaml"), "--algorithm", "jacobi", "--out",
+    proc = run_cli("run", str(SCENARIOS / f"{name}.yaml"), "--algorithm", "jacobi", "--out",
                    str(ours))
     assert proc.returncode == 0, proc.stderr
-    return ssp, results.read_csv(ours / "results.csv")
+    return tmp / f"{name}.ssp", results.read_csv(ours / "results.csv")
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory, fmu_dir):
+    return export_and_run(tmp_path_factory.mktemp("ssp"), "square")
+
+
+@pytest.fixture(scope="module", params=["square", "square_cartesian_ctc", "square_joint_ctc",
+                                        "square_single_axis"])
+def each_controller(request, tmp_path_factory, fmu_dir):
+    """Every one of our FMUs, in the four controllers' square scenarios."""
+    return export_and_run(tmp_path_factory.mktemp(request.param), request.param)
 
 
 def test_ssp_package_content(exported):
@@ -41,8 +50,8 @@ def test_ssp_package_content(exported):
 
 
 @pytest.mark.parametrize("tool", ["libcosim", "ecos"])
-def test_other_master_gives_our_trajectory(exported, tmp_path, tool):
-    ssp, (cols, ours) = exported
+def test_other_master_gives_our_trajectory(each_controller, tmp_path, tool):
+    ssp, (cols, ours) = each_controller
     out = tmp_path / f"{tool}.csv"
     proc = subprocess.run([sys.executable, "-m", "master.external", tool, str(ssp), str(out),
                            "--step", "0.0025", "--steps", "500"], capture_output=True,
@@ -58,7 +67,7 @@ def test_other_master_gives_our_trajectory(exported, tmp_path, tool):
     assert np.max(np.abs(b[:, 0] - b[0, 0])) > 0.049      # the square was run
     # every output both record agrees too (the forces to a few 1e-10 N)
     common = [c for c in cols if c in theirs_cols]
-    assert len(common) >= 30
+    assert len(common) >= 25
     for c in common:
         x, y = theirs[:, 1 + theirs_cols.index(c)], ours[:, 1 + cols.index(c)]
         assert np.allclose(x, y, rtol=1e-9, atol=1e-8), c
