@@ -75,7 +75,48 @@ class PyInstance:
         pass
 
 
-class FmuInstance:
+class _FmuBase:
+    """What the FMI 2.0 and FMI 3.0 instances share: messages, errors, the end."""
+
+    def _last_message(self) -> str:
+        """The newest warning-or-worse message, preferring the FMU's own words to
+        pythonfmu's generic 'Fatal py exception' wrapper that may follow them."""
+        bad = [m.strip() for st, m in self.messages if st >= 2 and m.strip()]
+        own = [m for m in bad if not m.startswith("Fatal py exception")]
+        if own:
+            return own[-1].splitlines()[-1]
+        return bad[-1].splitlines()[-1] if bad else ""
+
+    def _raise_failure(self, what: str, status: int, t: float | None = None):
+        detail = self._last_message() or f"{what} returned {_STATUS[status]}"
+        during = "initialisation" if self.state in ("instantiated", "initialising") else "step"
+        self.state = "error"
+        raise RunError(self.name, detail, self._t if t is None else t, during=during)
+
+    def _may_free(self) -> bool:
+        return True
+
+    def terminate(self) -> None:
+        """End the instance with the calls its state allows: fmi*Terminate only after a
+        complete initialisation with no error since, then fmi*FreeInstance."""
+        if self.state == "done":
+            return
+        if self.state == "ready":
+            try:
+                self.slave.terminate()
+            except Exception:
+                pass
+        if self._may_free():
+            try:
+                self.slave.freeInstance()
+            except Exception:
+                pass
+        self.state = "done"
+        del self.messages[:]
+        shutil.rmtree(self._unzipdir, ignore_errors=True)
+
+
+class FmuInstance(_FmuBase):
     """An FMI 2.0 co-simulation FMU loaded with fmpy."""
 
     mode = "fmu"
@@ -143,20 +184,8 @@ class FmuInstance:
         self._fDoStep = f["fmi2DoStep"]
 
     # -- errors --------------------------------------------------------------------------
-    def _last_message(self) -> str:
-        """The newest warning-or-worse message, preferring the FMU's own words to
-        pythonfmu's generic 'Fatal py exception' wrapper that may follow them."""
-        bad = [m.strip() for st, m in self.messages if st >= 2 and m.strip()]
-        own = [m for m in bad if not m.startswith("Fatal py exception")]
-        if own:
-            return own[-1].splitlines()[-1]
-        return bad[-1].splitlines()[-1] if bad else ""
-
     def _fail(self, what: str, status: int, t: float | None = None):
-        detail = self._last_message() or f"{what} returned {_STATUS[status]}"
-        during = "initialisation" if self.state in ("instantiated", "initialising") else "step"
-        self.state = "error"
-        raise RunError(self.name, detail, self._t if t is None else t, during=during)
+        self._raise_failure(what, status, t)
 
     def _call(self, what: str, fn, *args) -> None:
         try:
@@ -253,30 +282,13 @@ class FmuInstance:
             got[key] = iter(ibuf[:])
         return [next(got[t]) for t in self._out_types]
 
-    def terminate(self) -> None:
-        """End the instance with the calls its state allows: fmi2Terminate only after a
-        complete initialisation with no error since, then fmi2FreeInstance."""
-        if self.state == "done":
-            return
-        if self.state == "ready":
-            try:
-                self.slave.terminate()
-            except Exception:
-                pass
-        if self.state != "error" or not self._pythonfmu():
-            try:
-                self.slave.freeInstance()
-            except Exception:
-                pass
-        self.state = "done"
-        del self.messages[:]
-        shutil.rmtree(self._unzipdir, ignore_errors=True)
-
-    def _pythonfmu(self) -> bool:
-        return (self.md.generationTool or "").startswith("PythonFMU")
+    def _may_free(self) -> bool:
+        # freeing a pythonfmu instance whose initialisation failed crashes the process
+        return self.state != "error" or not (self.md.generationTool or "").startswith(
+            "PythonFMU")
 
 
-class FmuInstance3:
+class FmuInstance3(_FmuBase):
     """An FMI 3.0 co-simulation FMU loaded with fmpy (its Pythonic calls: these FMUs are few
     in a scenario, and FMI 3.0 numbers value references across types)."""
 
@@ -314,13 +326,8 @@ class FmuInstance3:
                            0.0, during="loading") from None
         self.state = "instantiated"
 
-    _last_message = FmuInstance._last_message
-
     def _fail(self, what: str, status: int = 3):
-        detail = self._last_message() or f"{what} returned {_STATUS[status]}"
-        during = "initialisation" if self.state in ("instantiated", "initialising") else "step"
-        self.state = "error"
-        raise RunError(self.name, detail, self._t, during=during)
+        self._raise_failure(what, status)
 
     def _call(self, what, fn, *args, **kwargs):
         try:
@@ -381,18 +388,3 @@ class FmuInstance3:
             for p, value in zip(pos, self._call("fmi3Get", getter, vrs)):
                 out[p] = value
         return out
-
-    def terminate(self) -> None:
-        if self.state == "done":
-            return
-        if self.state == "ready":
-            try:
-                self.slave.terminate()
-            except Exception:
-                pass
-        try:
-            self.slave.freeInstance()
-        except Exception:
-            pass
-        self.state = "done"
-        shutil.rmtree(self._unzipdir, ignore_errors=True)

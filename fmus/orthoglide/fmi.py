@@ -17,21 +17,7 @@ from pythonfmu.enums import Fmi2Status
 
 from .components import Component, ComponentError, Var
 
-#: SI base-unit exponents of every unit the components use (FMI 2.0 BaseUnit)
-UNITS: dict[str, dict[str, int]] = {
-    "m": {"m": 1},
-    "m/s": {"m": 1, "s": -1},
-    "m/s2": {"m": 1, "s": -2},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N.s/m": {"kg": 1, "s": -1},
-    "kg": {"kg": 1},
-    "kg.m2": {"kg": 1, "m": 2},
-    "s": {"s": 1},
-    "Hz": {"s": -1},
-    "1": {},
-}
-
-VERSION = "0.1.0"
+from .fmi_common import UNITS, VERSION, accessors, description, guarded_step, used_units
 
 
 class _RealU(Real):
@@ -49,14 +35,13 @@ class _RealU(Real):
 
 
 def _causality(v: Var):
-    return {"input": Fmi2Causality.input, "output": Fmi2Causality.output,
-            "parameter": Fmi2Causality.parameter}[v.causality]
+    return Fmi2Causality[v.causality]
 
 
 def _variability(v: Var):
-    if v.causality == "parameter":
-        return Fmi2Variability.fixed
-    return Fmi2Variability.continuous if v.type == "Real" else Fmi2Variability.discrete
+    from .fmi_common import variability_name
+
+    return Fmi2Variability[variability_name(v)]
 
 
 class ComponentSlave(Fmi2Slave):
@@ -72,15 +57,9 @@ class ComponentSlave(Fmi2Slave):
         self.description = getattr(self.component, "DESCRIPTION", self.component.__doc__)
         comp = self.comp = self.component()
         for v in self.component.VARIABLES:
-            def get(n=v.name):
-                return getattr(comp, n)
-
-            def put(value, n=v.name):
-                setattr(comp, n, value)
-
+            get, put = accessors(comp, v.name)
             common = dict(causality=_causality(v), variability=_variability(v),
-                          description=f"{v.description} [{v.unit}]" if v.unit else v.description,
-                          getter=get, setter=put)
+                          description=description(v), getter=get, setter=put)
             if v.type == "Real":
                 var = _RealU(v.name, v.unit if v.unit in UNITS else "", **common)
             elif v.type == "Integer":
@@ -91,8 +70,7 @@ class ComponentSlave(Fmi2Slave):
 
     def to_xml(self, model_options=dict()) -> Element:
         root = super().to_xml(model_options)
-        used = sorted({v.unit for v in self.component.VARIABLES if v.type == "Real" and v.unit
-                       in UNITS})
+        used = used_units(self.component.VARIABLES)
         units = Element("UnitDefinitions")
         for name in used:
             u = SubElement(units, "Unit", name=name)
@@ -159,15 +137,7 @@ class ComponentSlave(Fmi2Slave):
             raise
 
     def _do_step(self, current_time: float, step_size: float) -> bool:
-        try:
-            self.comp.step(current_time, step_size)
-        except ComponentError as exc:
-            self.log(str(exc), Fmi2Status.error)
-            return False
-        except Exception as exc:  # an unexpected failure: report it, do not kill the host
-            self.log(f"{type(exc).__name__}: {exc}", Fmi2Status.error)
-            return False
-        return True
+        return guarded_step(self, current_time, step_size, Fmi2Status.error)
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         return self._do_step(current_time, step_size)

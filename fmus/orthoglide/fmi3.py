@@ -12,18 +12,16 @@ from pythonfmu3.enums import Fmi3Status
 from pythonfmu3.unit import Unit
 
 from .components import Component, ComponentError, Var
-from .fmi import UNITS, VERSION
+from .fmi_common import (UNITS, VERSION, accessors, description, guarded_step, used_units,
+                         variability_name)
 
 
 def _causality(v: Var):
-    return {"input": Fmi3Causality.input, "output": Fmi3Causality.output,
-            "parameter": Fmi3Causality.parameter}[v.causality]
+    return Fmi3Causality[v.causality]
 
 
 def _variability(v: Var):
-    if v.causality == "parameter":
-        return Fmi3Variability.fixed
-    return Fmi3Variability.continuous if v.type == "Real" else Fmi3Variability.discrete
+    return Fmi3Variability[variability_name(v)]
 
 
 class ComponentSlave3(Fmi3Slave):
@@ -42,19 +40,12 @@ class ComponentSlave3(Fmi3Slave):
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous,
                                        description="simulation time [s]"))
-        used = sorted({v.unit for v in self.component.VARIABLES
-                       if v.type == "Real" and v.unit in UNITS})
-        self.register_units([Unit(name, **UNITS[name]) for name in used])
+        self.register_units([Unit(name, **UNITS[name])
+                             for name in used_units(self.component.VARIABLES)])
         for v in self.component.VARIABLES:
-            def get(n=v.name):
-                return getattr(comp, n)
-
-            def put(value, n=v.name):
-                setattr(comp, n, value)
-
+            get, put = accessors(comp, v.name)
             common = dict(causality=_causality(v), variability=_variability(v),
-                          description=f"{v.description} [{v.unit}]" if v.unit else v.description,
-                          getter=get, setter=put)
+                          description=description(v), getter=get, setter=put)
             if v.type == "Real":
                 var = Float64(v.name, unit=v.unit if v.unit in UNITS else None, **common)
             elif v.type == "Integer":
@@ -71,10 +62,7 @@ class ComponentSlave3(Fmi3Slave):
             raise
 
     def _do_step(self, current_time: float, step_size: float) -> bool:
-        try:
-            self.comp.step(current_time, step_size)
-        except ComponentError as exc:
-            self.log(str(exc), Fmi3Status.error)
-            return False
-        self.time = current_time + step_size
-        return True
+        ok = guarded_step(self, current_time, step_size, Fmi3Status.error)
+        if ok:
+            self.time = current_time + step_size
+        return ok

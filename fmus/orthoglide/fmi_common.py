@@ -1,0 +1,65 @@
+"""What the FMI 2.0 (pythonfmu) and FMI 3.0 (pythonfmu3) adapters share, with neither
+imported: units, the mapping of our variables' causality and variability by name, their
+accessors, their descriptions, and the step that turns a ComponentError into a refusal."""
+from __future__ import annotations
+
+from .components import ComponentError, Var
+
+#: SI base-unit exponents of every unit the components use (FMI BaseUnit)
+UNITS: dict[str, dict[str, int]] = {
+    "m": {"m": 1},
+    "m/s": {"m": 1, "s": -1},
+    "m/s2": {"m": 1, "s": -2},
+    "N": {"kg": 1, "m": 1, "s": -2},
+    "N.s/m": {"kg": 1, "s": -1},
+    "kg": {"kg": 1},
+    "kg.m2": {"kg": 1, "m": 2},
+    "s": {"s": 1},
+    "Hz": {"s": -1},
+    "1": {},
+}
+
+VERSION = "0.1.0"
+
+
+def causality_name(v: Var) -> str:
+    return v.causality
+
+
+def variability_name(v: Var) -> str:
+    if v.causality == "parameter":
+        return "fixed"
+    return "continuous" if v.type == "Real" else "discrete"
+
+
+def description(v: Var) -> str:
+    return f"{v.description} [{v.unit}]" if v.unit else v.description
+
+
+def accessors(comp, name: str):
+    """(getter, setter) of one variable, kept as an attribute of the component object."""
+    def get():
+        return getattr(comp, name)
+
+    def put(value):
+        setattr(comp, name, value)
+
+    return get, put
+
+
+def used_units(variables) -> list[str]:
+    return sorted({v.unit for v in variables if v.type == "Real" and v.unit in UNITS})
+
+
+def guarded_step(slave, current_time: float, step_size: float, error_status) -> bool:
+    """Step the slave's component; a failure is logged at error level and refuses the step
+    (pythonfmu reports it as a discarded step) instead of killing the host."""
+    try:
+        slave.comp.step(current_time, step_size)
+    except ComponentError as exc:
+        slave.log(str(exc), error_status)
+        return False
+    except Exception as exc:  # an unexpected failure: report it, do not kill the host
+        slave.log(f"{type(exc).__name__}: {exc}", error_status)
+        return False
+    return True
