@@ -133,3 +133,17 @@ def test_each_fmu_runs_alone_in_fmpy(fmu_dir, kind):
                        output_interval=0.0025, fmi_type="CoSimulation")
     assert len(res) == 21
     assert all(abs(v) < 1e6 for name in res.dtype.names[1:] for v in res[name])
+
+
+def test_our_fmu_failing_its_initialisation_stops_cleanly(tmp_path, fmu_dir):
+    """A pythonfmu FMU whose initialisation fails (encoders with resolution 0) stops the run
+    with the component's reason and exit code 1; no illegal FMI call crashes the process."""
+    raw = S.read_raw(SCENARIOS / "square_cartesian_ctc.yaml")
+    raw["components"]["encoders"]["parameters"]["resolution"] = 0.0
+    path = tmp_path / "res0.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "out"
+    proc = run_cli("run", str(path), "--out", str(out))
+    assert proc.returncode == 1, (proc.returncode, proc.stderr)
+    assert "encoders failed during initialisation: resolution = 0.0" in proc.stderr
+    assert (out / "summary.json").is_file()
