@@ -147,3 +147,22 @@ def test_our_fmu_failing_its_initialisation_stops_cleanly(tmp_path, fmu_dir):
     assert proc.returncode == 1, (proc.returncode, proc.stderr)
     assert "encoders failed during initialisation: resolution = 0.0" in proc.stderr
     assert (out / "summary.json").is_file()
+
+
+def test_fmpy_command_line_runs_and_validates_an_fmu(fmu_dir, tmp_path):
+    """The `fmpy` command itself (not our code) validates and simulates our camera FMU."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    fmpy_cli = Path(sys.executable).parent / "fmpy"
+    fmu = str(build.fmu_path("camera", fmu_dir))
+    proc = subprocess.run([str(fmpy_cli), "validate", fmu], capture_output=True, text=True)
+    assert proc.returncode == 0 and "No problems found" in proc.stdout
+    out = tmp_path / "cam.csv"
+    proc = subprocess.run([str(fmpy_cli), "simulate", fmu, "--stop-time", "0.05",
+                           "--output-interval", "0.0025", "--output-file", str(out)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    lines = out.read_text().splitlines()
+    assert lines[0].startswith('"time","x_m"') and len(lines) == 22
