@@ -17,7 +17,7 @@ from pythonfmu.enums import Fmi2Status
 
 from .components import Component, ComponentError, Var
 
-from .fmi_common import UNITS, VERSION, accessors, description, guarded_step, used_units
+from .fmi_common import UNITS, ComponentSlaveMixin, guarded_step, used_units
 
 
 class _RealU(Real):
@@ -34,39 +34,22 @@ class _RealU(Real):
         return node
 
 
-def _causality(v: Var):
-    return Fmi2Causality[v.causality]
+def _variable(v: Var, **common):
+    if v.type == "Real":
+        return _RealU(v.name, v.unit if v.unit in UNITS else "", **common)
+    if v.type == "Integer":
+        return Integer(v.name, **common)
+    return String(v.name, **common)
 
 
-def _variability(v: Var):
-    from .fmi_common import variability_name
-
-    return Fmi2Variability[variability_name(v)]
-
-
-class ComponentSlave(Fmi2Slave):
+class ComponentSlave(ComponentSlaveMixin, Fmi2Slave):
     """An FMU slave that exposes one :class:`orthoglide.components.Component`."""
 
     component: type[Component] = Component
-    author = "orthoglide-cosim"
-    version = VERSION
-    license = "MIT"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.description = getattr(self.component, "DESCRIPTION", self.component.__doc__)
-        comp = self.comp = self.component()
-        for v in self.component.VARIABLES:
-            get, put = accessors(comp, v.name)
-            common = dict(causality=_causality(v), variability=_variability(v),
-                          description=description(v), getter=get, setter=put)
-            if v.type == "Real":
-                var = _RealU(v.name, v.unit if v.unit in UNITS else "", **common)
-            elif v.type == "Integer":
-                var = Integer(v.name, **common)
-            else:
-                var = String(v.name, **common)
-            self.register_variable(var, nested=False)
+        self._register_component(_variable, Fmi2Causality, Fmi2Variability)
 
     def to_xml(self, model_options=dict()) -> Element:
         root = super().to_xml(model_options)

@@ -12,47 +12,31 @@ from pythonfmu3.enums import Fmi3Status
 from pythonfmu3.unit import Unit
 
 from .components import Component, ComponentError, Var
-from .fmi_common import (UNITS, VERSION, accessors, description, guarded_step, used_units,
-                         variability_name)
+from .fmi_common import UNITS, ComponentSlaveMixin, guarded_step, used_units
 
 
-def _causality(v: Var):
-    return Fmi3Causality[v.causality]
+def _variable(v: Var, **common):
+    if v.type == "Real":
+        return Float64(v.name, unit=v.unit if v.unit in UNITS else None, **common)
+    if v.type == "Integer":
+        return Int32(v.name, **common)
+    return String(v.name, **common)
 
 
-def _variability(v: Var):
-    return Fmi3Variability[variability_name(v)]
-
-
-class ComponentSlave3(Fmi3Slave):
+class ComponentSlave3(ComponentSlaveMixin, Fmi3Slave):
     """An FMI 3.0 slave that exposes one :class:`orthoglide.components.Component`."""
 
     component: type[Component] = Component
-    author = "orthoglide-cosim"
-    version = VERSION
-    license = "MIT"
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self.description = getattr(self.component, "DESCRIPTION", self.component.__doc__)
-        comp = self.comp = self.component()
         self.time = 0.0
         self.register_variable(Float64("time", causality=Fmi3Causality.independent,
                                        variability=Fmi3Variability.continuous,
                                        description="simulation time [s]"))
         self.register_units([Unit(name, **UNITS[name])
                              for name in used_units(self.component.VARIABLES)])
-        for v in self.component.VARIABLES:
-            get, put = accessors(comp, v.name)
-            common = dict(causality=_causality(v), variability=_variability(v),
-                          description=description(v), getter=get, setter=put)
-            if v.type == "Real":
-                var = Float64(v.name, unit=v.unit if v.unit in UNITS else None, **common)
-            elif v.type == "Integer":
-                var = Int32(v.name, **common)
-            else:
-                var = String(v.name, **common)
-            self.register_variable(var, nested=False)
+        self._register_component(_variable, Fmi3Causality, Fmi3Variability)
 
     def exit_initialization_mode(self):
         try:

@@ -63,3 +63,25 @@ def guarded_step(slave, current_time: float, step_size: float, error_status) -> 
         slave.log(f"{type(exc).__name__}: {exc}", error_status)
         return False
     return True
+
+
+class ComponentSlaveMixin:
+    """The FMI-version-independent half of our slave classes: which component, its
+    identity, and the registration of its variables through the library's own types."""
+
+    component = None
+    author = "orthoglide-cosim"
+    version = VERSION
+    license = "MIT"
+
+    def _register_component(self, make_var, causality, variability) -> None:
+        """Create the component and register its variables; ``make_var(v, **common)``
+        builds one library variable, ``causality``/``variability`` map names to enums."""
+        self.description = getattr(self.component, "DESCRIPTION", self.component.__doc__)
+        comp = self.comp = self.component()
+        for v in self.component.VARIABLES:
+            get, put = accessors(comp, v.name)
+            common = dict(causality=causality[v.causality],
+                          variability=variability[variability_name(v)],
+                          description=description(v), getter=get, setter=put)
+            self.register_variable(make_var(v, **common), nested=False)
