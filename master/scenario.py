@@ -250,6 +250,9 @@ def load(path: str | Path) -> Scenario:
 def from_dict(raw: dict, path: Path) -> Scenario:
     """Check a scenario given as a dict (``path`` locates relative FMU files and names it)."""
     where = str(path)
+    if "grid" in raw and "components" not in raw:
+        raise ScenarioError(f"{where}: this is a sweep file (it has a grid, no components); "
+                            f"run it with: python -m master sweep {where}")
     try:
         spec = ScenarioSpec.model_validate(raw)
     except ValidationError as exc:
