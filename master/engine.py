@@ -148,7 +148,23 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         jacobi = sc.algorithm == "jacobi"
         clock = time.perf_counter
         t_start = clock()
-        for n in range(sc.n_ticks):
+        single_rate = not jacobi and not profile and all(s.every == 1 for s in slots)
+        fast = [(inputs, set_inputs, do_step, get_outputs, lo, hi)
+                for _, _, inputs, set_inputs, do_step, get_outputs, lo, hi, _ in plan]
+        for n in range(sc.n_ticks if single_rate else 0):
+            # the common case, with nothing to decide per component: same steps as below
+            t = n * step
+            for inputs, set_inputs, do_step, get_outputs, lo, hi in fast:
+                if inputs is not None:
+                    set_inputs(inputs(cache))
+                do_step(t, step)
+                if get_outputs is not None:
+                    cache[lo:hi] = get_outputs()
+            n_done = n + 1
+            rows.append(record(cache))
+            if progress is not None:
+                progress(n_done)
+        for n in range(0 if single_rate else sc.n_ticks):
             src = list(cache) if jacobi else cache
             for every, h, inputs, set_inputs, do_step, get_outputs, lo, hi, s in plan:
                 if (n + 1) % every:

@@ -70,7 +70,7 @@ class ReferenceHistory:
         t0, t1 = times[j - 1], times[j]
         w = (t - t0) / (t1 - t0)
         a, b = self.values[j - 1], self.values[j]
-        return tuple(x + w * (y - x) for x, y in zip(a, b))
+        return tuple([x + w * (y - x) for x, y in zip(a, b)])
 
 
 class BackwardDifference:
