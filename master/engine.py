@@ -16,7 +16,8 @@ sensors, trajectory, controller: the plant integrates [t_n, t_n+1] under the for
 from the controller's last sample, the sensors sample the pose it reached, and the
 controller computes the force for the next interval from data at t_n+1, with no
 computation delay. ``jacobi`` sets every component's inputs from the outputs of the
-previous tick (the semantics of libcosim and ecos).
+previous tick (the semantics of libcosim and ecos); a component slower than the base tick
+gets them as its long step starts, as libcosim does.
 
 Initialisation: parameters are set, every instance enters initialisation mode, then in
 the listed order each one gets its inputs from the outputs known so far (the start
@@ -164,15 +165,19 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
             rows.append(record(cache))
             if progress is not None:
                 progress(n_done)
+        latched: dict[int, tuple] = {}
         for n in range(0 if single_rate else sc.n_ticks):
             src = list(cache) if jacobi else cache
-            for every, h, inputs, set_inputs, do_step, get_outputs, lo, hi, s in plan:
+            for k, (every, h, inputs, set_inputs, do_step, get_outputs, lo, hi, s) in \
+                    enumerate(plan):
+                if jacobi and inputs is not None and n % every == 0:
+                    latched[k] = inputs(src)     # Jacobi: inputs as the long step starts
                 if (n + 1) % every:
                     continue
                 if profile:
                     c0 = clock()
                 if inputs is not None:
-                    set_inputs(inputs(src))
+                    set_inputs(latched.pop(k) if jacobi else inputs(src))
                 do_step((n + 1 - every) * step, h)
                 if get_outputs is not None:
                     cache[lo:hi] = get_outputs()

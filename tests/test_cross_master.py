@@ -103,3 +103,39 @@ def test_import_bad_package(tmp_path):
     proc = run_cli("import", str(empty))
     assert proc.returncode == 2 and "no SystemStructure.ssd" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_libcosim_multi_rate_gives_our_trajectory(tmp_path, fmu_dir):
+    """A multi-rate system (controller and camera at 200 Hz in the 400 Hz loop) exported with
+    step-size hints: libcosim and our Jacobi mode give each slow component its inputs as its
+    long step starts, and agree. (ecos' SSP loader ignores the hints.)"""
+    import yaml
+
+    from master import scenario as S
+
+    raw = S.read_raw(SCENARIOS / "square.yaml")
+    raw["name"] = "square_200"
+    raw["components"]["controller"]["rate_hz"] = 200.0
+    raw["components"]["camera"]["rate_hz"] = 200.0
+    raw["components"]["camera"]["parameters"].update(frame_rate=200.0, latency=0.005)
+    path = tmp_path / "square_200.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    ssp, (cols, ours) = export_and_run_file(tmp_path, path)
+    out = tmp_path / "libcosim.csv"
+    proc = subprocess.run([sys.executable, "-m", "master.external", "libcosim", str(ssp),
+                           str(out), "--step", "0.0025", "--steps", "500"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    tc, theirs = results.read_csv(out)
+    pos = [f"plant.{a}" for a in "xyz"]
+    a = theirs[:, [1 + tc.index(c) for c in pos]]
+    b = ours[:, [1 + cols.index(c) for c in pos]]
+    assert np.max(np.abs(a - b)) < 1e-9
+
+
+def export_and_run_file(tmp, path):
+    proc = run_cli("export", str(path), "--out", str(tmp))
+    assert proc.returncode == 0, proc.stderr
+    proc = run_cli("run", str(path), "--algorithm", "jacobi", "--out", str(tmp / "ours"))
+    assert proc.returncode == 0, proc.stderr
+    return tmp / f"{path.stem}.ssp", results.read_csv(tmp / "ours" / "results.csv")
