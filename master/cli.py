@@ -271,13 +271,17 @@ def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
     from . import scenario as sc_mod
     from . import ssp_import
 
+    import tempfile
+
     try:
-        raw, where = ssp_import.read(Path(system), None, step, stop_time, algorithm)
-        where.write_text(yaml.safe_dump(raw, sort_keys=False))
-        sc = sc_mod.load(where)
-        target = Path(out_dir) if out_dir else Path("results") / sc.name
-        out.print(f"imported {system} as {where}")
-        _run_and_report(sc, target, "fmu", fmu_build.DEFAULT_OUT, False)
+        with tempfile.TemporaryDirectory(prefix="ssp-") as work:
+            raw, where = ssp_import.read(Path(system), Path(work), step, stop_time, algorithm)
+            where.write_text(yaml.safe_dump(raw, sort_keys=False))
+            sc = sc_mod.load(where)
+            target = Path(out_dir) if out_dir else Path("results") / sc.name
+            out.print(f"imported {system}: {len(sc.components)} components, "
+                      f"{len(sc.connections)} connections")
+            _run_and_report(sc, target, "fmu", fmu_build.DEFAULT_OUT, False)
     except MasterError as exc:
         _fail(exc)
 

@@ -87,8 +87,16 @@ def run_libcosim(ssp: Path, step: float, steps: int) -> tuple[list[str], list[li
 def run_ecos(ssp: Path, step: float, steps: int) -> tuple[list[str], list[list]]:
     from ecospy import EcosLib, EcosSimulation
 
+    import glob
+    import shutil
+    import tempfile
+
     cols = [(f"{c}.{v}", f"{c}::{v}", t) for c, v, t in outputs(ssp)
             if t in ("Real", "Integer")]
+    # ecos unpacks the package into the temporary folder and leaves it there: note what
+    # is there now, to remove what it adds
+    pattern = str(Path(tempfile.gettempdir()) / "ecos_*")
+    before = set(glob.glob(pattern))
     EcosLib.set_log_level("warn")
     sim = EcosSimulation(step_size=step, ssp_path=str(ssp))
     # ecos applies a parameter set only when its name is given here
@@ -104,6 +112,8 @@ def run_ecos(ssp: Path, step: float, steps: int) -> tuple[list[str], list[list]]
         rows.append([(k + 1) * step, *read()])   # ecos accumulates its clock: use ours
     sim.terminate()
     sim.free()
+    for folder in set(glob.glob(pattern)) - before:
+        shutil.rmtree(folder, ignore_errors=True)
     return [c[0] for c in cols], rows
 
 

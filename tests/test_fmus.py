@@ -52,8 +52,11 @@ class Driven:
         return out
 
     def close(self):
+        import shutil
+
         self.fmu.terminate()
         self.fmu.freeInstance()
+        shutil.rmtree(self.dir, ignore_errors=True)
 
 
 def outputs_of(cls):
