@@ -42,7 +42,6 @@ from scipy.linalg import expm
 from orthoglide.components import CONTROLLERS
 from orthoglide.control import triple_pole_gains
 from orthoglide.model import joint_mass_matrix, mass_matrix
-from orthoglide.params import FIELDS, Params
 
 from .errors import ScenarioError
 from .scenario import Scenario
@@ -79,14 +78,6 @@ def mean_frame_age(f_ctrl: float, f_cam: float, periods: int = 1000) -> float:
     return float(np.mean(t - np.floor(t * f_cam + 1e-9) / f_cam))
 
 
-def _params(comp) -> Params:
-    return Params(**{f: float(comp.parameters.get(f, comp.variables[f].start)) for f in FIELDS})
-
-
-def _param(comp, name):
-    return comp.parameters.get(name, comp.variables[name].start)
-
-
 def loops(sc: Scenario, where: str) -> list[Loop]:
     """The linear loop of each axis of a scenario, or ScenarioError if it has none."""
     if sc.controller is None:
@@ -99,18 +90,18 @@ def loops(sc: Scenario, where: str) -> list[Loop]:
     plants = [c for c in sc.components if c.kind == "plant"]
     if not plants:
         raise ScenarioError(f"{where}: components: no plant to linearise")
-    true, model = _params(plants[0]), _params(ctrl)
+    true, model = plants[0].model_params(), ctrl.model_params()
     iso = true.isotropic_pose
-    g = triple_pole_gains(float(_param(ctrl, "bandwidth_hz")))
+    g = triple_pole_gains(float(ctrl.value("bandwidth_hz")))
     f_ctrl = 1.0 / (sc.step * ctrl.every)
     cam = next((c for c in sc.components if c.name in feeds and c.kind == "camera"), None)
     if ctrl.kind == "vision_ctc":
         if cam is None:
             raise ScenarioError(f"{where}: connections: the vision controller is not fed by a "
                                 "camera")
-        fr = float(_param(cam, "frame_rate"))
+        fr = float(cam.value("frame_rate"))
         f_cam_step = 1.0 / (sc.step * cam.every)
-        latency = float(_param(cam, "latency"))
+        latency = float(cam.value("latency"))
         if latency < 0.0 or latency > 0.5:
             raise ScenarioError(f"{where}: components.{cam.name}.parameters.latency: "
                                 f"{latency:g} s is out of range (0 to 0.5 s)")
@@ -140,7 +131,7 @@ def loops(sc: Scenario, where: str) -> list[Loop]:
         T, delay, spacing, frame_rate = 1.0 / f_ctrl, 0.0, 1.0 / f_ctrl, None
     M, Mh = mass_matrix(iso, true), mass_matrix(iso, model)
     Mq, Mqh = joint_mass_matrix(iso, true), joint_mass_matrix(iso, model)
-    ff = int(_param(ctrl, "friction_from_reference")) != 0
+    ff = int(ctrl.value("friction_from_reference")) != 0
     out = []
     for i, axis in enumerate(AXES):
         if ctrl.kind == "single_axis":
@@ -151,8 +142,8 @@ def loops(sc: Scenario, where: str) -> list[Loop]:
             k = Mh[i, i] / M[i, i]
             c = (true.f_viscous if ff else true.f_viscous - model.f_viscous) / M[i, i]
         out.append(Loop(ctrl.kind, axis, k, c, g.kp, g.ki, g.kd, T, delay, spacing,
-                        float(_param(ctrl, "velocity_cutoff_hz")),
-                        int(_param(ctrl, "delay_compensation")) != 0, frame_rate, f_ctrl))
+                        float(ctrl.value("velocity_cutoff_hz")),
+                        int(ctrl.value("delay_compensation")) != 0, frame_rate, f_ctrl))
     return out
 
 

@@ -119,8 +119,7 @@ def analyse_scenario(path: Path, out: Path, with_cosim: bool = True, mode: str =
         "scenario": sc.name,
         "controller": lp.controller,
         "axis": "x",
-        "gains": {"bandwidth_hz": float(sc.component(sc.controller).parameters.get(
-                      "bandwidth_hz", sc.component(sc.controller).variables["bandwidth_hz"].start)),
+        "gains": {"bandwidth_hz": float(sc.component(sc.controller).value("bandwidth_hz")),
                   "kp": lp.kp, "ki": lp.ki, "kd": lp.kd},
         "phase_margin_deg": main["phase_margin_deg"],
         "gain_margin_db": main["gain_margin_db"],

@@ -18,6 +18,10 @@ from . import build as fmu_build
 from .errors import MasterError, ScenarioError
 
 out = Console(highlight=False)
+#: where our FMUs are built and cached (the same option on every command that runs FMUs)
+fmu_dir_option = click.option("--fmu-dir", type=click.Path(file_okay=False),
+                              default=str(fmu_build.DEFAULT_OUT), show_default=True,
+                              help="Where our FMUs are built and cached.")
 err = Console(stderr=True, highlight=False)
 
 
@@ -78,8 +82,7 @@ def main() -> None:
               show_default=True, help="Run the FMUs through FMI, or the same model code directly.")
 @click.option("--algorithm", type=click.Choice(["gauss-seidel", "jacobi"]), default=None,
               help="Override the scenario's stepping algorithm.")
-@click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
-              show_default=True, help="Where our FMUs are built and cached.")
+@fmu_dir_option
 @click.option("--plot", "plot_it", is_flag=True, help="Also draw path_error.png.")
 def run(scenario, out_dir, mode, algorithm, fmu_dir, plot_it) -> None:
     """Run one SCENARIO (a YAML file) and report its accuracy."""
@@ -157,8 +160,7 @@ def plot(results_dir, out_file) -> None:
               help="Workers of the local cluster [default: one per core].")
 @click.option("--mode", type=click.Choice(["fmu", "in-process"]), default=None,
               help="Override the sweep file's mode.")
-@click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
-              show_default=True)
+@fmu_dir_option
 def sweep_cmd(sweep_file, out_dir, seeds, scheduler, workers, mode, fmu_dir) -> None:
     """Run a grid of scenario variations (SWEEP_FILE) on Dask and tabulate it."""
     from .sweep_run import run_sweep
@@ -183,8 +185,7 @@ def sweep_cmd(sweep_file, out_dir, seeds, scheduler, workers, mode, fmu_dir) -> 
               "against camera latency, camera rate and tuning bandwidth.")
 @click.option("--seeds", type=click.IntRange(1, 100), default=3, show_default=True,
               help="Seeds per study point.")
-@click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
-              show_default=True)
+@fmu_dir_option
 def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
     """Linear analysis of SCENARIO's control loop (python-control), checked against a
     co-simulated step of the same loop."""
@@ -292,8 +293,7 @@ def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
               help="Folder for <name>.ssp.")
 @click.option("--ssv", is_flag=True, help="Parameter values in resources/<component>.ssv files "
               "instead of inline.")
-@click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
-              show_default=True)
+@fmu_dir_option
 def export(scenario, out_dir, ssv, fmu_dir) -> None:
     """Export SCENARIO's system as an SSP package (SystemStructure.ssd and the FMUs) that
     libcosim and ecos run."""
@@ -380,8 +380,7 @@ def build_cmd(out_dir, force) -> None:
 @click.argument("scenario", type=click.Path(dir_okay=False), default="scenarios/square.yaml")
 @click.option("--repeat", type=click.IntRange(1, 50), default=3, show_default=True,
               help="Runs per mode; the fastest is reported.")
-@click.option("--fmu-dir", type=click.Path(file_okay=False), default=str(fmu_build.DEFAULT_OUT),
-              show_default=True)
+@fmu_dir_option
 def bench(scenario, repeat, fmu_dir) -> None:
     """Measure the real-time factor in FMU and in-process modes, and each step's cost."""
     from .bench import bench as run_bench

@@ -123,7 +123,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     n_done = 0
     rows: list = []
     reason = None
-    t0 = time.perf_counter()
+    t0 = t_start = time.perf_counter()
     try:
         # -- initialisation ----------------------------------------------------------------
         for s in slots:
@@ -190,7 +190,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         wall = clock() - t_start
     except RunError as exc:
         reason = str(exc)
-        wall = time.perf_counter() - (locals().get("t_start") or t0)
+        wall = time.perf_counter() - t_start
     finally:
         for s in slots:
             s.inst.terminate()
@@ -211,9 +211,8 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
 def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,
                    unpack_root: Path | None = None) -> dict:
     """Instantiate every component: ``fmu`` (building our FMUs if needed) or ``in-process``."""
-    from fmpy import read_model_description
-
     from . import build
+    from .fmu_info import model_description
     from .instances import FmuInstance, FmuInstance3, PyInstance
 
     out = {}
@@ -223,7 +222,7 @@ def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,
                 out[c.name] = PyInstance(c)
             else:
                 path = c.fmu_path or build.build(c.kind, fmu_dir or build.DEFAULT_OUT)[0]
-                fmi3 = read_model_description(str(path), validate=False).fmiVersion == "3.0"
+                fmi3 = model_description(path).fmiVersion == "3.0"
                 out[c.name] = (FmuInstance3 if fmi3 else FmuInstance)(c, path, unpack_root)
     except BaseException:
         for inst in out.values():

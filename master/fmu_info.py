@@ -1,10 +1,26 @@
 """What an FMU file is and can do: for ``inspect``, the variable tables and load-time checks."""
 from __future__ import annotations
 
+import functools
+import os
 import platform
 import sys
 import zipfile
 from pathlib import Path
+
+
+@functools.lru_cache(maxsize=64)
+def _read(path: str, mtime_ns: int, size: int):
+    from fmpy import read_model_description
+
+    return read_model_description(path, validate=False)
+
+
+def model_description(path) -> object:
+    """fmpy's model description of an FMU file, read once per version of the file (checking
+    a scenario, building its loop and loading its instances all need it)."""
+    st = os.stat(path)
+    return _read(str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
 
 
 def platform_dir() -> str:
@@ -17,8 +33,6 @@ def platform_dir() -> str:
 
 def problem(path: Path) -> str | None:
     """None if our master can run this file, else a sentence saying why not."""
-    from fmpy import read_model_description
-
     try:
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())
@@ -27,7 +41,7 @@ def problem(path: Path) -> str | None:
     if "modelDescription.xml" not in names:
         return "not an FMU (no modelDescription.xml in the archive)"
     try:
-        md = read_model_description(str(path), validate=False)
+        md = model_description(path)
     except Exception as exc:
         return f"its modelDescription.xml cannot be read: {str(exc).splitlines()[0]}"
     if md.fmiVersion not in ("2.0", "3.0"):
@@ -51,9 +65,7 @@ def problem(path: Path) -> str | None:
 
 def describe(path: Path) -> dict:
     """The FMU's identity, capabilities and variables (for ``inspect`` and the tables)."""
-    from fmpy import read_model_description
-
-    md = read_model_description(str(path), validate=False)
+    md = model_description(path)
     cs = md.coSimulation
     caps = {}
     if cs is not None:

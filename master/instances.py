@@ -15,6 +15,7 @@ import tempfile
 from pathlib import Path
 
 from .errors import RunError
+from .fmu_info import model_description
 from .scenario import Component
 
 _FMI_WARNING = 1
@@ -122,7 +123,7 @@ class FmuInstance(_FmuBase):
     mode = "fmu"
 
     def __init__(self, comp: Component, path: Path, unpack_root: Path | None = None):
-        from fmpy import calloc, extract, free, read_model_description
+        from fmpy import calloc, extract, free
         from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
                                fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
                                fmi2CallbackLoggerTYPE)
@@ -130,7 +131,7 @@ class FmuInstance(_FmuBase):
 
         self.name = comp.name
         self.path = Path(path)
-        md = read_model_description(str(path), validate=False)
+        md = model_description(path)
         self.md = md
         self.vars = {v.name: v for v in md.modelVariables}
         root = Path(unpack_root) if unpack_root else None
@@ -295,12 +296,12 @@ class FmuInstance3(_FmuBase):
     mode = "fmu"
 
     def __init__(self, comp: Component, path: Path, unpack_root: Path | None = None):
-        from fmpy import extract, read_model_description
+        from fmpy import extract
         from fmpy.fmi3 import FMU3Slave
 
         self.name = comp.name
         self.path = Path(path)
-        self.md = md = read_model_description(str(path), validate=False)
+        self.md = md = model_description(path)
         self.vars = {v.name: v for v in md.modelVariables}
         root = Path(unpack_root) if unpack_root else None
         self._unzipdir = tempfile.mkdtemp(prefix=f"{comp.name}-", dir=root)

@@ -24,6 +24,7 @@ from orthoglide.components import KINDS
 from orthoglide.params import FIELDS, IDENTIFICATION_LEVELS, Params, perturbed
 
 from .errors import ScenarioError
+from .fmu_info import model_description
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
@@ -91,6 +92,14 @@ class Component:
     @property
     def label(self) -> str:
         return self.kind or (self.fmu_path.name if self.fmu_path else self.name)
+
+    def value(self, name: str):
+        """A parameter's value: the scenario's, else the variable's start value."""
+        return self.parameters.get(name, self.variables[name].start)
+
+    def model_params(self) -> Params:
+        """The component's model parameters (for a plant or a controller)."""
+        return Params(**{f: float(self.value(f)) for f in FIELDS})
 
 
 @dataclass(frozen=True)
@@ -162,9 +171,7 @@ def normal_type(t: str) -> str:
 
 def fmu_variables(path: Path) -> dict[str, Variable]:
     """Variables of an FMU file, read from its model description (nothing is loaded)."""
-    from fmpy import read_model_description
-
-    md = read_model_description(str(path), validate=False)
+    md = model_description(path)
     if md.coSimulation is None:
         raise ValueError("it has no co-simulation interface (model exchange only)")
     out = {}
@@ -363,9 +370,7 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
     once: dict[Path, list[str]] = {}
     for c in comps.values():
         if c.fmu_path is not None:
-            from fmpy import read_model_description
-
-            md = read_model_description(str(c.fmu_path), validate=False)
+            md = model_description(c.fmu_path)
             if md.coSimulation.canBeInstantiatedOnlyOncePerProcess:
                 once.setdefault(c.fmu_path, []).append(c.name)
     for fmu, names in once.items():
@@ -393,7 +398,7 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         if any(f not in src.variables for f in FIELDS):
             problems.append(f"{key}.of: {ident.of!r} has no model parameters")
             continue
-        true = Params(**{f: float(src.parameters.get(f, src.variables[f].start)) for f in FIELDS})
+        true = src.model_params()
         geo, dyn = IDENTIFICATION_LEVELS[ident.level]
         seed = ident.seed if ident.seed is not None else component_seed(spec.seed, name, 1)
         est = perturbed(true, geo, dyn, np.random.default_rng(seed), ident.distribution)

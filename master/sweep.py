@@ -200,8 +200,7 @@ def sensor_accuracy_um(sc: S.Scenario) -> float | None:
     for kind, param in (("camera", "sigma"), ("encoders", "resolution")):
         for comp in sc.components:
             if comp.name in feeders and comp.kind == kind:
-                value = comp.parameters.get(param, comp.variables[param].start)
-                return float(value) * 1e6
+                return float(comp.value(param)) * 1e6
     return None
 
 
