@@ -280,41 +280,36 @@ def _ci95(values: np.ndarray) -> float | None:
 
 
 def table(sw: Sweep, rows: list[dict]) -> list[dict]:
-    """One row per cell: mean and 95 % confidence half-width over its completed seeds."""
-    out = []
+    """One row per cell: mean and 95 % confidence half-width over its completed seeds.
+
+    Columns: trajectory, controller, sensor_accuracy_um (the ``sensor`` axis becomes the
+    accuracy of the sensor feeding the controller), the other axes, then the statistics.
+    """
+    first = [a for a in ("trajectory", "controller") if a in sw.axes]
+    rest = [a for a in sw.axes if a not in first and a != "sensor"]
     axes = list(sw.axes)
+    out = []
     for cell in sw.cells:
         mine = [r for r in rows if tuple((a, r[a]) for a in axes) == cell]
         done = [r for r in mine if r.get("completed")]
-        row: dict[str, Any] = {}
-        for a, v in cell:
-            if a == "sensor":
-                continue
-            row[a] = v
-        row["sensor_accuracy_um"] = sw.sensor_um.get(cell)
-        # the columns the paper's tables are read by come first, in the issue's order
-        ordered = {k: row[k] for k in ("trajectory", "controller") if k in row}
-        ordered["sensor_accuracy_um"] = row.pop("sensor_accuracy_um")
-        ordered.update({k: v for k, v in row.items() if k not in ordered})
-        row = ordered
-        for metric, col in (("static_error_um", "static_um"), ("dynamic_error_um", "dynamic_um"),
-                            ("start_overshoot_um", "start_overshoot_um")):
-            vals = np.array([r[metric] for r in done if r.get(metric) is not None], float)
-            row[col] = float(vals.mean()) if len(vals) else None
-            if col != "start_overshoot_um":
-                row[f"{col}_ci95"] = _ci95(vals) if len(vals) else None
-        row["n_seeds"] = len(done)
         failed = [r for r in mine if not r.get("completed")]
-        row["n_failed"] = len(failed)
-        row["failure"] = failed[0].get("reason", "") if failed else ""
-        out.append(row)
-    # static_um_ci95 after static_um etc.: reorder keys
-    order = [k for k in out[0] if k not in ("static_um", "dynamic_um", "static_um_ci95",
-                                            "dynamic_um_ci95", "start_overshoot_um",
-                                            "n_seeds", "n_failed", "failure")]
-    order += ["static_um", "dynamic_um", "static_um_ci95", "dynamic_um_ci95", "n_seeds",
-              "start_overshoot_um", "n_failed", "failure"]
-    return [{k: r.get(k) for k in order} for r in out]
+        values = dict(cell)
+
+        def stat(metric):
+            vals = np.array([r[metric] for r in done if r.get(metric) is not None], float)
+            return (float(vals.mean()), _ci95(vals)) if len(vals) else (None, None)
+
+        (st, st_ci), (dy, dy_ci), (os_, _) = (stat("static_error_um"),
+                                             stat("dynamic_error_um"),
+                                             stat("start_overshoot_um"))
+        out.append({**{a: values[a] for a in first},
+                    "sensor_accuracy_um": sw.sensor_um.get(cell),
+                    **{a: values[a] for a in rest},
+                    "static_um": st, "dynamic_um": dy, "static_um_ci95": st_ci,
+                    "dynamic_um_ci95": dy_ci, "n_seeds": len(done),
+                    "start_overshoot_um": os_, "n_failed": len(failed),
+                    "failure": failed[0].get("reason", "") if failed else ""})
+    return out
 
 
 def write_csv(path: Path, rows: list[dict]) -> None:
