@@ -40,7 +40,7 @@ import numpy as np
 from scipy.linalg import expm
 
 from orthoglide.components import CONTROLLERS
-from orthoglide.control import triple_pole_gains
+from orthoglide.control import control_options, triple_pole_gains
 from orthoglide.model import joint_mass_matrix, mass_matrix
 
 from .errors import ScenarioError
@@ -131,7 +131,18 @@ def loops(sc: Scenario, where: str) -> list[Loop]:
         T, delay, spacing, frame_rate = 1.0 / f_ctrl, 0.0, 1.0 / f_ctrl, None
     M, Mh = mass_matrix(iso, true), mass_matrix(iso, model)
     Mq, Mqh = joint_mass_matrix(iso, true), joint_mass_matrix(iso, model)
-    ff = int(ctrl.value("friction_from_reference")) != 0
+    try:
+        opts = control_options(ctrl.value("law"), ctrl.value("delay_compensation"),
+                               ctrl.value("friction_compensation"),
+                               ctrl.value("computation_delay"))
+    except ValueError as exc:
+        raise ScenarioError(f"{where}: components.{ctrl.name}.parameters.{exc}") from None
+    if opts.computation_delay:
+        raise ScenarioError(f"{where}: components.{ctrl.name}.parameters.computation_delay: "
+                            "the linear model has no computation delay; set it to 0")
+    # friction compensated at the estimated velocities cancels the model's viscous term in
+    # the feedback; at the reference velocities (a feed-forward) or not at all, it does not
+    cancelled = model.f_viscous if opts.friction == "estimate" else 0.0
     out = []
     for i, axis in enumerate(AXES):
         if ctrl.kind == "single_axis":
@@ -140,10 +151,10 @@ def loops(sc: Scenario, where: str) -> list[Loop]:
             c = true.f_viscous / Mq[j, j]
         else:
             k = Mh[i, i] / M[i, i]
-            c = (true.f_viscous if ff else true.f_viscous - model.f_viscous) / M[i, i]
+            c = (true.f_viscous - cancelled) / M[i, i]
         out.append(Loop(ctrl.kind, axis, k, c, g.kp, g.ki, g.kd, T, delay, spacing,
                         float(ctrl.value("velocity_cutoff_hz")),
-                        int(ctrl.value("delay_compensation")) != 0, frame_rate, f_ctrl))
+                        opts.delay_compensation, frame_rate, f_ctrl))
     return out
 
 

@@ -107,16 +107,23 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
     from . import results
 
     ctrl = sc.component(sc.controller).label if sc.controller else "no controller"
+    law = sc.component(sc.controller).value("law") if sc.controller and "law" in \
+        sc.component(sc.controller).variables else None
+    ctrl += f" ({law} law)" if law else ""
     out.print(f"[bold]{sc.name}[/]: {ctrl}, {sc.stop_time:g} s at {1 / sc.step:g} Hz, "
               f"{len(sc.components)} components, {mode} mode, {sc.algorithm}")
     res = execute(sc, mode, fmu_dir)
     s = results.write(res, target)
     table = Table(show_header=True, header_style="bold")
-    table.add_column("accuracy over the trajectory")
+    lo, hi = sc.window
+    table.add_column(f"accuracy over {lo:g} to {hi:g} s")
     table.add_column("value", justify="right")
     table.add_row("static (mean error)", _um(s["static_error_um"]))
     table.add_row("dynamic (std of error)", _um(s["dynamic_error_um"]))
     table.add_row("max error", _um(s["max_error_um"]))
+    table.add_row("bias (norm of the mean error)", _um(s["bias_um"]))
+    table.add_row("tracking (error less bias): mean", _um(s["tracking_mean_um"]))
+    table.add_row("tracking: std", _um(s["tracking_std_um"]))
     rtf = s["real_time_factor"]
     table.add_row("real-time factor", f"{rtf:.1f}x" if rtf else "-")
     table.add_row("simulated / wall time", f"{s['sim_time_s']:.3f} s / {s['wall_time_s']:.3f} s")

@@ -3,6 +3,11 @@
 The error is the distance |X_actual - X_ref| between the true and the reference pose at
 every recorded instant of the metrics window; as in the paper, its mean is the static
 accuracy and its standard deviation the dynamic accuracy (both in um in the outputs).
+
+Beside them, the error vector e = X_actual - X_ref is split into a constant part and the
+rest: the **bias** is the norm of the mean error vector over the window (what an offset in
+the forward kinematics or the camera's calibration leaves), the **tracking error** is
+|e - mean(e)|, with its mean and standard deviation.
 """
 from __future__ import annotations
 
@@ -37,6 +42,9 @@ def start_overshoot(t: np.ndarray, ref: np.ndarray, act: np.ndarray,
                     settle: float = 0.1) -> float:
     """How far (m) the platform runs past the point where the reference first stops.
 
+    ``act`` is taken relative to the run's bias (pass the actual pose less the mean error
+    vector), so that a constant offset is not counted as an overshoot.
+
     The reference's first stop after it starts moving (the square's first corner; the
     circle's end) defines a point, and the reference's direction of motion over the last
     tenth of the way there a direction; the overshoot is the largest excursion of the
@@ -50,6 +58,8 @@ def start_overshoot(t: np.ndarray, ref: np.ndarray, act: np.ndarray,
     start = moving[0]
     after = np.flatnonzero(step[start:] <= 0.01 * step.max())
     stop = start + (after[0] if len(after) else len(step) - start)
+    while stop + 1 < len(step) and step[stop + 1] < step[stop]:
+        stop += 1                      # on to where the reference comes to rest
     stop = min(stop, len(ref) - 1)
     last = stop - max(1, (stop - start) // 10)
     direction = ref[stop] - ref[last]
@@ -62,19 +72,28 @@ def start_overshoot(t: np.ndarray, ref: np.ndarray, act: np.ndarray,
     return float(max(beyond.max(), 0.0))
 
 
+#: the accuracy figures of a run's summary, um
+METRICS = ("static_error_um", "dynamic_error_um", "max_error_um", "bias_um",
+           "tracking_mean_um", "tracking_std_um", "start_overshoot_um")
+
+
 def summary(res: RunResult) -> dict:
     sc = res.scenario
     missing = [f"{a}.{b}" for a, b in (*sc.reference, *sc.actual)
                if f"{a}.{b}" not in res.columns]
-    stats = {"static_error_um": None, "dynamic_error_um": None, "max_error_um": None,
-             "start_overshoot_um": None}
+    stats = dict.fromkeys(METRICS)
     if sc.reference and not missing and len(res.data):
         t, err, ref, act = error_signal(res, full=True)
         if len(err):
+            mean_vec = (act - ref).mean(axis=0)
+            track = np.linalg.norm(act - ref - mean_vec, axis=1)
             stats = {"static_error_um": float(np.mean(err) * 1e6),
                      "dynamic_error_um": float(np.std(err) * 1e6),
                      "max_error_um": float(np.max(err) * 1e6),
-                     "start_overshoot_um": start_overshoot(t, ref, act) * 1e6}
+                     "bias_um": float(np.linalg.norm(mean_vec) * 1e6),
+                     "tracking_mean_um": float(np.mean(track) * 1e6),
+                     "tracking_std_um": float(np.std(track) * 1e6),
+                     "start_overshoot_um": start_overshoot(t, ref, act - mean_vec) * 1e6}
     sim_time = res.steps * sc.step
     ctrl = sc.component(sc.controller).label if sc.controller else None
     out = {

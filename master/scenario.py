@@ -36,7 +36,7 @@ class _Strict(BaseModel):
 class IdentificationSpec(_Strict):
     level: Literal["exact", "accurate", "classical"] = "accurate"
     of: str = "plant"
-    distribution: Literal["sign", "uniform", "normal"] = "sign"
+    distribution: Literal["normal", "uniform", "sign"] = "normal"
     seed: int | None = None
 
 
@@ -50,7 +50,7 @@ class ComponentSpec(_Strict):
 class MetricsSpec(_Strict):
     reference: str = "trajectory.{x,y,z}"
     actual: str = "plant.{x,y,z}"
-    window: tuple[float, float | None] = (0.0, None)
+    window: tuple[float | str, float | str | None] = (0.0, None)
 
 
 class ScenarioSpec(_Strict):
@@ -364,7 +364,14 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         if "seed" in variables and variables["seed"].causality == "parameter" \
                 and "seed" not in params:
             params["seed"] = component_seed(spec.seed, name)
-        comps[name] = Component(name, kind, fmu_path, every, params, variables)
+        comp = Component(name, kind, fmu_path, every, params, variables)
+        comps[name] = comp
+        if kind is not None and not any(p.startswith(f"{where}: {key}.") for p in problems):
+            values = {v: comp.value(v) for v, var in variables.items()
+                      if var.causality == "parameter"}
+            for trouble in KINDS[kind].problems(values, spec.rate_hz / every):
+                pname = trouble.split(":", 1)[0]
+                problems.append(f"{where}: {key}.parameters.{pname}:{trouble.split(':', 1)[1]}")
 
     # an FMU that may be instantiated only once per process -------------------------------
     once: dict[Path, list[str]] = {}
@@ -489,11 +496,44 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
     if spec.controller not in spec.components and "controller" in raw:
         problems.append(f"{where}: controller: no component {spec.controller!r}"
                         f"{_close(spec.controller, comps)}")
-    lo, hi = m.window
-    hi = spec.stop_time if hi is None else hi
-    if not (0.0 <= lo < hi):
-        problems.append(f"{where}: metrics.window: expected 0 <= start < end instead of "
-                        f"{list(m.window)}")
+    # the error is measured at every base tick: a reference or an actual pose held between
+    # the steps of a slower component would be compared stale
+    for key, pairs in (("metrics.reference", reference), ("metrics.actual", actual)):
+        for cname in dict.fromkeys(c for c, _ in pairs):
+            if comps[cname].every > 1:
+                problems.append(
+                    f"{where}: {key}: {cname} steps at {spec.rate_hz / comps[cname].every:g} Hz, "
+                    f"slower than the base tick ({spec.rate_hz:g} Hz): its output is held "
+                    "between its steps, so the error would be measured against stale values; "
+                    f"step {cname} at the base rate (remove its rate_hz)")
+
+    def bound(value, i):
+        """A window bound: a number (s), null (the stop time) or a component's parameter."""
+        if value is None:
+            return spec.stop_time if i == 1 else 0.0
+        if not isinstance(value, str):
+            return float(value)
+        key = f"{where}: metrics.window[{i}]"
+        cname, _, pname = value.partition(".")
+        comp = comps.get(cname)
+        var = comp.variables.get(pname) if comp else None
+        if comp is None:
+            if cname not in spec.components:
+                problems.append(f"{key}: expected a number, null or component.parameter "
+                                f"instead of {value!r}{_close(cname, comps)}")
+            return None
+        if var is None or var.causality != "parameter" or var.type != "Real":
+            problems.append(f"{key}: {value!r} is not a Real parameter of {cname}"
+                            f"{_close(pname, comp.variables) if var is None else ''}")
+            return None
+        return float(comp.value(pname))
+
+    lo, hi = bound(m.window[0], 0), bound(m.window[1], 1)
+    if lo is not None and hi is not None and not (0.0 <= lo < hi <= spec.stop_time + 1e-12):
+        problems.append(f"{where}: metrics.window: expected 0 <= start < end <= stop_time "
+                        f"({spec.stop_time:g} s) instead of [{lo:g}, {hi:g}] s"
+                        + (f" (from {list(m.window)})" if any(isinstance(b, str)
+                                                              for b in m.window) else ""))
 
     n_ticks = spec.stop_time * spec.rate_hz
     if abs(n_ticks - round(n_ticks)) > 1e-6:

@@ -279,8 +279,16 @@ def _ci95(values: np.ndarray) -> float | None:
     return float(t.ppf(0.975, n - 1) * np.std(values, ddof=1) / math.sqrt(n))
 
 
+#: (summary key, table column) of the figures a sweep's table averages over the seeds
+TABLE_METRICS = (("static_error_um", "static_um"), ("dynamic_error_um", "dynamic_um"),
+                 ("bias_um", "bias_um"), ("tracking_mean_um", "tracking_mean_um"),
+                 ("tracking_std_um", "tracking_std_um"),
+                 ("start_overshoot_um", "start_overshoot_um"))
+
+
 def table(sw: Sweep, rows: list[dict]) -> list[dict]:
-    """One row per cell: mean and 95 % confidence half-width over its completed seeds.
+    """One row per cell: mean and 95 % confidence half-width (``*_ci95``, Student t) over
+    its completed seeds of each of :data:`TABLE_METRICS`.
 
     Columns: trajectory, controller, sensor_accuracy_um (the ``sensor`` axis becomes the
     accuracy of the sensor feeding the controller), the other axes, then the statistics.
@@ -295,19 +303,15 @@ def table(sw: Sweep, rows: list[dict]) -> list[dict]:
         failed = [r for r in mine if not r.get("completed")]
         values = dict(cell)
 
-        def stat(metric):
+        stats = {}
+        for metric, col in TABLE_METRICS:
             vals = np.array([r[metric] for r in done if r.get(metric) is not None], float)
-            return (float(vals.mean()), _ci95(vals)) if len(vals) else (None, None)
-
-        (st, st_ci), (dy, dy_ci), (os_, _) = (stat("static_error_um"),
-                                             stat("dynamic_error_um"),
-                                             stat("start_overshoot_um"))
+            stats[col] = float(vals.mean()) if len(vals) else None
+            stats[f"{col}_ci95"] = _ci95(vals) if len(vals) else None
         out.append({**{a: values[a] for a in first},
                     "sensor_accuracy_um": sw.sensor_um.get(cell),
                     **{a: values[a] for a in rest},
-                    "static_um": st, "dynamic_um": dy, "static_um_ci95": st_ci,
-                    "dynamic_um_ci95": dy_ci, "n_seeds": len(done),
-                    "start_overshoot_um": os_, "n_failed": len(failed),
+                    **stats, "n_seeds": len(done), "n_failed": len(failed),
                     "failure": failed[0].get("reason", "") if failed else ""})
     return out
 

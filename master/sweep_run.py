@@ -11,24 +11,13 @@ from rich import box
 from rich.table import Table
 
 from . import build as fmu_build
-from . import engine, findings, plot, sweep, tables
+from . import differences, engine, findings, plot, sweep, tables
 from . import scenario as S
 from .errors import ScenarioError
 
-NOTES = {
-    ("single_axis_overshoot", "accurate"): (
-        "**Why 'single-axis overshoots most' can fail with accurate identification.** The "
-        "overshoot is the largest excursion past the square's first corner along the "
-        "motion; with the 100 um camera the vision scheme's position wanders by that much "
-        "everywhere, corner included, so its noise can exceed the single-axis overshoot. "
-        "The paper reads the finding off its Fig. 6, with classical identification, where "
-        "it holds for both sensor levels."),
-    ("vision_best", "accurate"): (
-        "**Why 'vision most accurate on the square' can fail with accurate identification.** "
-        "With an identification error of 10 um and 1 % the encoder-based schemes' pose "
-        "estimate and model are nearly exact, and their error is of the same order as the "
-        "vision scheme's, which the camera's noise sets."),
-}
+def notes_md(tab: list[dict]) -> str:
+    """Which differences from the paper remain, and why, in words around our numbers."""
+    return differences.explain(tab)
 
 
 def _cells_matching(sw: sweep.Sweep, want: dict) -> list:
@@ -100,12 +89,13 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
     paper_grid = {"trajectory", "controller", "identification"} <= set(sw.axes)
     found = findings.evaluate(tab) if paper_grid else []
     failed = sum(1 for r in rows if not r.get("completed"))
-    notes = "\n\n".join(NOTES[(f.name, f.scope)] for f in found
-                        if not f.holds and (f.name, f.scope) in NOTES)
+    first = S.from_dict(sw.runs[0].raw, Path(sw.runs[0].path)) if sw.runs else None
     tables.write(target / "tables.md", tab, found,
                  {"name": sw.name, "seeds": sw.seeds, "runs": len(rows), "failed": failed,
                   "wall_time_s": wall, "workers": "scheduler" if scheduler else n_workers,
-                  "mode": mode, "notes": notes})
+                  "mode": mode, "notes": notes_md(tab) if paper_grid else "",
+                  "readings": " ".join(findings.READINGS) if paper_grid else "",
+                  "assumptions": tables.assumptions_md(first) if first else ""})
     (target / "sweep.json").write_text(json.dumps(
         {"sweep": sw.name, "file": str(path), "runs": len(rows), "failed": failed,
          "wall_time_s": wall, "workers": n_workers if not scheduler else None,

@@ -1,10 +1,10 @@
 # The paper's circle (section III): 50 mm diameter in the XY plane, one turn from rest to
 # rest with a quintic arc-length profile whose peak total (tangential + centripetal)
-# acceleration is 3 m/s^2 (1.075 s). Otherwise as square_joint_ctc.yaml.
+# acceleration is 3 m/s^2 (1.075 s, after the 0.5 s settle). Otherwise as square_joint_ctc.yaml.
 base: square_joint_ctc.yaml
 name: circle_joint_ctc
 description: joint_ctc on the 50 mm circle at 3 m/s^2
-stop_time: 1.1
+stop_time: 1.6           # s: 0.5 s settle + 1.075 s
 components:
   trajectory:
     parameters:

@@ -5,7 +5,7 @@
 base: circle_cartesian_ctc.yaml
 name: experiment_circle_cartesian_ctc
 description: cartesian_ctc on the experiment's 60 mm circle at 0.2 m/s, gains lowered to 3 Hz
-stop_time: 1.8
+stop_time: 2.3           # s: 0.5 s settle + 1.767 s
 components:
   trajectory:
     parameters:

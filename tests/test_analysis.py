@@ -17,7 +17,7 @@ from master import scenario as S
 from conftest import SCENARIOS, run_cli
 
 warnings.filterwarnings("ignore", module="control")
-SQUARE = SCENARIOS / "square.yaml"
+SQUARE = SCENARIOS / "square_latency.yaml"   # one frame of latency, improved law
 
 
 def loop_of(raw, path=SQUARE):

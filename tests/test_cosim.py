@@ -54,7 +54,7 @@ def test_square_is_tracked(square_runs):
     the platform visits all four corners."""
     res = square_runs[0]
     s = results.summary(res)
-    assert s["completed"] and s["steps"] == 500
+    assert s["completed"] and s["steps"] == 700
     assert 5.0 < s["static_error_um"] < 500.0
     assert s["max_error_um"] < 1000.0
     X = pose(res) - np.array([0.0, 0.0, 0.31])
@@ -107,7 +107,7 @@ def test_camera_noise_degrades_vision_ctc_accuracy():
 def test_delay_compensation_helps_with_latency():
     """With a frame of latency, comparing each frame with the reference of its capture time
     tracks better than comparing it with the current reference."""
-    raw = square_raw()
+    raw = S.read_raw(SCENARIOS / "square_latency.yaml")
     on = results.summary(run(raw))["static_error_um"]
     raw["components"]["controller"]["parameters"]["delay_compensation"] = 0
     off = results.summary(run(raw))["static_error_um"]

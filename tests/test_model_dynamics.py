@@ -4,7 +4,9 @@ The inverse dynamics is checked against quantities computed independently of it:
 bodies' kinetic energy and the potential energy (``kinetic_energy``/``potential_energy``
 are written from the bodies' velocities and heights, not from eq. 9) through Lagrange's
 equations, energy conservation and the power balance along integrated trajectories, and
-the convergence order of the Runge-Kutta integrator.
+the convergence order of the Runge-Kutta integrator. The checks run with the three legs
+equal (the nominal geometry) and with unequal legs: a hand-made geometry and an identified
+one (the nominal set perturbed at the "classical" level, 100 um and 10 %).
 """
 from __future__ import annotations
 
@@ -14,7 +16,7 @@ from numpy.testing import assert_allclose
 
 from orthoglide import kernels as k
 from orthoglide import model as m
-from orthoglide.params import Params
+from orthoglide.params import Params, perturbed
 
 P = Params()
 WS = m.Workspace()
@@ -25,12 +27,22 @@ E3 = np.eye(3)
 P_ALT = P.replace(c_bar=0.3, gx=1.3, gy=-0.8, v_coulomb=0.0, m_bar=0.7, I_bar=0.012,
                   m_platform=2.1, J_rotor=0.9e-4)
 P_NOFRICTION = P.replace(f_viscous=0.0, f_coulomb=0.0)
+#: unequal legs (bar lengths 1 mm apart, offsets within 1 mm, a != D4) with P_ALT's dynamics
+P_UNEQUAL = P_ALT.replace(D4_1=0.3105, D4_2=0.3095, D4_3=0.3102,
+                          D6_1=0.0006, D6_2=-0.0004, D6_3=0.0010, a=0.3093)
+#: an identified parameter set: the nominal one with the "classical" errors (100 um, 10 %)
+P_IDENTIFIED = perturbed(P, 100e-6, 0.1, np.random.default_rng(2024))
+#: (parameters, id) of every set the dynamics checks run with
+SETS = [(P, "default"), (P_ALT, "alt"), (P_UNEQUAL, "unequal"), (P_IDENTIFIED, "identified")]
+ALL_SETS = pytest.mark.parametrize("p", [s for s, _ in SETS], ids=[i for _, i in SETS])
+GEOMETRIES = pytest.mark.parametrize("p", [P, P_UNEQUAL, P_IDENTIFIED],
+                                     ids=["nominal", "unequal", "identified"])
 
 
-def random_states(n: int, seed: int, vmax: float = 1.0, amax: float = 10.0):
+def random_states(n: int, seed: int, vmax: float = 1.0, amax: float = 10.0, p: Params = P):
     """n random (X, Xd, Xdd) with X uniform in the workspace box."""
     rng = np.random.default_rng(seed)
-    X = P.isotropic_pose + rng.uniform(WS.low, WS.high, size=(n, 3))
+    X = p.isotropic_pose + rng.uniform(WS.low, WS.high, size=(n, 3))
     Xd = rng.uniform(-vmax, vmax, size=(n, 3))
     Xdd = rng.uniform(-amax, amax, size=(n, 3))
     return list(zip(X, Xd, Xdd))
@@ -61,19 +73,19 @@ def simulate(s0, tau, p: Params, h: float, steps: int, n_sub: int = 4) -> np.nda
 
 # --- inverse / forward dynamics -----------------------------------------------------------
 
-@pytest.mark.parametrize("p", [P, P_ALT], ids=["default", "alt"])
+@ALL_SETS
 def test_forward_dynamics_inverts_inverse_dynamics(p):
     """forward_dynamics(X, Xd, inverse_dynamics(X, Xd, Xdd)) = Xdd (rtol 1e-9)."""
-    for X, Xd, Xdd in random_states(100, seed=101):
+    for X, Xd, Xdd in random_states(100, seed=101, p=p):
         tau = m.inverse_dynamics(X, Xd, Xdd, p)
         assert_allclose(m.forward_dynamics(X, Xd, tau, p), Xdd, rtol=1e-9,
                         atol=1e-9 * np.abs(Xdd).max())
 
 
-@pytest.mark.parametrize("p", [P, P_ALT], ids=["default", "alt"])
+@ALL_SETS
 def test_mass_matrix_is_spd_and_gives_kinetic_energy(p):
     """M(X) is symmetric positive definite and 0.5 Xd^T M Xd is the bodies' kinetic energy."""
-    for X, Xd, _ in random_states(100, seed=102):
+    for X, Xd, _ in random_states(100, seed=102, p=p):
         M = m.mass_matrix(X, p)
         assert_allclose(M, M.T, rtol=0, atol=1e-12 * np.abs(M).max())
         assert np.linalg.eigvalsh(M).min() > 0.0
@@ -82,13 +94,67 @@ def test_mass_matrix_is_spd_and_gives_kinetic_energy(p):
         assert 0.5 * Xd @ M @ Xd == pytest.approx(m.kinetic_energy(X, Xd, p), rel=1e-12)
 
 
-def test_inverse_dynamics_is_linear_in_acceleration_with_mass_matrix():
+@ALL_SETS
+def test_inverse_dynamics_is_linear_in_acceleration_with_mass_matrix(p):
     """Gamma(Xdd) - Gamma(0) = D^T M Xdd at fixed (X, Xd): eq. (9) is affine in Xdd and its
     acceleration terms are those of mass_matrix (the closed form used by the forward dynamics)."""
-    for X, Xd, Xdd in random_states(30, seed=103):
-        dG = m.inverse_dynamics(X, Xd, Xdd, P) - m.inverse_dynamics(X, Xd, np.zeros(3), P)
-        expected = m.d_matrix(X, P).T @ m.mass_matrix(X, P) @ Xdd
+    pa = p.to_array()
+    for X, Xd, Xdd in random_states(30, seed=103, p=p):
+        dG = m.inverse_dynamics(X, Xd, Xdd, p) - m.inverse_dynamics(X, Xd, np.zeros(3), p)
+        expected = m.d_matrix(X, p).T @ m.mass_matrix(X, p) @ Xdd
         assert_allclose(dG, expected, rtol=1e-10, atol=1e-10 * np.abs(expected).max())
+        M_idm, st = k.mass_matrix_from_idm(*(float(v) for v in X), pa)
+        assert st == k.OK
+        assert_allclose(np.array(M_idm).reshape(3, 3), m.mass_matrix(X, p), rtol=1e-12,
+                        atol=1e-12)
+
+
+def _body_kinetic_energy(X, Xd, p: Params, eps: float = 1e-6) -> float:
+    """Kinetic energy (J) of the bodies, each velocity a central difference of the body's
+    position along the motion X + s Xd: carriages B_i(X) of eq. (1) (from the IKM and D6_i),
+    parallelogram centres of mass B_i + c_bar (X - B_i), bar directions
+    (X - B_i) / |X - B_i| (their measured length, not a D4 parameter)."""
+    def bodies(Y):
+        q = m.ikm(Y, p)
+        B = np.array([[0.0, 0.0, q[0] + p.D6_1],
+                      [q[1] + p.D6_2 - p.a, 0.0, p.a],
+                      [0.0, q[2] + p.D6_3 - p.a, p.a]])
+        r = Y - B
+        return B, B + p.c_bar * r, r / np.linalg.norm(r, axis=1)[:, None]
+    hi, lo = bodies(X + eps * Xd), bodies(X - eps * Xd)
+    Bd, Cd, Ud = ((h - l) / (2 * eps) for h, l in zip(hi, lo))
+    T = 0.5 * p.m_platform * Xd @ Xd
+    for i in range(3):
+        T += 0.5 * p.m_carriage_eff * Bd[i] @ Bd[i]
+        T += 0.5 * p.m_bar * Cd[i] @ Cd[i] + 0.5 * p.I_bar * Ud[i] @ Ud[i]
+    return float(T)
+
+
+@ALL_SETS
+def test_kinetic_energy_is_that_of_the_moving_bodies(p):
+    """kinetic_energy (the Lagrangian's T) equals the energy of the bodies whose velocities
+    are finite differences of their positions (rtol 1e-8): leg i's bars turn with its own
+    length D4_i."""
+    for X, Xd, _ in random_states(30, seed=107, p=p):
+        assert m.kinetic_energy(X, Xd, p) == pytest.approx(_body_kinetic_energy(X, Xd, p),
+                                                           rel=1e-8)
+
+
+def test_kinetic_energy_check_detects_a_wrong_bar_length():
+    """The body energy check is sensitive to the per-leg length: with only the bars' rotation
+    carrying energy and D4_2 3 mm off, the rotational energy computed with the nominal D4
+    for every leg (udot_i = (Xd - dB_i/dt) / D4) differs from the bodies' by > 1e-3."""
+    p = P.replace(D4_2=P.D4_2 + 0.003, m_platform=0.0, m_carriage=0.0, J_rotor=0.0, m_bar=0.0)
+    X, Xd, _ = random_states(1, seed=108, p=p)[0]
+    right = _body_kinetic_energy(X, Xd, p)
+    qd = m.d_inv(X, p) @ Xd
+    wrong = 0.0
+    for i, axis in enumerate(m.LEG_AXIS):
+        w = Xd.copy()
+        w[axis] -= qd[i]
+        wrong += 0.5 * p.I_bar * w @ w / p.D4 ** 2
+    assert m.kinetic_energy(X, Xd, p) == pytest.approx(right, rel=1e-8)
+    assert abs(wrong / right - 1.0) > 1e-3
 
 
 # --- inverse dynamics against Lagrange's equations ----------------------------------------
@@ -120,14 +186,15 @@ def lagrange_forces(X, Xd, Xdd, p: Params, eps: float = 1e-6) -> np.ndarray:
     return m.d_matrix(X, p).T @ Q + friction_vector(m.d_inv(X, p) @ Xd, p)
 
 
-@pytest.mark.parametrize("p", [P, P_ALT, P.replace(c_bar=0.8, I_bar=0.0, gz=-3.0, gx=-9.0)],
-                         ids=["default", "alt", "cbar0.8"])
+@pytest.mark.parametrize("p", [s for s, _ in SETS]
+                         + [P.replace(c_bar=0.8, I_bar=0.0, gz=-3.0, gx=-9.0)],
+                         ids=[i for _, i in SETS] + ["cbar0.8"])
 def test_inverse_dynamics_matches_lagrange(p):
     """eq. (9) equals the generalized forces of Lagrange's equations on T and V.
 
     Observed: worst |difference| 1.1e-8 N on forces up to ~390 N (FD error, eps = 1e-6).
     """
-    for X, Xd, Xdd in random_states(8, seed=104):
+    for X, Xd, Xdd in random_states(8, seed=104, p=p):
         G = m.inverse_dynamics(X, Xd, Xdd, p)
         assert np.abs(G).max() > 10.0
         assert_allclose(G, lagrange_forces(X, Xd, Xdd, p), rtol=0, atol=1e-6)
@@ -143,8 +210,8 @@ def test_lagrange_check_detects_a_wrong_inertia():
 
 def test_static_forces_are_the_gradient_of_the_potential_energy():
     """At rest, Gamma = D^T dV/dX: the actuators hold the weight given by potential_energy."""
-    for p in (P, P_ALT):
-        for X, _, _ in random_states(20, seed=106):
+    for p, _ in SETS:
+        for X, _, _ in random_states(20, seed=106, p=p):
             dV = np.array([(m.potential_energy(X + 1e-6 * E3[j], p)
                             - m.potential_energy(X - 1e-6 * E3[j], p)) / 2e-6 for j in range(3)])
             G = m.inverse_dynamics(X, np.zeros(3), np.zeros(3), p)
@@ -184,13 +251,15 @@ def test_friction_is_odd_dissipative_and_saturates():
 
 # --- energy balance -----------------------------------------------------------------------
 
-def test_kinetic_energy_conserved_without_gravity_friction_or_inputs():
+@GEOMETRIES
+def test_kinetic_energy_conserved_without_gravity_friction_or_inputs(p):
     """Free motion (no gravity, friction or force): T is constant along the trajectory.
 
     Observed drift over 0.2 s (h = 1 ms, n_sub = 4, |Xd| = 0.36 m/s): ~1.4e-15 relative.
     """
-    p = P_NOFRICTION.replace(gz=0.0)
-    traj = simulate(np.r_[CENTRE, 0.2, -0.15, 0.25], np.zeros(3), p, h=1e-3, steps=200)
+    p = p.replace(f_viscous=0.0, f_coulomb=0.0, gx=0.0, gy=0.0, gz=0.0)
+    centre = p.isotropic_pose + 0.5 * (WS.low + WS.high)
+    traj = simulate(np.r_[centre, 0.2, -0.15, 0.25], np.zeros(3), p, h=1e-3, steps=200)
     T = np.array([m.kinetic_energy(s[:3], s[3:], p) for s in traj])
     assert T[0] > 0.5
     assert np.abs(T / T[0] - 1.0).max() < 1e-12
@@ -199,16 +268,18 @@ def test_kinetic_energy_conserved_without_gravity_friction_or_inputs():
     assert np.abs(traj[-1, 3:] - traj[0, 3:]).max() > 1e-3
 
 
-def test_total_energy_conserved_under_gravity():
+@GEOMETRIES
+def test_total_energy_conserved_under_gravity(p):
     """Falling from rest without friction or force: T + V is constant while T grows.
 
     Observed over 0.15 s: |Delta(T+V)| ~ 2e-14 J while T reaches ~1.8 J (the rotors'
     reflected inertia slows the fall but has no weight).
     """
-    traj = simulate(np.r_[P.isotropic_pose + np.array([0.02, -0.03, 0.10]), 0.0, 0.0, 0.0],
-                    np.zeros(3), P_NOFRICTION, h=1e-3, steps=150)
-    E = np.array([energy(s, P_NOFRICTION) for s in traj])
-    T_end = m.kinetic_energy(traj[-1, :3], traj[-1, 3:], P_NOFRICTION)
+    p = p.replace(f_viscous=0.0, f_coulomb=0.0)
+    traj = simulate(np.r_[p.isotropic_pose + np.array([0.02, -0.03, 0.10]), 0.0, 0.0, 0.0],
+                    np.zeros(3), p, h=1e-3, steps=150)
+    E = np.array([energy(s, p) for s in traj])
+    T_end = m.kinetic_energy(traj[-1, :3], traj[-1, 3:], p)
     assert T_end > 1.0
     assert np.abs(E - E[0]).max() < 1e-9 * T_end
 
@@ -232,15 +303,17 @@ def test_viscous_friction_dissipates_energy(gravity):
     assert_allclose(dEdt, loss, rtol=0, atol=1e-4 * np.abs(loss).max())
 
 
-def test_power_balance_under_constant_forces():
+@GEOMETRIES
+def test_power_balance_under_constant_forces(p):
     """Without friction, d(T + V)/dt = Gamma . qdot along a trajectory under constant forces."""
-    X0 = P.isotropic_pose + np.array([-0.02, -0.01, 0.0])
-    hold = m.inverse_dynamics(X0, np.zeros(3), np.zeros(3), P_NOFRICTION)
+    p = p.replace(f_viscous=0.0, f_coulomb=0.0)
+    X0 = p.isotropic_pose + np.array([-0.02, -0.01, 0.0])
+    hold = m.inverse_dynamics(X0, np.zeros(3), np.zeros(3), p)
     tau = hold + np.array([60.0, -30.0, 20.0])
     h = 5e-4
-    traj = simulate(np.r_[X0, 0.3, -0.3, 0.2], tau, P_NOFRICTION, h=h, steps=200)
-    E = np.array([energy(s, P_NOFRICTION) for s in traj])
-    qd = np.array([m.d_inv(s[:3], P_NOFRICTION) @ s[3:] for s in traj])
+    traj = simulate(np.r_[X0, 0.3, -0.3, 0.2], tau, p, h=h, steps=200)
+    E = np.array([energy(s, p) for s in traj])
+    qd = np.array([m.d_inv(s[:3], p) @ s[3:] for s in traj])
     power = qd[1:-1] @ tau
     dEdt = (E[2:] - E[:-2]) / (2 * h)
     assert np.abs(power).max() > 10.0

@@ -23,7 +23,7 @@ import numpy as np
 
 from . import kernels as k
 from . import trajectory as traj
-from .control import BackwardDifference, ReferenceHistory, triple_pole_gains
+from .control import BackwardDifference, ReferenceHistory, control_options, triple_pole_gains
 from .model import Workspace
 from .params import FIELDS, META, Params
 
@@ -75,6 +75,14 @@ class Component:
     @classmethod
     def variables(cls, causality: str) -> tuple[Var, ...]:
         return tuple(v for v in cls.VARIABLES if v.causality == causality)
+
+    @classmethod
+    def problems(cls, values: dict, step_hz: float) -> list[str]:
+        """What is wrong with these parameter values (name -> value, every parameter) for a
+        component stepped at ``step_hz`` (0: not known): one sentence per problem, each
+        starting with the parameter's name. The master calls it before anything runs;
+        ``initialize`` repeats the checks for other masters."""
+        return []
 
     def params(self) -> Params:
         """The model parameters currently set on this component."""
@@ -167,6 +175,21 @@ class Encoders(Component):
         self.q3_m = round(float(self.q3) / r) * r
 
 
+def frame_timing_problems(frame_rate: float, step_hz: float) -> list[str]:
+    """A camera samples the pose it is given at its step points, so every frame instant
+    k / frame_rate must be one: the step rate must be a whole multiple of the frame rate.
+    Otherwise a frame would be stamped with an instant whose pose it never saw."""
+    ratio = step_hz / frame_rate
+    n = round(ratio)
+    if n >= 1 and abs(ratio - n) <= 1e-9 * ratio:
+        return []
+    work = ", ".join(f"{step_hz / m:.6g}" for m in range(1, 5))
+    return [f"frame_rate: frames at {frame_rate:g} Hz fall between the camera's steps at "
+            f"{step_hz:g} Hz (a frame would be stamped with an instant whose pose it never "
+            f"saw); use a frame rate of {step_hz:g} Hz divided by a whole number ({work}, ... "
+            f"Hz), or step the camera at a whole multiple of {frame_rate:g} Hz"]
+
+
 class Camera(Component):
     """High-speed camera: pose with Gaussian noise, at a frame rate, after a latency.
 
@@ -191,11 +214,25 @@ class Camera(Component):
     )
     _BATCH = 1024
 
+    @classmethod
+    def problems(cls, values: dict, step_hz: float) -> list[str]:
+        out = []
+        rate = float(values["frame_rate"])
+        if not rate > 0.0:
+            return [f"frame_rate: expected a value > 0 Hz instead of {values['frame_rate']}"]
+        if float(values["latency"]) < 0.0:
+            out.append(f"latency: expected a value >= 0 s instead of {values['latency']}")
+        if float(values["sigma"]) < 0.0:
+            out.append(f"sigma: expected a value >= 0 m instead of {values['sigma']}")
+        if step_hz > 0.0:
+            out += frame_timing_problems(rate, step_hz)
+        return out
+
     def initialize(self) -> None:
-        if not float(self.frame_rate) > 0.0:
-            raise ComponentError(f"frame_rate = {self.frame_rate}: expected a value > 0 Hz")
-        if float(self.latency) < 0.0 or float(self.sigma) < 0.0:
-            raise ComponentError("latency and sigma: expected values >= 0")
+        values = {v.name: getattr(self, v.name) for v in self.variables("parameter")}
+        trouble = self.problems(values, 0.0)
+        if trouble:
+            raise ComponentError("camera: " + "; ".join(trouble))
         self._rng = np.random.Generator(np.random.PCG64(int(self.seed)))
         self._noise = []
         self._period = 1.0 / float(self.frame_rate)
@@ -203,6 +240,7 @@ class Camera(Component):
         self._pending = []            # frames taken, not yet delivered: (t_capture, x, y, z)
         self._latency = float(self.latency)
         self._next_k = 0
+        self._checked_h = None
         pose = self._noisy()
         self.x_m, self.y_m, self.z_m = pose
         self.t_frame = -self._period
@@ -225,10 +263,11 @@ class Camera(Component):
 
     def step(self, t: float, h: float) -> None:
         now = t + h
-        if h > self._period + self._eps:
-            raise ComponentError(f"camera: frame_rate = {self.frame_rate} Hz is faster than its "
-                                 f"step rate {1.0 / h:.6g} Hz; step the camera at the frame rate "
-                                 "or faster")
+        if h != self._checked_h:        # a master that did not check the rates beforehand
+            trouble = frame_timing_problems(float(self.frame_rate), 1.0 / h)
+            if trouble:
+                raise ComponentError("camera: " + trouble[0])
+            self._checked_h = h
         self._capture(now)
         self._deliver(now)
 
@@ -297,47 +336,91 @@ _CONTROLLER_COMMON = (
     Var("f_max", "parameter", "N", "actuator force saturation", 600.0),
     Var("velocity_cutoff_hz", "parameter", "Hz", "low-pass cut-off of the velocity "
         "estimate (0 = plain backward difference)", 0.0),
-    Var("delay_compensation", "parameter", "1", "1: compare each measurement (and velocity "
-        "estimate) with the reference of its own instant; 0: with the current reference", 1,
-        "Integer"),
-    Var("friction_from_reference", "parameter", "1", "1: compensate joint friction at the "
-        "reference joint velocities (feed-forward); 0: at the estimated ones", 1, "Integer"),
+    Var("law", "parameter", "", "control law variant: 'paper' (the paper's scheme: "
+        "measurements compared with the current reference, eq. (9) with no friction term, no "
+        "computation delay) or 'improved' (adds delay compensation and a friction "
+        "feed-forward at the reference velocities)", "paper", "String"),
+    Var("delay_compensation", "parameter", "1", "-1: as the law ('paper' 0, 'improved' 1); "
+        "1: compare each measurement (and velocity estimate) with the reference of its own "
+        "instant; 0: with the current reference", -1, "Integer"),
+    Var("friction_compensation", "parameter", "1", "-1: as the law ('paper' 0, 'improved' 1); "
+        "0: no friction term (eq. 9); 1: the model's joint friction at the reference joint "
+        "velocities (feed-forward); 2: at the estimated joint velocities", -1, "Integer"),
+    Var("computation_delay", "parameter", "1", "1: the force computed at a sample is applied "
+        "one control period later; 0: at once (the paper's simulation)", 0, "Integer"),
 )
 
 
 class _Controller(Component):
-    """What the four controllers share: gains, saturation, velocity estimation, and the
-    reference history that aligns each measurement with the reference of its instant.
+    """What the four controllers share: gains, saturation, velocity estimation, the law's
+    options (:func:`orthoglide.control.control_options`) and the reference history that
+    aligns each measurement with the reference of its instant.
 
-    Joint friction is compensated at the reference joint velocities with
-    ``friction_from_reference`` = 1 (a noise-free feed-forward: compensating the Coulomb
-    term at a noisy velocity estimate that crosses zero flips +/- f_coulomb at random), or
-    at the estimated ones with 0.
+    ``law`` = ``paper`` (the default) runs the scheme as the paper describes it: errors
+    against the current reference, the rigid-body model of eq. (9) with no friction term,
+    velocities by backward differences of the measurements, no computation delay.
+    ``improved`` adds delay compensation and a friction feed-forward; each can be set
+    alone with its own switch:
 
-    With ``delay_compensation`` = 1 the errors are formed against the reference at the
-    instant each measurement belongs to (the camera frame's capture time, or now for the
-    encoders; for the velocity, the midpoint of the two samples of its backward
-    difference), read back from the references received so far
-    (:class:`orthoglide.control.ReferenceHistory`); with 0, against the current reference.
+    * ``delay_compensation``: the errors are formed against the reference at the instant
+      each measurement belongs to (the camera frame's capture time, or now for the
+      encoders; for the velocity, the midpoint of the two samples of its backward
+      difference), read back from the references received so far
+      (:class:`orthoglide.control.ReferenceHistory`).
+    * ``friction_compensation``: none; the model's joint friction at the reference joint
+      velocities (a noise-free feed-forward: compensating the Coulomb term at a noisy
+      velocity estimate that crosses zero flips +/- f_coulomb at random); or at the
+      estimated ones.
+    * ``computation_delay``: the force computed at a sample is output one sample later.
+
     Subclasses define the measurement (:meth:`_measure`), the space of the errors
     (:meth:`_references`) and the law (:meth:`_law`).
     """
 
+    @classmethod
+    def problems(cls, values: dict, step_hz: float) -> list[str]:
+        out = []
+        if not float(values["bandwidth_hz"]) > 0.0:
+            out.append(f"bandwidth_hz: expected a value > 0 Hz instead of {values['bandwidth_hz']}")
+        if not float(values["f_max"]) > 0.0:
+            out.append(f"f_max: expected a value > 0 N instead of {values['f_max']}")
+        try:
+            control_options(values["law"], values["delay_compensation"],
+                            values["friction_compensation"], values["computation_delay"])
+        except ValueError as exc:
+            out.append(str(exc))
+        return out
+
     def initialize(self) -> None:
-        if not float(self.bandwidth_hz) > 0.0 or not float(self.f_max) > 0.0:
-            raise ComponentError("bandwidth_hz and f_max: expected values > 0")
+        values = {v.name: getattr(self, v.name) for v in self.variables("parameter")}
+        trouble = self.problems(values, 0.0)
+        if trouble:
+            raise ComponentError("; ".join(trouble))
+        opts = control_options(self.law, self.delay_compensation, self.friction_compensation,
+                               self.computation_delay)
+        self.options = opts
         self._p = self.params().to_array()
         self._g = triple_pole_gains(float(self.bandwidth_hz))
         self._fmax = float(self.f_max)
         self._integral = np.zeros(3)
         self._vel = BackwardDifference(float(self.velocity_cutoff_hz))
-        self._compensate = int(self.delay_compensation) != 0
-        self._ff_friction = int(self.friction_from_reference) != 0
+        self._compensate = opts.delay_compensation
+        self._friction = opts.friction
         self._history = ReferenceHistory()
         self._setup()
         t_meas, y = self._measure(0.0)
         self._vel.reset(t_meas, y)
         self._control(0.0, 0.0)
+        # with a computation delay the force computed now is applied at the next sample;
+        # before the start the loop is taken to have computed the same force
+        self._held = (self.f1, self.f2, self.f3)
+
+    def step(self, t: float, h: float) -> None:
+        self._control(t, h)
+        if self.options.computation_delay:
+            held = self._held
+            self._held = (self.f1, self.f2, self.f3)
+            self.f1, self.f2, self.f3 = held
 
     def _setup(self) -> None:
         pass
@@ -373,8 +456,11 @@ class _Controller(Component):
         return r[0:3], r[3:6], r[6:9]
 
     def _friction_velocities(self, qd_est):
-        """Joint velocities the friction is compensated at (reference or estimated)."""
-        if not self._ff_friction:
+        """Joint velocities the model's friction is evaluated at: the reference ones, the
+        estimated ones, or zero (no friction term: friction(0) = 0 exactly)."""
+        if self._friction == "none":
+            return (0.0, 0.0, 0.0)
+        if self._friction == "estimate":
             return qd_est
         r = k.joint_reference(self.x_ref, self.y_ref, self.z_ref, self.vx_ref, self.vy_ref,
                               self.vz_ref, 0.0, 0.0, 0.0, self._p)
@@ -387,9 +473,6 @@ class _Controller(Component):
 
     def _encoders(self, now):
         return now, (self.q1_m, self.q2_m, self.q3_m)
-
-    def step(self, t: float, h: float) -> None:
-        self._control(t, h)
 
 
 class VisionCTC(_Controller):
@@ -417,8 +500,8 @@ class VisionCTC(_Controller):
 
     def _law(self, e, ev, a, X, V, h):
         g = self._g
-        fq = self._friction_velocities(None) if self._ff_friction else \
-            self._cartesian_joint_rates(X, V)
+        fq = self._friction_velocities(
+            self._cartesian_joint_rates(X, V) if self._friction == "estimate" else None)
         return k.ctc_law(e[0], e[1], e[2], ev[0], ev[1], ev[2], a[0], a[1], a[2],
                          X[0], X[1], X[2], V[0], V[1], V[2], fq[0], fq[1], fq[2],
                          self._integral, h, g.kp, g.ki, g.kd, self._fmax, self._p)

@@ -17,6 +17,63 @@ import bisect
 import math
 from dataclasses import dataclass
 
+#: the two variants of every control law (the controllers' ``law`` parameter)
+LAWS = ("paper", "improved")
+
+#: how a controller compensates the actuated joints' friction (``friction_compensation``)
+FRICTION_MODES = {0: "none", 1: "reference", 2: "estimate"}
+
+
+@dataclass(frozen=True)
+class ControlOptions:
+    """The features of a control law, resolved from the controllers' parameters.
+
+    ``law = paper`` is the schemes of the paper's Figs. 2-5 as it describes them: each
+    measurement is compared with the reference of the current instant, the model is the
+    rigid-body dynamics of eq. (9) with no friction term, and the output is applied without
+    computation delay. ``law = improved`` adds what the paper lacks: delay compensation
+    (each measurement compared with the reference of its own instant) and a friction
+    feed-forward at the reference joint velocities. Each feature can also be set alone; a
+    switch left at -1 follows the law.
+
+    delay_compensation: compare each measurement with the reference of its own instant.
+    friction: "none" (eq. 9 as printed), "reference" (compensate the model's joint
+      friction at the reference joint velocities: a feed-forward) or "estimate" (at the
+      estimated joint velocities).
+    computation_delay: the force computed at a sample is applied one control period later
+      (the computation takes a period); off in both laws, as in the paper's simulation.
+    """
+
+    law: str
+    delay_compensation: bool
+    friction: str
+    computation_delay: bool
+
+
+def control_options(law: str, delay_compensation: int = -1, friction_compensation: int = -1,
+                    computation_delay: int = 0) -> ControlOptions:
+    """Resolve the controllers' parameters into :class:`ControlOptions`.
+
+    Raises ValueError with a sentence naming the parameter and what was expected.
+    """
+    law = str(law)
+    if law not in LAWS:
+        raise ValueError(f"law: expected one of {', '.join(LAWS)} instead of {law!r}")
+    improved = law == "improved"
+    dc, fc, cd = int(delay_compensation), int(friction_compensation), int(computation_delay)
+    if dc not in (-1, 0, 1):
+        raise ValueError(f"delay_compensation: expected -1 (as the law), 0 or 1 instead of {dc}")
+    if fc != -1 and fc not in FRICTION_MODES:
+        raise ValueError("friction_compensation: expected -1 (as the law), 0 (none), "
+                         f"1 (reference velocities) or 2 (estimated velocities) instead of {fc}")
+    if cd not in (0, 1):
+        raise ValueError(f"computation_delay: expected 0 or 1 instead of {cd}")
+    return ControlOptions(
+        law=law,
+        delay_compensation=improved if dc == -1 else bool(dc),
+        friction=FRICTION_MODES[(1 if improved else 0) if fc == -1 else fc],
+        computation_delay=bool(cd))
+
 
 @dataclass(frozen=True)
 class PidGains:

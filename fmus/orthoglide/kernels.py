@@ -5,13 +5,15 @@ scalars and tuples so that no array is allocated inside a step: the geometry of 
 the inverse dynamic model (eq. 9), the forward dynamics, and the plant's fixed-step
 integrator loop. The FMUs, the in-process mode and the tests all call these functions.
 
-Frames and conventions (those of eq. 1):
+Frames and conventions (those of eq. 1, with one bar length D4_i and one joint offset
+D6_i per leg; with the three equal they are the paper's D4 and D6):
   X = (x, y, z) is the platform pose, z' = z - a.
   Leg 1 slides along Z, leg 2 along X, leg 3 along Y. The carriage points are
-  B1 = (0, 0, q1 + D6), B2 = (q2 + D6 - a, 0, a), B3 = (0, q3 + D6 - a, a).
+  B1 = (0, 0, q1 + D6_1), B2 = (q2 + D6_2 - a, 0, a), B3 = (0, q3 + D6_3 - a, a).
   The bar vectors r_i = X - B_i are r1 = (x, y, D1), r2 = (D2, y, z'), r3 = (x, D3, z'),
-  with the Delta_i of eq. (8) on the leg's own axis, and |r_i| = D4.
+  with the Delta_i of eq. (8) on the leg's own axis, and |r_i| = D4_i.
   Row i of D_inv (eq. 7) is r_i / Delta_i.
+  Thresholds use the nominal length D4 = (D4_1 + D4_2 + D4_3) / 3.
 
 Parameters come as the flat array of :meth:`orthoglide.params.Params.to_array`.
 """
@@ -25,8 +27,12 @@ from numba import njit
 from . import numba_cache  # noqa: F401  (installs the content-addressed numba cache)
 from .params import INDEX
 
-_D4 = INDEX["D4"]
-_D6 = INDEX["D6"]
+_D41 = INDEX["D4_1"]
+_D42 = INDEX["D4_2"]
+_D43 = INDEX["D4_3"]
+_D61 = INDEX["D6_1"]
+_D62 = INDEX["D6_2"]
+_D63 = INDEX["D6_3"]
 _A = INDEX["a"]
 _MP = INDEX["m_platform"]
 _MC = INDEX["m_carriage"]
@@ -44,31 +50,44 @@ _GZ = INDEX["gz"]
 
 #: status codes returned by the kernels
 OK = 0
-UNREACHABLE = 1   # a sphere constraint has no solution: |X - B_i| = D4 impossible
+UNREACHABLE = 1   # a sphere constraint has no solution: |X - B_i| = D4_i impossible
 SINGULAR = 2      # a Delta_i or a determinant fell below its threshold
 STATUS_TEXT = {OK: "ok", UNREACHABLE: "pose unreachable (outside the legs' reach)",
                SINGULAR: "singular configuration"}
 
-#: Delta_i / D4 below this is treated as a singularity (bar perpendicular to its axis)
+#: Delta_i / D4 below this is treated as a singularity (bar perpendicular to its axis);
+#: D4 is the nominal (mean) bar length
 SINGULAR_RATIO = 1e-3
 
 _TWO_PI = 2.0 * math.pi
 
 
 @njit(cache=True)
+def _d4_nominal(p):
+    """The nominal bar length D4 = (D4_1 + D4_2 + D4_3) / 3, m (Params.D4)."""
+    return (p[_D41] + p[_D42] + p[_D43]) / 3.0
+
+
+@njit(cache=True)
 def deltas(x, y, z, p):
-    """Delta_1..3 of eq. (8), m, and a status (OK, UNREACHABLE or SINGULAR)."""
-    d4 = p[_D4]
+    """Delta_1..3 of eq. (8), m, and a status (OK, UNREACHABLE or SINGULAR).
+
+    Delta_1 = sqrt(D4_1^2 - x^2 - y^2), Delta_2 = sqrt(D4_2^2 - y^2 - z'^2),
+    Delta_3 = sqrt(D4_3^2 - x^2 - z'^2).
+    """
+    l1 = p[_D41]
+    l2 = p[_D42]
+    l3 = p[_D43]
     zp = z - p[_A]
-    s1 = d4 * d4 - x * x - y * y
-    s2 = d4 * d4 - y * y - zp * zp
-    s3 = d4 * d4 - x * x - zp * zp
+    s1 = l1 * l1 - x * x - y * y
+    s2 = l2 * l2 - y * y - zp * zp
+    s3 = l3 * l3 - x * x - zp * zp
     if s1 <= 0.0 or s2 <= 0.0 or s3 <= 0.0:
         return 0.0, 0.0, 0.0, UNREACHABLE
     d1 = math.sqrt(s1)
     d2 = math.sqrt(s2)
     d3 = math.sqrt(s3)
-    lim = SINGULAR_RATIO * d4
+    lim = SINGULAR_RATIO * _d4_nominal(p)
     if d1 < lim or d2 < lim or d3 < lim:
         return d1, d2, d3, SINGULAR
     return d1, d2, d3, OK
@@ -76,45 +95,81 @@ def deltas(x, y, z, p):
 
 @njit(cache=True)
 def ikm(x, y, z, p):
-    """Inverse kinematics, eq. (1): actuated joint positions (m) and a status."""
+    """Inverse kinematics, eq. (1): actuated joint positions (m) and a status.
+
+    q1 = z - Delta_1 - D6_1, q2 = x + a - Delta_2 - D6_2, q3 = y + a - Delta_3 - D6_3.
+    """
     d1, d2, d3, st = deltas(x, y, z, p)
     a = p[_A]
-    d6 = p[_D6]
-    return z - d1 - d6, x + a - d2 - d6, y + a - d3 - d6, st
+    return z - d1 - p[_D61], x + a - d2 - p[_D62], y + a - d3 - p[_D63], st
 
 
 @njit(cache=True)
 def fkm(q1, q2, q3, p):
-    """Forward kinematics, eqs. (2)-(6): platform pose (m) and a status.
+    """Forward kinematics, eqs. (2)-(6) with one D4_i and D6_i per leg: pose (m), status.
 
-    P_Bi = q_i + D6 - a (eq. 2) are the carriage coordinates in a frame whose origin is
-    (0, 0, a); eq. (6) gives z - a in the frame of eq. (1), so a is added back. Of the two
-    roots of eq. (3) the one with the minus sign is the working assembly mode: at the
-    isotropic pose it gives t = -D4^2 (X at the centre), the other root the mirrored
-    mode X' = -(2/3) D4 (1, 1, 1), outside the workspace; the roots merge only at a
-    parallel singularity, so the choice holds over the whole workspace.
+    In the frame of origin (0, 0, a), with z' = z - a, the carriages are at
+    P_1 e_z, P_2 e_x, P_3 e_y where (eq. 2, per leg)
+
+        P_i = q_i + D6_i - a,                                                  (2')
+
+    and with c = (c_1, c_2, c_3) = (z', x, y) the coordinate along leg i's axis and
+    S = x^2 + y^2 + z'^2, sphere i |X - B_i|^2 = D4_i^2 reads S - 2 P_i c_i + P_i^2 = D4_i^2,
+    linear in c_i once S is known:
+
+        c_i = u_i + v_i S,   u_i = P_i / 2 - D4_i^2 / (2 P_i),   v_i = 1 / (2 P_i).   (4'-6')
+
+    Putting them into S = c_1^2 + c_2^2 + c_3^2 gives the quadratic (eq. 3')
+
+        A S^2 + B S + C = 0,  A = sum v_i^2,  B = 2 sum u_i v_i - 1,  C = sum u_i^2.   (3')
+
+    With D4_i = D4 and D6_i = D6 this is the paper's eq. (3) in t = S - D4^2 (its
+    A t^2 + B t + C = 0 with A = sum 1/(4 P_i^2), B = 1/2, C = sum P_i^2/4 - D4^2), and
+    eqs. (4)-(6) are c_i = P_i/2 + t/(2 P_i); eq. (6) as printed gives z' = z - a, so a is
+    added back. Since S = t + D4^2 is increasing in t, the paper's minus root of eq. (3)
+    is the smaller root of eq. (3'): S = (-B - sqrt(B^2 - 4AC)) / (2A) (A > 0), computed
+    here as 2C / (-B + sqrt(B^2 - 4AC)) when B < 0 (the same root without cancellation;
+    B = 1/2 - sum D4_i^2 / (2 P_i^2) is about -1 near the isotropic pose). It is the
+    working assembly mode: at the isotropic pose it gives S = 0 (X at the centre), the
+    other root the mirrored mode X' = -(2/3) D4 (1, 1, 1); the roots merge only at a
+    parallel singularity, so the choice holds over the whole workspace (the tests check
+    FKM(IKM(X)) = X over it, with equal and with unequal legs). The result is accepted
+    only if every bar is ahead of its carriage, Delta_i = c_i - P_i > 0 (the root of
+    eq. 1); that check does not tell the two roots apart by itself (the mirrored mode has
+    Delta_i = D4/3 > 0 at the isotropic joint positions), the root choice does.
     """
-    d4 = p[_D4]
     a = p[_A]
-    off = p[_D6] - a
-    p1 = q1 + off
-    p2 = q2 + off
-    p3 = q3 + off
-    eps = SINGULAR_RATIO * d4
+    l1 = p[_D41]
+    l2 = p[_D42]
+    l3 = p[_D43]
+    p1 = q1 + p[_D61] - a
+    p2 = q2 + p[_D62] - a
+    p3 = q3 + p[_D63] - a
+    eps = SINGULAR_RATIO * _d4_nominal(p)
     if abs(p1) < eps or abs(p2) < eps or abs(p3) < eps:
         return 0.0, 0.0, 0.0, SINGULAR
-    A = 0.25 * (1.0 / (p1 * p1) + 1.0 / (p2 * p2) + 1.0 / (p3 * p3))
-    B = 0.5
-    C = 0.25 * (p1 * p1 + p2 * p2 + p3 * p3) - d4 * d4
+    v1 = 0.5 / p1
+    v2 = 0.5 / p2
+    v3 = 0.5 / p3
+    u1 = 0.5 * p1 - l1 * l1 * v1
+    u2 = 0.5 * p2 - l2 * l2 * v2
+    u3 = 0.5 * p3 - l3 * l3 * v3
+    A = v1 * v1 + v2 * v2 + v3 * v3
+    B = 2.0 * (u1 * v1 + u2 * v2 + u3 * v3) - 1.0
+    C = u1 * u1 + u2 * u2 + u3 * u3
     disc = B * B - 4.0 * A * C
     if disc <= 0.0:
         return 0.0, 0.0, 0.0, UNREACHABLE
-    t = (-B - math.sqrt(disc)) / (2.0 * A)
-    x = 0.5 * p2 + t / (2.0 * p2)
-    y = 0.5 * p3 + t / (2.0 * p3)
-    z = a + 0.5 * p1 + t / (2.0 * p1)
+    if B < 0.0:
+        S = 2.0 * C / (-B + math.sqrt(disc))
+    else:
+        S = (-B - math.sqrt(disc)) / (2.0 * A)
+    zp = u1 + v1 * S
+    x = u2 + v2 * S
+    y = u3 + v3 * S
+    z = a + zp
     # the working mode has every bar ahead of its carriage: Delta_i = (X - B_i) . e_i > 0
-    if z - a - p1 <= 0.0 or x - p2 <= 0.0 or y - p3 <= 0.0:
+    if zp - p1 <= 0.0 or x - p2 <= 0.0 or y - p3 <= 0.0:
         return x, y, z, UNREACHABLE
     return x, y, z, OK
 
@@ -136,20 +191,20 @@ def _solve3(a00, a01, a02, a10, a11, a12, a20, a21, a22, b0, b1, b2):
 
 
 @njit(cache=True)
-def _leg_force(k, r0, r1, r2, dl, vx, vy, vz, ax, ay, az, gx, gy, gz, vel, p, mc):
+def _leg_force(k, r0, r1, r2, dl, d4, vx, vy, vz, ax, ay, az, gx, gy, gz, vel, p, mc):
     """Platform force of one leg (the term J_pi^T J_i^-T H_i of eq. 9), N, and qdot_i.
 
-    k is the leg's axis (0 = X, 1 = Y, 2 = Z); (r0, r1, r2) = X - B_i; dl = Delta_i.
+    k is the leg's axis (0 = X, 1 = Y, 2 = Z); (r0, r1, r2) = X - B_i; dl = Delta_i;
+    d4 = D4_i, the leg's bar length.
     The leg's bodies are the carriage (inertia mc along the axis: its mass plus the motor
     rotor's reflected inertia, of which only the mass m_carriage has weight), and the
     parallelogram (mass m_bar, centre of mass at B_i + c_bar (X - B_i), inertia I_bar
-    perpendicular to the bars; its bars stay parallel to u_i = r_i / D4, so its rotational
+    perpendicular to the bars; its bars stay parallel to u_i = r_i / D4_i, so its rotational
     kinetic energy is I_bar |du_i/dt|^2 / 2). With qddot_i = d_i . Xdd + |w_i|^2 / Delta_i
-    (w_i = Xdot - dB_i/dt, from differentiating |r_i|^2 = D4^2 twice), the closed form of
-    J_i^-T H_i is d_i s_i + c F_bar + F_rot / D4, with s_i the leg's force along its axis.
+    (w_i = Xdot - dB_i/dt, from differentiating |r_i|^2 = D4_i^2 twice), the closed form of
+    J_i^-T H_i is d_i s_i + c F_bar + F_rot / D4_i, with s_i the leg's force along its axis.
     vel = 0 drops the velocity (centripetal) terms, as needed to extract the mass matrix.
     """
-    d4 = p[_D4]
     mb = p[_MB]
     ib = p[_IB]
     cb = p[_CB]
@@ -179,7 +234,7 @@ def _leg_force(k, r0, r1, r2, dl, vx, vy, vz, ax, ay, az, gx, gy, gz, vel, p, mc
     fb0 = mb * (cb * ax + (1.0 - cb) * b0 - gx)
     fb1 = mb * (cb * ay + (1.0 - cb) * b1 - gy)
     fb2 = mb * (cb * az + (1.0 - cb) * b2 - gz)
-    kr = ib / (d4 * d4)           # F_rot / D4 = I_bar * u_dd / D4, u_dd = (Xdd - Bdd) / D4
+    kr = ib / (d4 * d4)      # F_rot / D4_i = I_bar u_dd / D4_i, u_dd = (Xdd - Bdd) / D4_i
     fr0 = kr * (ax - b0)
     fr1 = kr * (ay - b1)
     fr2 = kr * (az - b2)
@@ -204,12 +259,12 @@ def _platform_force(x, y, z, vx, vy, vz, ax, ay, az, grav, vel, p):
     gz = g * p[_GZ]
     mc = p[_MC] + p[_JR] * (_TWO_PI / p[_LEAD]) ** 2
     mp = p[_MP]
-    f10, f11, f12, qd1 = _leg_force(2, x, y, d1, d1, vx, vy, vz, ax, ay, az, gx, gy, gz,
-                                    vel, p, mc)
-    f20, f21, f22, qd2 = _leg_force(0, d2, y, zp, d2, vx, vy, vz, ax, ay, az, gx, gy, gz,
-                                    vel, p, mc)
-    f30, f31, f32, qd3 = _leg_force(1, x, d3, zp, d3, vx, vy, vz, ax, ay, az, gx, gy, gz,
-                                    vel, p, mc)
+    f10, f11, f12, qd1 = _leg_force(2, x, y, d1, d1, p[_D41], vx, vy, vz, ax, ay, az,
+                                    gx, gy, gz, vel, p, mc)
+    f20, f21, f22, qd2 = _leg_force(0, d2, y, zp, d2, p[_D42], vx, vy, vz, ax, ay, az,
+                                    gx, gy, gz, vel, p, mc)
+    f30, f31, f32, qd3 = _leg_force(1, x, d3, zp, d3, p[_D43], vx, vy, vz, ax, ay, az,
+                                    gx, gy, gz, vel, p, mc)
     return (mp * (ax - gx) + f10 + f20 + f30,
             mp * (ay - gy) + f11 + f21 + f31,
             mp * (az - gz) + f12 + f22 + f32,
@@ -270,9 +325,10 @@ def mass_matrix(x, y, z, p):
     """The Cartesian mass matrix M(X) (kg) as 9 entries row by row, and a status.
 
     The closed form of the acceleration terms of :func:`_leg_force`: with d_i the rows of
-    D_inv, e_i the leg axes, c = c_bar and k = I_bar / D4^2,
-    M = (m_P + sum_i (c^2 m_bar + k)) I
-        + sum_i [(m_c + (1 - c)^2 m_bar + k) d_i d_i^T + (c (1 - c) m_bar - k)(e_i d_i^T + d_i e_i^T)].
+    D_inv, e_i the leg axes, c = c_bar and k_i = I_bar / D4_i^2,
+    M = (m_P + sum_i (c^2 m_bar + k_i)) I
+        + sum_i [(m_c + (1 - c)^2 m_bar + k_i) d_i d_i^T
+                 + (c (1 - c) m_bar - k_i)(e_i d_i^T + d_i e_i^T)].
     (The tests check it against the inverse dynamics and against the kinetic energy.)
     """
     d1, d2, d3, st = deltas(x, y, z, p)
@@ -281,32 +337,42 @@ def mass_matrix(x, y, z, p):
     m = _dinv_rows(x, y, z, d1, d2, d3, p)
     mb = p[_MB]
     cb = p[_CB]
-    kr = p[_IB] / (p[_D4] * p[_D4])
+    ib = p[_IB]
+    k1 = ib / (p[_D41] * p[_D41])
+    k2 = ib / (p[_D42] * p[_D42])
+    k3 = ib / (p[_D43] * p[_D43])
     mc = p[_MC] + p[_JR] * (_TWO_PI / p[_LEAD]) ** 2
-    diag = p[_MP] + 3.0 * (cb * cb * mb + kr)
-    wd = mc + (1.0 - cb) ** 2 * mb + kr
-    we = cb * (1.0 - cb) * mb - kr
+    diag = p[_MP] + 3.0 * cb * cb * mb + (k1 + k2 + k3)
+    w0 = mc + (1.0 - cb) ** 2 * mb
+    e0 = cb * (1.0 - cb) * mb
+    wa = w0 + k1          # leg 1 (axis Z)
+    wb = w0 + k2          # leg 2 (axis X)
+    wc = w0 + k3          # leg 3 (axis Y)
+    ea = e0 - k1
+    eb = e0 - k2
+    ec = e0 - k3
     # rows of D_inv: leg 1 (axis Z), leg 2 (axis X), leg 3 (axis Y)
     a0, a1, a2 = m[0], m[1], m[2]
     b0, b1, b2 = m[3], m[4], m[5]
     c0, c1, c2 = m[6], m[7], m[8]
-    # sum_i wd d_i d_i^T
-    m00 = diag + wd * (a0 * a0 + b0 * b0 + c0 * c0)
-    m11 = diag + wd * (a1 * a1 + b1 * b1 + c1 * c1)
-    m22 = diag + wd * (a2 * a2 + b2 * b2 + c2 * c2)
-    m01 = wd * (a0 * a1 + b0 * b1 + c0 * c1)
-    m02 = wd * (a0 * a2 + b0 * b2 + c0 * c2)
-    m12 = wd * (a1 * a2 + b1 * b2 + c1 * c2)
-    # sum_i we (e_i d_i^T + d_i e_i^T): leg 1 adds to row/column Z, leg 2 X, leg 3 Y
-    m00 += we * 2.0 * b0
-    m01 += we * b1
-    m02 += we * b2
-    m11 += we * 2.0 * c1
-    m01 += we * c0
-    m12 += we * c2
-    m22 += we * 2.0 * a2
-    m02 += we * a0
-    m12 += we * a1
+    # sum_i w_i d_i d_i^T
+    m00 = diag + wa * a0 * a0 + wb * b0 * b0 + wc * c0 * c0
+    m11 = diag + wa * a1 * a1 + wb * b1 * b1 + wc * c1 * c1
+    m22 = diag + wa * a2 * a2 + wb * b2 * b2 + wc * c2 * c2
+    m01 = wa * a0 * a1 + wb * b0 * b1 + wc * c0 * c1
+    m02 = wa * a0 * a2 + wb * b0 * b2 + wc * c0 * c2
+    m12 = wa * a1 * a2 + wb * b1 * b2 + wc * c1 * c2
+    # sum_i (c (1 - c) m_bar - k_i)(e_i d_i^T + d_i e_i^T): leg 1 adds to row/column Z,
+    # leg 2 X, leg 3 Y
+    m00 += eb * 2.0 * b0
+    m01 += eb * b1
+    m02 += eb * b2
+    m11 += ec * 2.0 * c1
+    m01 += ec * c0
+    m12 += ec * c2
+    m22 += ea * 2.0 * a2
+    m02 += ea * a0
+    m12 += ea * a1
     return (m00, m01, m02, m01, m11, m12, m02, m12, m22), st
 
 
@@ -462,7 +528,7 @@ def ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x, y, z, vx, vy, vz, fq1, fq2
 def kappa(x, y, z, vx, vy, vz, p):
     """Velocity terms of the joint accelerations: qdd = D_inv Xdd + kappa, m/s^2.
 
-    kappa_i = |Xdot - e_i qdot_i|^2 / Delta_i (from differentiating |X - B_i|^2 = D4^2
+    kappa_i = |Xdot - e_i qdot_i|^2 / Delta_i (from differentiating |X - B_i|^2 = D4_i^2
     twice); returns (kappa_1..3, status).
     """
     d1, d2, d3, st = deltas(x, y, z, p)
@@ -581,7 +647,7 @@ def plant_step(state, joints, t1, t2, t3, h, n_sub, p):
 def warm_up() -> None:
     """Compile (or load from the cache) every kernel once."""
     p = np.zeros(len(INDEX))
-    p[_D4] = p[_A] = 0.31
+    p[_D41] = p[_D42] = p[_D43] = p[_A] = 0.31
     p[_MP] = p[_MC] = p[_MB] = p[_LEAD] = 1.0
     s = np.array([0.0, 0.0, 0.31, 0.0, 0.0, 0.0])
     integrate(s, 0.0, 0.0, 0.0, 1e-3, 1, p)

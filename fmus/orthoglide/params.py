@@ -1,7 +1,13 @@
 """Orthoglide model parameters: one documented set, in SI units.
 
-The geometry follows the paper's eq. (1) with the convention D6 = 0, a = D4, which puts
-every actuated joint at q = 0 when the platform is at the isotropic pose X = (0, 0, a).
+The geometry follows the paper's eq. (1), generalised to one parallelogram length D4_i and
+one prismatic-joint offset D6_i per leg (i = 1, 2, 3), so that an identification error can
+make the legs differ as they would on a real machine. Leg 1 slides along Z with carriage
+point B1 = (0, 0, q1 + D6_1), leg 2 along X with B2 = (q2 + D6_2 - a, 0, a), leg 3 along Y
+with B3 = (0, q3 + D6_3 - a, a), and |X - B_i| = D4_i. The nominal convention is
+D4_i = a = 310 mm, D6_i = 0, which puts every actuated joint at q = 0 when the platform
+is at the isotropic pose X = (0, 0, a). With the three D4_i equal and the three D6_i
+equal the model is the paper's, with its single D4 and D6.
 
 No identified parameter set of the Orthoglide was found in public material. Every value
 marked ASSUMPTION below is a plausible choice for a machine of this size (see
@@ -30,12 +36,21 @@ def _p(default: float, unit: str, description: str, kind: str) -> float:
 class Params:
     """Physical parameters of the Orthoglide (SI units)."""
 
-    # --- geometry (eq. 1) -------------------------------------------------------------
-    D4: float = _p(0.310, "m", "parallelogram bar length (Chablat and Wenger design: L = 310 mm)",
-                   "geometric")
-    D6: float = _p(0.0, "m", "joint offset of eq. (1); convention D6 = 0", "geometric")
-    a: float = _p(0.310, "m", "offset of legs 2 and 3 in eq. (1); convention a = D4 puts q = 0 "
-                  "at the isotropic pose", "geometric")
+    # --- geometry (eq. 1, one length and one offset per leg) -----------------------------
+    D4_1: float = _p(0.310, "m", "parallelogram bar length of leg 1 (axis Z) (Chablat and "
+                     "Wenger design: L = 310 mm)", "geometric")
+    D4_2: float = _p(0.310, "m", "parallelogram bar length of leg 2 (axis X) (Chablat and "
+                     "Wenger design: L = 310 mm)", "geometric")
+    D4_3: float = _p(0.310, "m", "parallelogram bar length of leg 3 (axis Y) (Chablat and "
+                     "Wenger design: L = 310 mm)", "geometric")
+    D6_1: float = _p(0.0, "m", "offset of leg 1's prismatic joint along its axis (Z) in eq. (1): "
+                     "B1 = (0, 0, q1 + D6_1); convention 0", "geometric")
+    D6_2: float = _p(0.0, "m", "offset of leg 2's prismatic joint along its axis (X) in eq. (1): "
+                     "B2 = (q2 + D6_2 - a, 0, a); convention 0", "geometric")
+    D6_3: float = _p(0.0, "m", "offset of leg 3's prismatic joint along its axis (Y) in eq. (1): "
+                     "B3 = (0, q3 + D6_3 - a, a); convention 0", "geometric")
+    a: float = _p(0.310, "m", "transverse offset of legs 2 and 3 in eq. (1); convention a = D4_i "
+                  "puts q = 0 at the isotropic pose", "geometric")
     # --- masses and inertias (ASSUMPTION: plausible values, not identified) -----------
     m_platform: float = _p(1.5, "kg", "platform (end-effector) mass, ASSUMPTION", "dynamic")
     m_carriage: float = _p(2.0, "kg", "mass of one carriage (prismatic slider), ASSUMPTION",
@@ -47,9 +62,11 @@ class Params:
     m_bar: float = _p(1.0, "kg", "mass of one parallelogram (both bars), ASSUMPTION", "dynamic")
     I_bar: float = _p(1.0 * 0.310 ** 2 / 12.0, "kg.m2",
                       "inertia of one parallelogram about its centre of mass, perpendicular to "
-                      "the bars (slender rods: m_bar*D4^2/12), ASSUMPTION", "dynamic")
+                      "the bars (slender rods: m_bar*D4^2/12 with the nominal D4 = 310 mm), "
+                      "ASSUMPTION", "dynamic")
     c_bar: float = _p(0.5, "1", "position of the parallelogram's centre of mass along the bars, "
-                      "as a fraction of D4 from the carriage end, ASSUMPTION", "other")
+                      "as a fraction of the bar length D4_i from the carriage end, ASSUMPTION",
+                      "other")
     # --- actuated-joint friction (ASSUMPTION) -----------------------------------------
     f_viscous: float = _p(30.0, "N.s/m", "viscous friction coefficient of each actuated joint, "
                           "ASSUMPTION", "dynamic")
@@ -65,13 +82,22 @@ class Params:
                    "other")
 
     @property
+    def D4(self) -> float:
+        """The nominal parallelogram length, m: the mean of D4_1, D4_2, D4_3.
+
+        Read-only; a length scale (the singularity threshold, I_bar's default), not the
+        length of any one leg."""
+        return (self.D4_1 + self.D4_2 + self.D4_3) / 3.0
+
+    @property
     def m_carriage_eff(self) -> float:
         """Carriage mass plus the reflected rotor inertia, kg."""
         return self.m_carriage + self.J_rotor * (2.0 * math.pi / self.lead) ** 2
 
     @property
     def isotropic_pose(self) -> np.ndarray:
-        """The isotropic pose X = (0, 0, a), m, where D_inv is a permutation matrix."""
+        """The isotropic pose X = (0, 0, a), m, where D_inv is a permutation matrix (for any
+        D4_i and D6_i; the joints are at q = 0 there only if every D4_i = a and D6_i = 0)."""
         return np.array([0.0, 0.0, self.a])
 
     def to_array(self) -> np.ndarray:
@@ -96,25 +122,38 @@ IDENTIFICATION_LEVELS: dict[str, tuple[float, float]] = {
 
 
 def perturbed(true: Params, geometric_error: float, dynamic_error: float,
-              rng: np.random.Generator, distribution: str = "sign") -> Params:
+              rng: np.random.Generator, distribution: str = "normal") -> Params:
     """The parameter set of a controller whose identification is imperfect.
 
-    Every geometric parameter (kind ``geometric``: D4, D6, a) gets an absolute error of
-    size ``geometric_error`` (m); every dynamic one (masses, inertias, friction
-    coefficients) a relative error of size ``dynamic_error``. ``distribution`` says how
-    the size is used: ``sign`` (the full size with a random sign, the reading of the
-    paper's "uncertainty fixed at 100 um / 10 %"), ``uniform`` (uniform in [-size, size])
-    or ``normal`` (standard deviation = size). Draws come from ``rng`` in field order, so a
-    seed gives one parameter set.
+    Every geometric parameter (kind ``geometric``: D4_1, D4_2, D4_3, D6_1, D6_2, D6_3 and
+    a, seven in all) gets its own independent absolute error of size ``geometric_error``
+    (m), so the controller's legs differ from each other as an identified machine's would;
+    every dynamic one (masses, inertias, friction coefficients) an independent relative
+    error of size ``dynamic_error`` (the value times 1 + error). Parameters of kind
+    ``other`` are left exact.
+
+    ``distribution`` says how the size is used:
+
+    - ``normal`` (default): a Gaussian error of zero mean whose standard deviation is the
+      size, the usual statement of an identification's accuracy;
+    - ``sign``: the full size with a random sign (a reading of the paper's "uncertainty
+      fixed at 100 um / 10 %" as a worst case);
+    - ``uniform``: uniform in [-size, size] (standard deviation size / sqrt(3)).
+
+    One draw is taken from ``rng`` per geometric and dynamic parameter, in the order of
+    :data:`FIELDS` (whatever the sizes, a size of 0 included), so a seed gives one
+    parameter set and the same seed gives the same relative pattern at every level.
     """
+    if distribution not in ("normal", "sign", "uniform"):
+        raise ValueError(f"distribution: expected normal, sign or uniform instead of "
+                         f"{distribution!r}")
+
     def draw(size: float) -> float:
         if distribution == "sign":
             return size * (1.0 if rng.random() < 0.5 else -1.0)
         if distribution == "uniform":
             return size * (2.0 * rng.random() - 1.0)
-        if distribution == "normal":
-            return size * rng.standard_normal()
-        raise ValueError(f"distribution: expected sign, uniform or normal instead of {distribution!r}")
+        return size * rng.standard_normal()
 
     changes = {}
     for name in FIELDS:
