@@ -19,7 +19,7 @@ class _Table:
 
     def get(self, col, trajectory, controller, level, ident, law):
         lv = self.levels(controller)
-        if level >= len(lv):
+        if not 0 <= level < len(lv):
             return None
         for r in self.rows:
             if (r["trajectory"], r["controller"], r["sensor_accuracy_um"], r["identification"],
@@ -29,7 +29,8 @@ class _Table:
 
     def paper(self, k, trajectory, controller, level, ident):
         lv = self.levels(controller)
-        pv = paper.value(trajectory, controller, lv[level], ident) if level < len(lv) else None
+        pv = paper.value(trajectory, controller, lv[level], ident) \
+            if 0 <= level < len(lv) else None
         return pv[k] if pv else None
 
 
@@ -43,11 +44,12 @@ def explain(rows: list[dict]) -> str:
     if ("square", "accurate", "paper") not in have:
         return ""
     laws = {r.get("law", "paper") for r in rows}
+    schemes = [c for c in _SHORT if t.levels(c)]
     out = ["## Where we differ from the paper, and why", ""]
 
     # 1. the paper's law with an accurate identification: tracking, not bias
     cells, ours, theirs = [], [], []
-    for c in _SHORT:
+    for c in schemes:
         lv = len(t.levels(c)) - 1           # the fine sensor
         cells.append(f"{_SHORT[c]} {_f(t.get('static_um', 'square', c, lv, 'accurate', 'paper'))}"
                      f" ({_f(t.paper(0, 'square', c, lv, 'accurate'))}; bias "
@@ -61,7 +63,7 @@ def explain(rows: list[dict]) -> str:
     track = all((t.get("tracking_mean_um", "square", c, len(t.levels(c)) - 1, "accurate",
                        "paper") or 0) > 2 * (t.get("bias_um", "square", c,
                                                   len(t.levels(c)) - 1, "accurate",
-                                                  "paper") or 0) for c in _SHORT)
+                                                  "paper") or 0) for c in schemes)
     out += ["**The paper's law, accurate identification (square, fine sensors; ours, the "
             "paper's in brackets, um).** " + "; ".join(cells) + f". Ours lie {where} the "
             "paper's figures. "
@@ -95,7 +97,7 @@ def explain(rows: list[dict]) -> str:
     # 3. what our additions buy
     if "improved" in laws:
         gains = []
-        for c in _SHORT:
+        for c in schemes:
             lv = len(t.levels(c)) - 1
             a = t.get("static_um", "square", c, lv, "accurate", "paper")
             b = t.get("static_um", "square", c, lv, "accurate", "improved")

@@ -44,7 +44,7 @@ def test_fmu_run_equals_in_process_run(square_runs):
     fmu, inproc = square_runs
     assert fmu.completed and inproc.completed
     assert fmu.columns == inproc.columns
-    assert fmu.data.shape == inproc.data.shape == (501, len(fmu.columns) + 1)
+    assert fmu.data.shape == inproc.data.shape == (701, len(fmu.columns) + 1)
     assert np.max(np.abs(pose(fmu) - pose(inproc))) < 1e-9
     assert np.allclose(fmu.data, inproc.data, rtol=0, atol=1e-9)
 

@@ -45,7 +45,7 @@ def test_ssp_package_content(exported):
             "resources/trajectory.fmu", "resources/controller.fmu"} <= names
     for needle in ('<ssd:Component name="plant"', 'startElement="controller"',
                    'ssv:ParameterSet version="1.0" name="initialValues"',
-                   'baseStepSize="0.0025"', 'stopTime="1.25"'):
+                   'baseStepSize="0.0025"', 'stopTime="1.75"'):
         assert needle in ssd, needle
 
 
@@ -54,11 +54,11 @@ def test_other_master_gives_our_trajectory(each_controller, tmp_path, tool):
     ssp, (cols, ours) = each_controller
     out = tmp_path / f"{tool}.csv"
     proc = subprocess.run([sys.executable, "-m", "master.external", tool, str(ssp), str(out),
-                           "--step", "0.0025", "--steps", "500"], capture_output=True,
+                           "--step", "0.0025", "--steps", "700"], capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, (proc.returncode, proc.stdout[-2000:], proc.stderr[-2000:])
     theirs_cols, theirs = results.read_csv(out)
-    assert theirs.shape[0] == ours.shape[0] == 501
+    assert theirs.shape[0] == ours.shape[0] == 701
     assert np.allclose(theirs[:, 0], ours[:, 0], atol=1e-12)
     pos = [f"plant.{a}" for a in "xyz"]
     a = theirs[:, [1 + theirs_cols.index(c) for c in pos]]
@@ -123,7 +123,7 @@ def test_libcosim_multi_rate_gives_our_trajectory(tmp_path, fmu_dir):
     ssp, (cols, ours) = export_and_run_file(tmp_path, path)
     out = tmp_path / "libcosim.csv"
     proc = subprocess.run([sys.executable, "-m", "master.external", "libcosim", str(ssp),
-                           str(out), "--step", "0.0025", "--steps", "500"],
+                           str(out), "--step", "0.0025", "--steps", "700"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     tc, theirs = results.read_csv(out)

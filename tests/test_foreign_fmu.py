@@ -205,7 +205,7 @@ def test_swapped_run_completes_with_the_same_columns(runs):
     ours, theirs = runs
     assert ours.completed and theirs.completed, (ours.reason, theirs.reason)
     assert theirs.columns == ours.columns
-    assert theirs.data.shape == ours.data.shape == (501, len(ours.columns) + 1)
+    assert theirs.data.shape == ours.data.shape == (701, len(ours.columns) + 1)
     assert np.array_equal(theirs.data[:, 0], ours.data[:, 0])
 
 
@@ -258,7 +258,7 @@ def test_cli_runs_the_swapped_scenario(tmp_path, runs, c_fmu):
     assert proc.returncode == 0, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["completed"] is True and summary["steps"] == 500
+    assert summary["completed"] is True and summary["steps"] == 700
     assert summary["mode"] == "fmu"
     header, data = results.read_csv(out / "results.csv")
     theirs = runs[1]

@@ -27,6 +27,10 @@ GRID = {
 }
 
 
+LAWS = {"paper": {"components.controller.parameters.law": "paper"},
+        "improved": {"components.controller.parameters.law": "improved"}}
+
+
 def sweep_file(tmp_path, **changes) -> str:
     spec = {"name": "small", "seeds": 2,
             "scenario": str(SCENARIOS / "{trajectory}_{controller}.yaml"), "grid": GRID}
@@ -36,13 +40,33 @@ def sweep_file(tmp_path, **changes) -> str:
     return str(path)
 
 
+# Where a finding of the paper does not hold in our model, its test is a strict xfail whose
+# reason is the cause we measured (a finding that starts to hold fails the xfail).
+CARTESIAN_CAUSE = (
+    "Cartesian and joint CTC share the model, the pose from the forward kinematics and the "
+    "gains; they differ only in the space where the PID errors are formed, and over the 50 mm "
+    "square D_inv stays close to a permutation, so their static errors come out within 1 % "
+    "of each other (measured 72 vs 73 um accurate, 260 vs 260 um classical), not the paper's "
+    "4 to 11 % gain")
+OVERSHOOT_CAUSE = (
+    "with the 100 um camera the vision scheme's excursions past the first corner are its "
+    "camera noise, not an overshoot, and they exceed the single-axis overshoot (measured 187 "
+    "against 122 um); with the fine sensors single-axis overshoots most (tested below)")
+
+#: seeds per cell of the findings' sweep: its 95 % half-widths are about a third of those of
+#: 2 seeds, enough to tell the effects the findings compare
+SEEDS = 10
+
+
 @pytest.fixture(scope="module")
 def small_sweep(tmp_path_factory, fmu_dir):
-    """The paper's grid on the square, 2 seeds per cell, FMUs on 2 local Dask workers."""
+    """The paper's grid on the square with the paper's law, 10 seeds per cell, FMUs on 2
+    local Dask workers."""
     tmp = tmp_path_factory.mktemp("sweep")
     fig = [{"name": "fig6", "kind": "paths", "title": "square",
             "cells": {"trajectory": "square", "sensor": "fine", "identification": "classical"}}]
-    path = sweep_file(tmp, figures=fig)
+    path = sweep_file(tmp, figures=fig, seeds=SEEDS,
+                      set={"components.controller.parameters.law": "paper"})
     out = tmp / "out"
     proc = run_cli("sweep", path, "--out", str(out), "--workers", "2")
     assert proc.returncode == 0, proc.stderr
@@ -53,18 +77,24 @@ def test_sweep_writes_the_table(small_sweep):
     out, proc = small_sweep
     rows = sweep.read_csv(out / "table.csv")
     assert len(rows) == 16
-    assert list(rows[0])[:9] == ["trajectory", "controller", "sensor_accuracy_um",
-                                 "identification", "static_um", "dynamic_um", "static_um_ci95",
-                                 "dynamic_um_ci95", "n_seeds"]
+    assert list(rows[0])[:6] == ["trajectory", "controller", "sensor_accuracy_um",
+                                 "identification", "static_um", "static_um_ci95"]
+    for col in ("dynamic_um", "bias_um", "tracking_mean_um", "tracking_std_um",
+                "start_overshoot_um"):
+        assert col in rows[0] and f"{col}_ci95" in rows[0]
     assert {r["sensor_accuracy_um"] for r in rows if r["controller"] == "vision_ctc"} == {100, 10}
     assert {r["sensor_accuracy_um"] for r in rows if r["controller"] != "vision_ctc"} == {10, 1}
-    assert all(r["n_seeds"] == 2 and r["n_failed"] == 0 for r in rows)
+    assert all(r["n_seeds"] == SEEDS and r["n_failed"] == 0 for r in rows)
     assert all(r["static_um"] > 0 and r["static_um_ci95"] >= 0 for r in rows)
+    # the error splits into bias and tracking: |mean e| <= mean |e| <= bias + mean |e - bias|
+    assert all(r["bias_um"] <= r["static_um"] + 1e-9 and
+               r["static_um"] <= r["bias_um"] + r["tracking_mean_um"] + 1e-9 for r in rows)
     md = (out / "tables.md").read_text()
-    assert "Table I" in md and "(84)" in md          # the paper's value beside ours
+    assert "Table I" in md and "| 84 |" in md          # the paper's value beside ours
+    assert "settle time" in md and "f_coulomb" in md   # the assumptions, with their values
     assert (out / "fig6.png").stat().st_size > 10_000
-    assert len(sweep.read_csv(out / "runs.csv")) == 32
-    assert json.loads((out / "sweep.json").read_text())["runs"] == 32
+    assert len(sweep.read_csv(out / "runs.csv")) == 16 * SEEDS
+    assert json.loads((out / "sweep.json").read_text())["runs"] == 16 * SEEDS
 
 
 @pytest.fixture(scope="module")
@@ -72,34 +102,56 @@ def table(small_sweep):
     return sweep.read_csv(small_sweep[0] / "table.csv")
 
 
-def test_vision_depends_on_camera_not_identification(table):
-    f = findings.vision_depends_on_camera(table)
+def _holds(f):
     assert f.holds, f.detail
 
 
-@pytest.mark.parametrize("controller", ["single_axis", "joint_ctc", "cartesian_ctc"])
-def test_encoder_schemes_depend_on_identification_not_resolution(table, controller):
-    f = next(f for f in findings.encoder_schemes_depend_on_identification(table)
-             if f.name.startswith(controller))
-    assert f.holds, f.detail
+def test_a_single_axis_and_joint_ctc_are_close(table):
+    """(a) "very close": static errors within 25 % of each other in every cell."""
+    _holds(findings.single_axis_close_to_joint_ctc(table, "square"))
+
+
+@pytest.mark.xfail(strict=True, reason=CARTESIAN_CAUSE)
+def test_b_cartesian_ctc_improves_on_joint_ctc(table):
+    """(b) "small improvement": Cartesian CTC's static error 2 to 60 % below joint CTC's."""
+    _holds(findings.cartesian_improves_on_joint(table, "square"))
 
 
 @pytest.mark.parametrize("identification", ["classical", "accurate"])
-def test_vision_with_10um_camera_is_most_accurate_on_square(table, identification):
-    f = findings.vision_most_accurate_on_square(table, identification)
-    assert f.holds, f.detail
+def test_b_vision_with_10um_camera_is_most_accurate_on_square(table, identification):
+    _holds(findings.vision_most_accurate_on_square(table, identification))
 
 
-def test_single_axis_overshoots_at_start_of_square(table):
-    """The paper's Fig. 6 (classical identification): single-axis runs past the first
+@pytest.mark.parametrize("controller", ["single_axis", "joint_ctc", "cartesian_ctc"])
+def test_c_encoder_schemes_depend_on_identification_not_resolution(table, controller):
+    """(c) identification moves them at least twice as much as resolution, which moves
+    them by at most 10 %."""
+    _holds(next(f for f in findings.encoder_schemes_depend_on_identification(table)
+                if f.name.startswith(controller)))
+
+
+def test_d_vision_depends_on_camera_not_identification(table):
+    """(d) the camera moves it at least twice as much as identification, which moves it by
+    at most 20 %."""
+    _holds(findings.vision_depends_on_camera(table))
+
+
+@pytest.mark.xfail(strict=True, reason=OVERSHOOT_CAUSE)
+def test_e_single_axis_overshoots_at_start_of_square(table):
+    """(e) The paper's Fig. 6 (classical identification): single-axis runs past the first
     corner further than the three others, with either sensor level."""
-    f = findings.single_axis_overshoots(table, "classical")
-    assert f.holds, f.detail
+    _holds(findings.single_axis_overshoots(table, "classical"))
+
+
+def test_e_single_axis_overshoots_most_with_the_fine_sensors(table):
+    """(e) as the paper's Fig. 6 shows it, with the fine sensors (1 um encoders, 10 um
+    camera)."""
+    _holds(findings.single_axis_overshoots(table, "classical", levels=(1,)))
 
 
 def test_rerun_gives_identical_numbers(tmp_path, fmu_dir):
     grid = {"trajectory": ["square"], "controller": ["vision_ctc", "joint_ctc"],
-            "identification": GRID["identification"]}
+            "identification": GRID["identification"], "law": LAWS}
     path = sweep_file(tmp_path, grid=grid, seeds=1)
     outs = []
     for workers, name in ((1, "a"), (2, "b")):
@@ -110,6 +162,15 @@ def test_rerun_gives_identical_numbers(tmp_path, fmu_dir):
                       and k != "real_time_factor" and k != "setup_time_s"}
                      for r in sweep.read_csv(out / "runs.csv")])
     assert outs[0] == outs[1]
+    # the two variants side by side, each beside the paper's value
+    rows = sweep.read_csv(tmp_path / "a" / "table.csv")
+    assert {r["law"] for r in rows} == {"paper", "improved"}
+    md = (tmp_path / "a" / "tables.md").read_text()
+    for label in ("static: the paper", "static: ours, paper law", "static: ours, improved law",
+                  "bias: ours, paper law", "tracking mean: ours, improved law"):
+        assert label in md, label
+    assert "| 81 |" in md                     # Table I, vision CTC, 10 um camera, accurate
+    assert "Where we differ from the paper, and why" in md
 
 
 def test_failed_run_is_recorded_and_the_rest_completes(tmp_path, fmu_dir):
