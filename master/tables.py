@@ -101,10 +101,18 @@ def comparison_md(rows: list[dict]) -> str:
     return "\n".join(out) + "\n"
 
 
-def assumptions_md(sc) -> str:
-    """What a cell's scenario assumes where the paper is silent, with the values used."""
-    plant = next((c for c in sc.components if c.kind == "plant"), None)
+def assumptions_md(scenarios) -> str:
+    """What the cells' scenarios assume where the paper is silent, with the values used
+    (one row per value; the first scenario gives the plant's)."""
     lines = ["| assumption | value |", "|---|---|"]
+    for row in dict.fromkeys(r for sc in scenarios for r in _assumption_rows(sc)):
+        lines.append(row)
+    return "\n".join(lines) + "\n"
+
+
+def _assumption_rows(sc) -> list[str]:
+    plant = next((c for c in sc.components if c.kind == "plant"), None)
+    lines = []
     if plant is not None:
         for f in FIELDS:
             if "ASSUMPTION" in META[f]["description"]:
@@ -123,9 +131,10 @@ def assumptions_md(sc) -> str:
                      "standard deviation (or size) = the paper's 100 um / 10 % (classical) "
                      "and 10 um / 1 % (accurate), on each leg's geometric parameters and every "
                      "mass, inertia and friction coefficient of the controller's model |")
-    lines.append(f"| metrics window | from {sc.window[0]:g} s (the trajectory's start) to "
-                 f"{sc.window[1]:g} s |")
-    return "\n".join(lines) + "\n"
+    shape = next((str(c.value("shape")) for c in sc.components if c.kind == "trajectory"),
+                 sc.name)
+    lines.append(f"| metrics window ({shape}) | from {sc.window[0]:g} s to {sc.window[1]:g} s |")
+    return lines
 
 
 def generic_md(rows: list[dict]) -> str:
