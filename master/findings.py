@@ -146,44 +146,43 @@ def _cells(table, trajectory):
     return [(i, k) for i in idents for k in (0, 1)]
 
 
-def single_axis_close_to_joint_ctc(table, trajectory="square") -> Finding:
-    """(a) single-axis and joint CTC "very close": relative gap <= CLOSE in every cell."""
+def _cell_pairs(table, trajectory, first, second, judge) -> tuple[bool, list[str]]:
+    """Compare two schemes' static errors cell by cell (identification x sensor level):
+    ``judge(a, b)`` gives (holds, text) for one cell; holds in all cells and the texts."""
     parts, ok = [], True
     for ident, k in _cells(table, trajectory):
-        sa = _static(table, trajectory, "single_axis", ident, k)
-        jc = _static(table, trajectory, "joint_ctc", ident, k)
-        if sa is None or jc is None:
+        a = _static(table, trajectory, first, ident, k)
+        b = _static(table, trajectory, second, ident, k)
+        if a is None or b is None:
             ok = False
             continue
+        good, text = judge(a, b)
+        ok = ok and good
+        parts.append(f"{ident} {'coarse' if k == 0 else 'fine'}: {text}")
+    return ok and bool(parts), parts
+
+
+def single_axis_close_to_joint_ctc(table, trajectory="square") -> Finding:
+    """(a) single-axis and joint CTC "very close": relative gap <= CLOSE in every cell."""
+    def judge(sa, jc):
         gap = abs(sa - jc) / max(sa, jc)
-        ok = ok and gap <= CLOSE
-        parts.append(f"{ident} {'coarse' if k == 0 else 'fine'}: {sa:.0f} vs {jc:.0f} um "
-                     f"({100 * gap:.0f} %)")
+        return gap <= CLOSE, f"{sa:.0f} vs {jc:.0f} um ({100 * gap:.0f} %)"
+
+    ok, parts = _cell_pairs(table, trajectory, "single_axis", "joint_ctc", judge)
     return Finding("close", f"(a) single-axis and joint CTC are very close (gap <= "
-                   f"{100 * CLOSE:.0f} %)", ok and bool(parts), "; ".join(parts), trajectory)
-
-
-def _improves(better, worse) -> tuple[bool, float]:
-    gain = (worse - better) / worse
-    return NOISE < gain <= SMALL, gain
+                   f"{100 * CLOSE:.0f} %)", ok, "; ".join(parts), trajectory)
 
 
 def cartesian_improves_on_joint(table, trajectory="square") -> Finding:
-    """(b) Cartesian CTC a small improvement on joint CTC, in every cell."""
-    parts, ok = [], True
-    for ident, k in _cells(table, trajectory):
-        jc = _static(table, trajectory, "joint_ctc", ident, k)
-        cc = _static(table, trajectory, "cartesian_ctc", ident, k)
-        if jc is None or cc is None:
-            ok = False
-            continue
-        good, gain = _improves(cc, jc)
-        ok = ok and good
-        parts.append(f"{ident} {_levels(table, 'joint_ctc')[k]:g} um: {cc:.0f} vs {jc:.0f} "
-                     f"um ({100 * gain:+.0f} % lower)")
+    """(b) Cartesian CTC a small improvement on joint CTC (lower by more than NOISE and at
+    most SMALL), in every cell."""
+    def judge(cc, jc):
+        gain = (jc - cc) / jc
+        return NOISE < gain <= SMALL, f"{cc:.0f} vs {jc:.0f} um ({100 * gain:+.0f} % lower)"
+
+    ok, parts = _cell_pairs(table, trajectory, "cartesian_ctc", "joint_ctc", judge)
     return Finding("cartesian_improves", "(b) Cartesian CTC is a small improvement on "
-                   f"joint CTC ({100 * NOISE:.0f} to {100 * SMALL:.0f} % lower)",
-                   ok and bool(parts),
+                   f"joint CTC ({100 * NOISE:.0f} to {100 * SMALL:.0f} % lower)", ok,
                    "; ".join(parts), trajectory)
 
 
