@@ -131,12 +131,9 @@ def loops(sc: Scenario, where: str) -> list[Loop]:
         T, delay, spacing, frame_rate = 1.0 / f_ctrl, 0.0, 1.0 / f_ctrl, None
     M, Mh = mass_matrix(iso, true), mass_matrix(iso, model)
     Mq, Mqh = joint_mass_matrix(iso, true), joint_mass_matrix(iso, model)
-    try:
-        opts = control_options(ctrl.value("law"), ctrl.value("delay_compensation"),
-                               ctrl.value("friction_compensation"),
-                               ctrl.value("computation_delay"))
-    except ValueError as exc:
-        raise ScenarioError(f"{where}: components.{ctrl.name}.parameters.{exc}") from None
+    # the scenario check has refused values the options cannot take
+    opts = control_options(ctrl.value("law"), ctrl.value("delay_compensation"),
+                           ctrl.value("friction_compensation"), ctrl.value("computation_delay"))
     if opts.computation_delay:
         raise ScenarioError(f"{where}: components.{ctrl.name}.parameters.computation_delay: "
                             "the linear model has no computation delay; set it to 0")

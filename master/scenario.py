@@ -369,9 +369,8 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         if kind is not None and not any(p.startswith(f"{where}: {key}.") for p in problems):
             values = {v: comp.value(v) for v, var in variables.items()
                       if var.causality == "parameter"}
-            for trouble in KINDS[kind].problems(values, spec.rate_hz / every):
-                pname = trouble.split(":", 1)[0]
-                problems.append(f"{where}: {key}.parameters.{pname}:{trouble.split(':', 1)[1]}")
+            for pname, text in KINDS[kind].problems(values, spec.rate_hz / every):
+                problems.append(f"{where}: {key}.parameters.{pname}: {text}")
 
     # an FMU that may be instantiated only once per process -------------------------------
     once: dict[Path, list[str]] = {}

@@ -77,12 +77,20 @@ class Component:
         return tuple(v for v in cls.VARIABLES if v.causality == causality)
 
     @classmethod
-    def problems(cls, values: dict, step_hz: float) -> list[str]:
+    def problems(cls, values: dict, step_hz: float) -> list[tuple[str, str]]:
         """What is wrong with these parameter values (name -> value, every parameter) for a
-        component stepped at ``step_hz`` (0: not known): one sentence per problem, each
-        starting with the parameter's name. The master calls it before anything runs;
-        ``initialize`` repeats the checks for other masters."""
+        component stepped at ``step_hz`` (0: not known): (parameter, sentence) pairs. The
+        master calls it before anything runs; ``initialize`` repeats the checks (see
+        :meth:`_check_parameters`) for other masters."""
         return []
+
+    def _check_parameters(self, step_hz: float = 0.0) -> None:
+        """Raise ComponentError if :meth:`problems` finds anything in the values set."""
+        values = {v.name: getattr(self, v.name) for v in self.variables("parameter")}
+        trouble = self.problems(values, step_hz)
+        if trouble:
+            raise ComponentError(f"{type(self).__name__}: "
+                                 + "; ".join(f"{name}: {text}" for name, text in trouble))
 
     def params(self) -> Params:
         """The model parameters currently set on this component."""
@@ -175,7 +183,7 @@ class Encoders(Component):
         self.q3_m = round(float(self.q3) / r) * r
 
 
-def frame_timing_problems(frame_rate: float, step_hz: float) -> list[str]:
+def frame_timing_problems(frame_rate: float, step_hz: float) -> list[tuple[str, str]]:
     """A camera samples the pose it is given at its step points, so every frame instant
     k / frame_rate must be one: the step rate must be a whole multiple of the frame rate.
     Otherwise a frame would be stamped with an instant whose pose it never saw."""
@@ -184,10 +192,10 @@ def frame_timing_problems(frame_rate: float, step_hz: float) -> list[str]:
     if n >= 1 and abs(ratio - n) <= 1e-9 * ratio:
         return []
     work = ", ".join(f"{step_hz / m:.6g}" for m in range(1, 5))
-    return [f"frame_rate: frames at {frame_rate:g} Hz fall between the camera's steps at "
-            f"{step_hz:g} Hz (a frame would be stamped with an instant whose pose it never "
-            f"saw); use a frame rate of {step_hz:g} Hz divided by a whole number ({work}, ... "
-            f"Hz), or step the camera at a whole multiple of {frame_rate:g} Hz"]
+    return [("frame_rate", f"frames at {frame_rate:g} Hz fall between the camera's steps at "
+             f"{step_hz:g} Hz (a frame would be stamped with an instant whose pose it never "
+             f"saw); use a frame rate of {step_hz:g} Hz divided by a whole number ({work}, "
+             f"... Hz), or step the camera at a whole multiple of {frame_rate:g} Hz")]
 
 
 class Camera(Component):
@@ -215,24 +223,21 @@ class Camera(Component):
     _BATCH = 1024
 
     @classmethod
-    def problems(cls, values: dict, step_hz: float) -> list[str]:
+    def problems(cls, values: dict, step_hz: float) -> list[tuple[str, str]]:
         out = []
         rate = float(values["frame_rate"])
         if not rate > 0.0:
-            return [f"frame_rate: expected a value > 0 Hz instead of {values['frame_rate']}"]
+            return [("frame_rate", f"expected a value > 0 Hz instead of {values['frame_rate']}")]
         if float(values["latency"]) < 0.0:
-            out.append(f"latency: expected a value >= 0 s instead of {values['latency']}")
+            out.append(("latency", f"expected a value >= 0 s instead of {values['latency']}"))
         if float(values["sigma"]) < 0.0:
-            out.append(f"sigma: expected a value >= 0 m instead of {values['sigma']}")
+            out.append(("sigma", f"expected a value >= 0 m instead of {values['sigma']}"))
         if step_hz > 0.0:
             out += frame_timing_problems(rate, step_hz)
         return out
 
     def initialize(self) -> None:
-        values = {v.name: getattr(self, v.name) for v in self.variables("parameter")}
-        trouble = self.problems(values, 0.0)
-        if trouble:
-            raise ComponentError("camera: " + "; ".join(trouble))
+        self._check_parameters()
         self._rng = np.random.Generator(np.random.PCG64(int(self.seed)))
         self._noise = []
         self._period = 1.0 / float(self.frame_rate)
@@ -264,9 +269,7 @@ class Camera(Component):
     def step(self, t: float, h: float) -> None:
         now = t + h
         if h != self._checked_h:        # a master that did not check the rates beforehand
-            trouble = frame_timing_problems(float(self.frame_rate), 1.0 / h)
-            if trouble:
-                raise ComponentError("camera: " + trouble[0])
+            self._check_parameters(1.0 / h)
             self._checked_h = h
         self._capture(now)
         self._deliver(now)
@@ -378,27 +381,25 @@ class _Controller(Component):
     """
 
     @classmethod
-    def problems(cls, values: dict, step_hz: float) -> list[str]:
+    def problems(cls, values: dict, step_hz: float) -> list[tuple[str, str]]:
         out = []
         if not float(values["bandwidth_hz"]) > 0.0:
-            out.append(f"bandwidth_hz: expected a value > 0 Hz instead of {values['bandwidth_hz']}")
+            out.append(("bandwidth_hz", f"expected a value > 0 Hz instead of "
+                        f"{values['bandwidth_hz']}"))
         if not float(values["f_max"]) > 0.0:
-            out.append(f"f_max: expected a value > 0 N instead of {values['f_max']}")
+            out.append(("f_max", f"expected a value > 0 N instead of {values['f_max']}"))
         try:
             control_options(values["law"], values["delay_compensation"],
                             values["friction_compensation"], values["computation_delay"])
         except ValueError as exc:
-            out.append(str(exc))
+            name, _, text = str(exc).partition(": ")
+            out.append((name, text))
         return out
 
     def initialize(self) -> None:
-        values = {v.name: getattr(self, v.name) for v in self.variables("parameter")}
-        trouble = self.problems(values, 0.0)
-        if trouble:
-            raise ComponentError("; ".join(trouble))
+        self._check_parameters()
         opts = control_options(self.law, self.delay_compensation, self.friction_compensation,
                                self.computation_delay)
-        self.options = opts
         self._p = self.params().to_array()
         self._g = triple_pole_gains(float(self.bandwidth_hz))
         self._fmax = float(self.f_max)
@@ -406,6 +407,7 @@ class _Controller(Component):
         self._vel = BackwardDifference(float(self.velocity_cutoff_hz))
         self._compensate = opts.delay_compensation
         self._friction = opts.friction
+        self._delayed = opts.computation_delay
         self._history = ReferenceHistory()
         self._setup()
         t_meas, y = self._measure(0.0)
@@ -417,7 +419,7 @@ class _Controller(Component):
 
     def step(self, t: float, h: float) -> None:
         self._control(t, h)
-        if self.options.computation_delay:
+        if self._delayed:
             held = self._held
             self._held = (self.f1, self.f2, self.f3)
             self.f1, self.f2, self.f3 = held
