@@ -31,6 +31,7 @@ from orthoglide.components import CONTROLLERS, KINDS
 
 from . import scenario as S
 from .errors import ScenarioError
+from .results import METRICS
 
 
 class _Strict(BaseModel):
@@ -75,6 +76,8 @@ class Sweep:
     mode: str
     figures: list[FigureSpec]
     seeds: int
+    #: each base scenario file's first cell, resolved (what its runs assume)
+    scenarios: dict[str, S.Scenario] = field(default_factory=dict)
 
 
 def _set_path(raw: dict, dotted: str, value) -> None:
@@ -150,6 +153,7 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
     sensor_um: dict[tuple, float | None] = {}
     matched: set[str] = set()
     bases: dict[Path, dict] = {}
+    first_cells: dict[str, S.Scenario] = {}
     for cell in cells:
         label = ", ".join(f"{a}={v}" for a, v in cell)
         base_path = (path.parent / spec.scenario.format(**dict(cell))).resolve()
@@ -177,6 +181,7 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
             problems.extend(f"{where}: cell {label}: {p}" for p in exc.problems)
             continue
         sensor_um[cell] = sensor_accuracy_um(sc)
+        first_cells.setdefault(str(base_path), sc)
         for seed in range(n_seeds):
             r = copy.deepcopy(cell_raw)
             r["seed"] = seed
@@ -188,7 +193,7 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
     if problems:
         raise ScenarioError(problems)
     return Sweep(path, spec.name or path.stem, axes, runs, cells, sensor_um, spec.mode,
-                 list(spec.figures), n_seeds)
+                 list(spec.figures), n_seeds, first_cells)
 
 
 def sensor_accuracy_um(sc: S.Scenario) -> float | None:
@@ -279,11 +284,10 @@ def _ci95(values: np.ndarray) -> float | None:
     return float(t.ppf(0.975, n - 1) * np.std(values, ddof=1) / math.sqrt(n))
 
 
-#: (summary key, table column) of the figures a sweep's table averages over the seeds
-TABLE_METRICS = (("static_error_um", "static_um"), ("dynamic_error_um", "dynamic_um"),
-                 ("bias_um", "bias_um"), ("tracking_mean_um", "tracking_mean_um"),
-                 ("tracking_std_um", "tracking_std_um"),
-                 ("start_overshoot_um", "start_overshoot_um"))
+#: (summary key, table column) of the figures a sweep's table averages over the seeds:
+#: every accuracy figure of a run but its maximum, ``static_error_um`` as ``static_um``
+TABLE_METRICS = tuple((m, m.replace("_error_um", "_um")) for m in METRICS
+                      if m != "max_error_um")
 
 
 def table(sw: Sweep, rows: list[dict]) -> list[dict]:

@@ -15,11 +15,6 @@ from . import differences, engine, findings, plot, sweep, tables
 from . import scenario as S
 from .errors import ScenarioError
 
-def notes_md(tab: list[dict]) -> str:
-    """Which differences from the paper remain, and why, in words around our numbers."""
-    return differences.explain(tab)
-
-
 def _cells_matching(sw: sweep.Sweep, want: dict) -> list:
     def ok(cell):
         d = dict(cell)
@@ -89,15 +84,13 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
     paper_grid = {"trajectory", "controller", "identification"} <= set(sw.axes)
     found = findings.evaluate(tab) if paper_grid else []
     failed = sum(1 for r in rows if not r.get("completed"))
-    # the assumptions of the cells' scenarios (seed 0 of each base scenario file)
-    firsts = [S.from_dict(r.raw, Path(r.path)) for r in
-              {r.path: r for r in reversed(sw.runs) if r.seed == 0}.values()]
     tables.write(target / "tables.md", tab, found,
                  {"name": sw.name, "seeds": sw.seeds, "runs": len(rows), "failed": failed,
                   "wall_time_s": wall, "workers": "scheduler" if scheduler else n_workers,
-                  "mode": mode, "notes": notes_md(tab) if paper_grid else "",
+                  "mode": mode, "notes": differences.explain(tab) if paper_grid else "",
                   "readings": " ".join(findings.READINGS) if paper_grid else "",
-                  "assumptions": tables.assumptions_md(firsts[::-1]) if firsts else ""})
+                  "assumptions": tables.assumptions_md(sw.scenarios.values())
+                  if sw.scenarios else ""})
     (target / "sweep.json").write_text(json.dumps(
         {"sweep": sw.name, "file": str(path), "runs": len(rows), "failed": failed,
          "wall_time_s": wall, "workers": n_workers if not scheduler else None,

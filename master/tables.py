@@ -11,7 +11,7 @@ import math
 from orthoglide.params import FIELDS, META
 
 from . import paper
-from .findings import Finding, paper_rows
+from .findings import Finding
 
 #: (label, table column) of the figures shown per cell
 _METRICS = (("static", "static_um"), ("dynamic", "dynamic_um"), ("bias", "bias_um"),
@@ -200,4 +200,4 @@ def write(path, rows: list[dict], findings: list[Finding], meta: dict) -> None:
         fh.write("\n".join(parts))
 
 
-__all__ = ["write", "table_md", "comparison_md", "assumptions_md", "paper_rows"]
+__all__ = ["write", "table_md", "comparison_md", "assumptions_md"]
