@@ -84,7 +84,22 @@ def run_libcosim(ssp: Path, step: float, steps: int) -> tuple[list[str], list[li
     return [c[0] for c in cols], rows
 
 
+def _load_tbb() -> None:
+    """ecospy's library needs Intel TBB (libtbb.so.12). The pip package ``tbb`` installs it
+    into the environment's ``lib/``, which the dynamic loader does not search: load it by
+    its path, globally, before ecospy is imported (the system's copy, if any, serves too)."""
+    import ctypes
+    import sys
+
+    for prefix in dict.fromkeys((sys.prefix, sys.base_prefix)):
+        lib = Path(prefix) / "lib" / "libtbb.so.12"
+        if lib.is_file():
+            ctypes.CDLL(str(lib), mode=ctypes.RTLD_GLOBAL)
+            return
+
+
 def run_ecos(ssp: Path, step: float, steps: int) -> tuple[list[str], list[list]]:
+    _load_tbb()
     from ecospy import EcosLib, EcosSimulation
 
     import glob
