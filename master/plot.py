@@ -56,9 +56,12 @@ def path_and_error(results_dir: Path, out: Path | None = None,
     ins.set_title(f"corner ({corner[0]:.0f}, {corner[1]:.0f}) mm, zoomed", fontsize=8)
     ins.tick_params(labelsize=7)
     ax2.plot(t, err, "C0", lw=1)
-    ax2.axhline(summary["static_error_um"] or 0, color="C1", lw=1,
-                label=f"mean {summary['static_error_um']:.1f} um, "
-                      f"std {summary['dynamic_error_um']:.1f} um")
+    lo, hi = summary.get("metrics_window_s") or (t[0], t[-1])
+    if lo > t[0]:                       # the settle time, before the accuracy is measured
+        ax2.axvspan(t[0], lo, color="0.9", lw=0, label="before the metrics window")
+    ax2.hlines(summary["static_error_um"] or 0, lo, hi, color="C1", lw=1,
+               label=f"mean {summary['static_error_um']:.1f} um, "
+                     f"std {summary['dynamic_error_um']:.1f} um")
     ax2.set_xlabel("time [s]")
     ax2.set_ylabel("|X - X_ref| [um]")
     ax2.set_title("position error")

@@ -101,6 +101,7 @@ def summary(res: RunResult) -> dict:
         "controller": ctrl,
         "completed": res.completed,
         **stats,
+        "metrics_window_s": list(sc.window) if sc.reference else None,
         "sim_time_s": sim_time,
         "wall_time_s": res.wall_time_s,
         "real_time_factor": sim_time / res.wall_time_s if res.wall_time_s > 0 else None,

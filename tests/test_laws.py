@@ -247,3 +247,16 @@ def test_improved_law_runs_from_the_command_line(tmp_path):
     proc = run_cli("run", str(path), "--out", str(tmp_path / "out"), "--mode", "in-process")
     assert proc.returncode == 0, proc.stderr
     assert "improved law" in proc.stdout and "bias" in proc.stdout
+
+
+def test_summary_and_figure_say_which_window_the_figures_cover(tmp_path):
+    """summary.json names the metrics window; the figure greys the settle time out."""
+    import json
+
+    out = tmp_path / "out"
+    proc = run_cli("run", str(SCENARIOS / "square.yaml"), "--out", str(out), "--mode",
+                   "in-process", "--plot")
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "summary.json").read_text())["metrics_window_s"] == [0.5, 1.75]
+    assert "accuracy over 0.5 to 1.75 s" in proc.stdout
+    assert (out / "path_error.png").stat().st_size > 20_000
