@@ -32,23 +32,33 @@ def _p(default: float, unit: str, description: str, kind: str) -> float:
     return field(default=default, metadata={"unit": unit, "description": description, "kind": kind})
 
 
+#: the axis each leg's prismatic joint slides along
+_LEG_AXIS = {1: "Z", 2: "X", 3: "Y"}
+
+
+def _length(leg: int) -> float:
+    """The parallelogram length field of one leg."""
+    return _p(0.310, "m", f"parallelogram bar length of leg {leg} (axis {_LEG_AXIS[leg]}) "
+              "(Chablat and Wenger design: L = 310 mm)", "geometric")
+
+
+def _offset(leg: int, carriage: str) -> float:
+    """The prismatic-joint offset field of one leg; ``carriage`` is its carriage point."""
+    return _p(0.0, "m", f"offset of leg {leg}'s prismatic joint along its axis "
+              f"({_LEG_AXIS[leg]}) in eq. (1): {carriage}; convention 0", "geometric")
+
+
 @dataclass(frozen=True)
 class Params:
     """Physical parameters of the Orthoglide (SI units)."""
 
     # --- geometry (eq. 1, one length and one offset per leg) -----------------------------
-    D4_1: float = _p(0.310, "m", "parallelogram bar length of leg 1 (axis Z) (Chablat and "
-                     "Wenger design: L = 310 mm)", "geometric")
-    D4_2: float = _p(0.310, "m", "parallelogram bar length of leg 2 (axis X) (Chablat and "
-                     "Wenger design: L = 310 mm)", "geometric")
-    D4_3: float = _p(0.310, "m", "parallelogram bar length of leg 3 (axis Y) (Chablat and "
-                     "Wenger design: L = 310 mm)", "geometric")
-    D6_1: float = _p(0.0, "m", "offset of leg 1's prismatic joint along its axis (Z) in eq. (1): "
-                     "B1 = (0, 0, q1 + D6_1); convention 0", "geometric")
-    D6_2: float = _p(0.0, "m", "offset of leg 2's prismatic joint along its axis (X) in eq. (1): "
-                     "B2 = (q2 + D6_2 - a, 0, a); convention 0", "geometric")
-    D6_3: float = _p(0.0, "m", "offset of leg 3's prismatic joint along its axis (Y) in eq. (1): "
-                     "B3 = (0, q3 + D6_3 - a, a); convention 0", "geometric")
+    D4_1: float = _length(1)
+    D4_2: float = _length(2)
+    D4_3: float = _length(3)
+    D6_1: float = _offset(1, "B1 = (0, 0, q1 + D6_1)")
+    D6_2: float = _offset(2, "B2 = (q2 + D6_2 - a, 0, a)")
+    D6_3: float = _offset(3, "B3 = (0, q3 + D6_3 - a, a)")
     a: float = _p(0.310, "m", "transverse offset of legs 2 and 3 in eq. (1); convention a = D4_i "
                   "puts q = 0 at the isotropic pose", "geometric")
     # --- masses and inertias (ASSUMPTION: plausible values, not identified) -----------
