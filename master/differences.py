@@ -4,28 +4,23 @@ own; every figure is read from the table it explains)."""
 from __future__ import annotations
 
 from . import paper
+from .findings import cell_value, sensor_levels
 
 _SHORT = {"single_axis": "single-axis", "joint_ctc": "joint CTC",
           "cartesian_ctc": "Cartesian CTC", "vision_ctc": "vision CTC"}
 
 
 class _Table:
+    """The sweep's table, read cell by cell (see :func:`master.findings.cell_value`)."""
+
     def __init__(self, rows):
         self.rows = rows
 
     def levels(self, controller):
-        return sorted({r["sensor_accuracy_um"] for r in self.rows
-                       if r["controller"] == controller}, reverse=True)
+        return sensor_levels(self.rows, controller)
 
     def get(self, col, trajectory, controller, level, ident, law):
-        lv = self.levels(controller)
-        if not 0 <= level < len(lv):
-            return None
-        for r in self.rows:
-            if (r["trajectory"], r["controller"], r["sensor_accuracy_um"], r["identification"],
-                    r.get("law", "paper")) == (trajectory, controller, lv[level], ident, law):
-                return r.get(col)
-        return None
+        return cell_value(self.rows, col, trajectory, controller, ident, level, law)
 
     def paper(self, k, trajectory, controller, level, ident):
         lv = self.levels(controller)

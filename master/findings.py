@@ -65,10 +65,24 @@ def _rows(table, **match):
     return [r for r in paper_rows(table) if all(r.get(k) == v for k, v in match.items())]
 
 
-def _levels(table, controller) -> list[float]:
+def sensor_levels(table, controller) -> list[float]:
     """The sensor accuracies of a controller's cells, coarse first."""
-    return sorted({r["sensor_accuracy_um"] for r in _rows(table, controller=controller)},
+    return sorted({r["sensor_accuracy_um"] for r in table if r["controller"] == controller},
                   reverse=True)
+
+
+def cell_value(table, col, trajectory, controller, identification, level, law="paper"):
+    """Column ``col`` of one cell, its sensor given as its level (0 coarse, 1 fine), or None
+    if the table has no such cell (rows without a ``law`` are the paper's law's)."""
+    lv = sensor_levels(table, controller)
+    if not 0 <= level < len(lv):
+        return None
+    for r in table:
+        if (r["trajectory"], r["controller"], r["sensor_accuracy_um"], r["identification"],
+                r.get("law", "paper")) == (trajectory, controller, lv[level], identification,
+                                           law):
+            return r.get(col)
+    return None
 
 
 def _effect(table, controller, vary, trajectory=None, metric="static_um"):
@@ -128,16 +142,8 @@ def encoder_schemes_depend_on_identification(table, trajectory=None) -> list[Fin
 
 
 def _static(table, trajectory, controller, identification, level):
-    """The static error of a cell, the sensor given as its level (0 coarse, 1 fine), or
-    None if the table has no such cell."""
-    levels = _levels(table, controller)
-    if level >= len(levels):
-        return None
-    rows = [r for r in _rows(table, trajectory=trajectory, controller=controller,
-                             identification=identification,
-                             sensor_accuracy_um=levels[level])
-            if r.get("static_um") is not None]
-    return rows[0]["static_um"] if rows else None
+    """The static error of a cell under the paper's law (see :func:`cell_value`)."""
+    return cell_value(table, "static_um", trajectory, controller, identification, level)
 
 
 def _cells(table, trajectory):
@@ -217,8 +223,8 @@ def single_axis_overshoots(table, identification: str = "classical",
     parts = []
     for level in levels:                    # 0 = coarse, 1 = fine
         here = [r for r in rows if r.get("start_overshoot_um") is not None
-                and len(_levels(table, r["controller"])) > level
-                and r["sensor_accuracy_um"] == _levels(table, r["controller"])[level]]
+                and len(sensor_levels(table, r["controller"])) > level
+                and r["sensor_accuracy_um"] == sensor_levels(table, r["controller"])[level]]
         sa = [r for r in here if r["controller"] == "single_axis"]
         rest = [r for r in here if r["controller"] != "single_axis"]
         if not sa or not rest:
