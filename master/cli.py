@@ -65,8 +65,14 @@ def execute(sc, mode: str, fmu_dir: Path, profile: bool = False):
     from orthoglide import kernels
 
     kernels.warm_up()  # compile or load the kernels before the clock starts
-    instances = engine.make_instances(sc, mode, fmu_dir)
-    return engine.run(sc, instances, time.perf_counter() - t0, profile=profile)
+    from dataclasses import replace
+
+    from .capture import FmuStdout
+
+    with FmuStdout() as cap:        # what the FMUs print goes to fmu_output.log
+        instances = engine.make_instances(sc, mode, fmu_dir)
+        res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile)
+    return replace(res, fmu_output=cap.text)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -102,6 +108,10 @@ def run(scenario, out_dir, mode, algorithm, fmu_dir, plot_it) -> None:
         _fail(exc)
 
 
+#: how many final output values the summary of a system without metrics shows
+_FINALS = 8
+
+
 def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -> None:
     """Run a checked scenario, write its results, print the table; exit 1 if it failed."""
     from . import results
@@ -115,20 +125,34 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
     res = execute(sc, mode, fmu_dir)
     s = results.write(res, target)
     table = Table(show_header=True, header_style="bold")
-    lo, hi = sc.window
-    table.add_column(f"accuracy over {lo:g} to {hi:g} s")
-    table.add_column("value", justify="right")
-    table.add_row("static (mean error)", _um(s["static_error_um"]))
-    table.add_row("dynamic (std of error)", _um(s["dynamic_error_um"]))
-    table.add_row("max error", _um(s["max_error_um"]))
-    table.add_row("bias (norm of the mean error)", _um(s["bias_um"]))
-    table.add_row("tracking (error less bias): mean", _um(s["tracking_mean_um"]))
-    table.add_row("tracking: std", _um(s["tracking_std_um"]))
     rtf = s["real_time_factor"]
+    if sc.reference:
+        lo, hi = sc.window
+        table.add_column(f"accuracy over {lo:g} to {hi:g} s")
+        table.add_column("value", justify="right")
+        table.add_row("static (mean error)", _um(s["static_error_um"]))
+        table.add_row("dynamic (std of error)", _um(s["dynamic_error_um"]))
+        table.add_row("max error", _um(s["max_error_um"]))
+        table.add_row("bias (norm of the mean error)", _um(s["bias_um"]))
+        table.add_row("tracking (error less bias): mean", _um(s["tracking_mean_um"]))
+        table.add_row("tracking: std", _um(s["tracking_std_um"]))
+    else:                   # a system that is not the robot: what the run has
+        table.add_column("run (no accuracy metrics for this system)")
+        table.add_column("value", justify="right")
+        table.add_row("steps", f"{s['steps']} of {sc.n_ticks}")
+        finals = list(s["final_values"].items())
+        for name, value in finals[:_FINALS]:
+            table.add_row(f"final {name}", f"{value:.6g}")
+        if len(finals) > _FINALS:
+            table.add_row(f"(and {len(finals) - _FINALS} more outputs)", "results.csv")
     table.add_row("real-time factor", f"{rtf:.1f}x" if rtf else "-")
     table.add_row("simulated / wall time", f"{s['sim_time_s']:.3f} s / {s['wall_time_s']:.3f} s")
     out.print(table)
     out.print(f"results: {target / 'results.csv'}, {target / 'summary.json'}")
+    if res.fmu_output:
+        lines = len(res.fmu_output.splitlines())
+        out.print(f"the FMUs printed {lines} line(s) on standard output: "
+                  f"{target / 'fmu_output.log'}")
     if plot_it and s["completed"] and s["static_error_um"] is not None:
         from .plot import path_and_error
 

@@ -1,11 +1,17 @@
 """The stepping loop: an integer tick clock, a fixed order, one recorder.
 
-Time is ``t_n = n * step`` from the integer tick n (never an accumulated sum). A
-component with ``rate_hz`` steps every ``every = rate_hz_base / rate_hz`` ticks, with a
-step of ``every * step``, in the tick that reaches its next communication point: at tick n
-when ``every`` divides n + 1, over [t_(n+1-every), t_(n+1)]. So its step ends where the
-components before it in the order have just arrived, and a slow sampler (a 100 Hz camera)
-reads the pose of the instant it stamps its frame with.
+Time: the communication point of tick n is ``t_n = n / rate_hz``, computed from the integer
+n (the correctly rounded value of the exact instant: 3 / 10 is 0.3, where 3 * 0.1 would be
+0.30000000000000004), and every step size is ``h = t_(n+1) - t_n`` of those values, so
+that ``t + h`` is exactly the next communication point. libcosim, whose clock is integer
+nanoseconds, passes the same doubles whenever the step is a whole number of nanoseconds.
+The ``time`` column of the results holds the same values.
+
+A component with ``rate_hz`` steps every ``every = rate_hz_base / rate_hz`` ticks, in the
+tick that reaches its next communication point: at tick n when ``every`` divides n + 1,
+over [t_(n+1-every), t_(n+1)]. So its step ends where the components before it in the
+order have just arrived, and a slow sampler (a 100 Hz camera) reads the pose of the
+instant it stamps its frame with.
 
 Order and data exchange (``gauss-seidel``, the default): at each tick the components
 step in the order the scenario lists them; just before its step, a component's inputs
@@ -19,10 +25,20 @@ computation delay. ``jacobi`` sets every component's inputs from the outputs of 
 previous tick (the semantics of libcosim and ecos); a component slower than the base tick
 gets them as its long step starts, as libcosim does.
 
-Initialisation: parameters are set, every instance enters initialisation mode, then in
-the listed order each one gets its inputs from the outputs known so far (the start
-values of outputs not yet initialised) and exits initialisation mode; its outputs are
-read at once. The first recorded row (t = 0) is taken after that.
+Initialisation, the same whatever the listed order and the algorithm:
+
+1. every instance: ``fmi2SetupExperiment`` (start 0, the stop time), then its parameters
+   (after the set-up, because some exporters reset their parameters there), then
+   ``fmi2EnterInitializationMode``; each parameter is read back, and one that does not
+   hold the value set is an error naming the FMU, the variable and both values;
+2. outputs exchanged in initialisation mode until they stop changing: in each round,
+   every instance gets its inputs from the outputs of the previous round (the start
+   values at first), then every output is read. A system without an algebraic loop
+   settles in at most as many rounds as it has components (a chain of n components
+   needs n); outputs still changing after one more round are an algebraic loop, an
+   error naming them;
+3. every instance exits initialisation mode; the parameters are read back again and the
+   outputs read. The first recorded row (t = 0) holds these outputs.
 """
 from __future__ import annotations
 
@@ -49,6 +65,7 @@ class RunResult:
     wall_time_s: float             # stepping loop only
     setup_time_s: float            # build, load, instantiate, initialise
     step_cost_us: dict[str, float] = field(default_factory=dict)
+    fmu_output: str = ""           # what the FMUs wrote on standard output (master.capture)
 
 
 class _Slot:
@@ -86,6 +103,45 @@ def _getter(indices):
     return operator.itemgetter(*indices)
 
 
+def _same(a, b) -> bool:
+    return a == b or (a != a and b != b)          # NaN settles too
+
+
+def _initialise(sc: Scenario, slots: list, cache: list, names: list) -> None:
+    """Steps 1-3 of the module docstring; ``cache`` holds the outputs afterwards."""
+    for s in slots:
+        s.inst.setup(0.0, sc.stop_time)
+        s.inst.set_parameters(s.comp.parameters)
+    for s in slots:
+        s.inst.enter_initialization()
+        s.inst.check_parameters(s.comp.parameters)
+    rounds = len(slots) + 1
+    for _ in range(rounds):
+        before = list(cache)
+        for s in slots:
+            if s.src_index:
+                s.inst.set_inputs([before[i] for i in s.src_index])
+        for s in slots:
+            if s.n_out:
+                cache[s.out_offset:s.out_offset + s.n_out] = s.inst.get_initial_outputs()
+        if all(_same(x, y) for x, y in zip(cache, before)):
+            break
+    else:
+        moving = [f"{c}.{v}" for (c, v), x, y in zip(names, cache, before) if not _same(x, y)]
+        shown = ", ".join(moving[:6]) + (f" and {len(moving) - 6} more" if len(moving) > 6
+                                         else "")
+        raise RunError("the system", f"the outputs did not settle in {rounds} rounds of "
+                       f"exchange in initialisation mode: {shown} still change, so the "
+                       "connections make an algebraic loop through them; break the loop "
+                       "(a component with a delay, or one fewer connection)", 0.0,
+                       during="initialisation")
+    for s in slots:
+        s.inst.exit_initialization()
+        s.inst.check_parameters(s.comp.parameters)
+        if s.n_out:
+            cache[s.out_offset:s.out_offset + s.n_out] = s.inst.get_outputs()
+
+
 def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool = False,
         progress=None) -> RunResult:
     """Initialise and step ``instances`` (name -> instance) through the scenario."""
@@ -105,6 +161,17 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     feeds: dict[str, list] = {c.name: [] for c in sc.components}
     for con in sc.connections:
         feeds[con.dst].append((con.dst_var, index[(con.src, con.src_var)]))
+    # inputs given values: one more cache entry each, after the outputs. A series entry is
+    # set to its sample at the start of each step of its component (every tick for most)
+    series = []
+    every_of = {c.name: c.every for c in sc.components}
+    for given in sc.inputs:
+        feeds[given.component].append((given.variable, len(start)))
+        if given.values is None:
+            start.append(given.constant)
+        else:
+            start.append(given.values[0])
+            series.append((len(start) - 1, given.values, every_of[given.component]))
 
     slots = []
     for c in sc.components:
@@ -119,30 +186,20 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     columns = [f"{a}.{b}" for a, b in sc.record]
     data = np.full((sc.n_ticks + 1, len(rec_idx) + 1), np.nan)
     cache = list(start)
-    step = sc.step
+    rate = sc.rate_hz or 1.0 / sc.step
     n_done = 0
     rows: list = []
     reason = None
     t0 = t_start = time.perf_counter()
     try:
-        # -- initialisation ----------------------------------------------------------------
-        for s in slots:
-            s.inst.set_parameters(s.comp.parameters)
-        for s in slots:
-            s.inst.enter_initialization(0.0, sc.stop_time)
-        for s in slots:
-            if s.src_index:
-                s.inst.set_inputs([cache[i] for i in s.src_index])
-            s.inst.exit_initialization()
-            if s.n_out:
-                cache[s.out_offset:s.out_offset + s.n_out] = s.inst.get_outputs()
+        _initialise(sc, slots, cache, names)
         data[0, 0] = 0.0
         data[0, 1:] = [cache[i] for i in rec_idx]
         setup_time_s += time.perf_counter() - t0
 
         # -- the tick loop -----------------------------------------------------------------
         # everything the loop touches is prepared here: bound methods and index getters
-        plan = [(s.every, s.every * step, _getter(s.src_index), s.inst.set_inputs,
+        plan = [(s.every, _getter(s.src_index), s.inst.set_inputs,
                  s.inst.do_step, s.inst.get_outputs if s.n_out else None, s.out_offset,
                  s.out_offset + s.n_out, s) for s in slots]
         record = _getter(rec_idx) or (lambda seq: ())
@@ -151,24 +208,33 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         t_start = clock()
         single_rate = not jacobi and not profile and all(s.every == 1 for s in slots)
         fast = [(inputs, set_inputs, do_step, get_outputs, lo, hi)
-                for _, _, inputs, set_inputs, do_step, get_outputs, lo, hi, _ in plan]
+                for _, inputs, set_inputs, do_step, get_outputs, lo, hi, _ in plan]
+        t = 0.0
         for n in range(sc.n_ticks if single_rate else 0):
             # the common case, with nothing to decide per component: same steps as below
-            t = n * step
+            for i, values, _ in series:
+                cache[i] = values[n]
+            t_next = (n + 1) / rate
+            h = t_next - t
             for inputs, set_inputs, do_step, get_outputs, lo, hi in fast:
                 if inputs is not None:
                     set_inputs(inputs(cache))
-                do_step(t, step)
+                do_step(t, h)
                 if get_outputs is not None:
                     cache[lo:hi] = get_outputs()
+            t = t_next
             n_done = n + 1
             rows.append(record(cache))
             if progress is not None:
                 progress(n_done)
         latched: dict[int, tuple] = {}
         for n in range(0 if single_rate else sc.n_ticks):
+            for i, values, every in series:
+                if n % every == 0:
+                    cache[i] = values[n]
             src = list(cache) if jacobi else cache
-            for k, (every, h, inputs, set_inputs, do_step, get_outputs, lo, hi, s) in \
+            t_next = (n + 1) / rate
+            for k, (every, inputs, set_inputs, do_step, get_outputs, lo, hi, s) in \
                     enumerate(plan):
                 if jacobi and inputs is not None and n % every == 0:
                     latched[k] = inputs(src)     # Jacobi: inputs as the long step starts
@@ -178,7 +244,8 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                     c0 = clock()
                 if inputs is not None:
                     set_inputs(latched.pop(k) if jacobi else inputs(src))
-                do_step((n + 1 - every) * step, h)
+                t_begin = (n + 1 - every) / rate
+                do_step(t_begin, t_next - t_begin)
                 if get_outputs is not None:
                     cache[lo:hi] = get_outputs()
                 if profile:
@@ -195,7 +262,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         for s in slots:
             s.inst.terminate()
     if n_done:
-        data[1:n_done + 1, 0] = np.arange(1, n_done + 1) * step
+        data[1:n_done + 1, 0] = np.arange(1, n_done + 1) / rate
         data[1:n_done + 1, 1:] = np.array(rows[:n_done], dtype=float).reshape(n_done, -1)
 
     costs = {}

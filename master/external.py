@@ -45,7 +45,9 @@ def run_libcosim(ssp: Path, step: float, steps: int) -> tuple[list[str], list[li
     log_output_level(CosimLogLevel.WARNING)
     ex = CosimExecution.from_ssp_file(str(ssp), step_size=step_ns)
     index = {i.name.decode(): i.index for i in ex.slave_infos()}
-    ts = CosimObserver.create_time_series()   # step 0 = the values after initialisation
+    # step 0 = the values after initialisation; without a buffer size libcosim keeps only
+    # the last 10,000 samples of each series
+    ts = CosimObserver.create_time_series(buffer_size=steps + 1)
     ex.add_observer(ts)
     cols = []
     for name, idx in index.items():

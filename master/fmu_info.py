@@ -56,10 +56,49 @@ def problem(path: Path) -> str | None:
     else:
         want = f"binaries/{platform_dir()}/{ident}{lib}"
     if want not in names:
+        folder = want.rsplit("/", 1)[0]
+        here = sorted(n.rsplit("/", 1)[1] for n in names
+                      if n.startswith(folder + "/") and n.endswith(lib))
+        if here:
+            return (f"its binary for this platform must be {want} (named after the "
+                    f"modelIdentifier {ident!r}), but {folder}/ holds {', '.join(here)}")
         have = sorted({n.split("/")[1] for n in names if n.startswith("binaries/")
                        and n.count("/") >= 2})
         return (f"it has no binary for this platform ({want} missing; it has "
                 f"{', '.join(have) or 'no binaries'})")
+    if md.fmiVersion == "3.0":
+        return _fmi3_problem(md)
+    return None
+
+
+#: the FMI 3.0 variable types this master exchanges (fmpy has a getter and a setter for
+#: each; an Enumeration goes through Int64)
+FMI3_TYPES = ("Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32", "UInt32",
+              "Int64", "UInt64", "Boolean", "String")
+
+
+def _names(items, n=4) -> str:
+    items = list(items)
+    return ", ".join(items[:n]) + (f" and {len(items) - n} more" if len(items) > n else "")
+
+
+def _fmi3_problem(md) -> str | None:
+    """What of FMI 3.0 this master does not do, found in the model description: arrays,
+    clocks (and so event mode, which only clocked FMUs need here), types it does not
+    exchange. A master that loaded such an FMU could only crash or give wrong values."""
+    arrays = [v.name for v in md.modelVariables if getattr(v, "dimensions", None)]
+    if arrays:
+        return (f"it has array variables ({_names(arrays)}): this master exchanges scalars "
+                "only")
+    clocks = [v.name for v in md.modelVariables if v.type == "Clock"
+              or getattr(v, "clocks", None)]
+    if clocks:
+        return (f"it has clocks or clocked variables ({_names(clocks)}): this master has no "
+                "event mode and cannot tick clocks")
+    odd = [f"{v.name} ({v.type})" for v in md.modelVariables if v.type not in (*FMI3_TYPES, "Enumeration")
+           and v.causality in ("input", "output", "parameter")]
+    if odd:
+        return f"it has variables of types this master does not exchange: {_names(odd)}"
     return None
 
 

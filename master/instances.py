@@ -1,8 +1,9 @@
 """Running component instances: an FMU loaded with fmpy, or the same component in-process.
 
-Both expose one small interface to the stepping loop (:mod:`master.engine`):
-``set_parameters``, ``enter_initialization``, ``exit_initialization``, ``bind``,
-``set_inputs``, ``do_step`` and ``get_outputs``. The FMU instance prepares its value
+Both expose one small interface to the stepping loop (:mod:`master.engine`): ``setup``,
+``set_parameters``, ``enter_initialization``, ``check_parameters``,
+``get_initial_outputs``, ``exit_initialization``, ``bind``, ``set_inputs``, ``do_step``
+and ``get_outputs``. The FMU instance prepares its value
 reference and value arrays once, in ``bind``, and calls the FMI functions through ctypes
 directly in the loop: no name look-up and no allocation per step.
 """
@@ -15,13 +16,20 @@ import tempfile
 from pathlib import Path
 
 from .errors import RunError
-from .fmu_info import model_description
+from .fmu_info import FMI3_TYPES, model_description
 from .scenario import Component
 
 _FMI_WARNING = 1
 #: FMU log messages by instance name (see FmuInstance.__init__)
 _MESSAGES: dict[str, list[tuple[int, str]]] = {}
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+
+
+def _holds(got, want) -> bool:
+    """A parameter read back holds the value set (exactly; NaN holds NaN)."""
+    if isinstance(want, float) and want != want:
+        return got != got
+    return got == want
 
 
 class PyInstance:
@@ -39,12 +47,27 @@ class PyInstance:
         self._error = ComponentError
         self.messages: list[str] = []
 
+    def setup(self, start: float, stop: float) -> None:
+        pass
+
     def set_parameters(self, params: dict) -> None:
         for k, v in params.items():
             setattr(self.obj, k, v)
 
-    def enter_initialization(self, start: float, stop: float) -> None:
+    def enter_initialization(self) -> None:
         pass
+
+    def check_parameters(self, params: dict) -> None:
+        pass
+
+    def get_initial_outputs(self):
+        """The outputs in initialisation mode, from the inputs and parameters given so
+        far, as our FMU slaves compute them (:mod:`orthoglide.fmi`)."""
+        try:
+            self.obj.initialize()
+        except self._error:
+            pass       # inputs not consistent yet (an upstream output still at its start)
+        return self.get_outputs()
 
     def exit_initialization(self) -> None:
         try:
@@ -188,35 +211,62 @@ class FmuInstance(_FmuBase):
     def _fail(self, what: str, status: int, t: float | None = None):
         self._raise_failure(what, status, t)
 
-    def _call(self, what: str, fn, *args) -> None:
+    def _call(self, what: str, fn, *args):
         try:
-            fn(*args)
+            return fn(*args)
         except Exception as exc:  # fmpy raises FMICallException on error statuses
             status = getattr(exc, "status", 3)
             self._fail(what, status)
 
     # -- set-up --------------------------------------------------------------------------
-    def set_parameters(self, params: dict) -> None:
+    _CONVERT = {"Real": float, "Integer": int, "Enumeration": int, "Boolean": bool,
+                "String": str}
+
+    def _accessors(self, vtype: str):
         s = self.slave
+        return {"Real": (s.getReal, s.setReal), "Integer": (s.getInteger, s.setInteger),
+                "Enumeration": (s.getInteger, s.setInteger),
+                "Boolean": (s.getBoolean, s.setBoolean),
+                "String": (s.getString, s.setString)}[vtype]
+
+    def setup(self, start: float, stop: float) -> None:
+        self._call("fmi2SetupExperiment", self.slave.setupExperiment, None, start, stop)
+        self._last_call = "fmi2SetupExperiment"
+
+    def set_parameters(self, params: dict) -> None:
         for name, value in params.items():
             v = self.vars[name]
-            if v.type == "Real":
-                self._call(f"setting {name}", s.setReal, [v.valueReference], [float(value)])
-            elif v.type in ("Integer", "Enumeration"):
-                self._call(f"setting {name}", s.setInteger, [v.valueReference], [int(value)])
-            elif v.type == "Boolean":
-                self._call(f"setting {name}", s.setBoolean, [v.valueReference], [bool(value)])
-            else:
-                self._call(f"setting {name}", s.setString, [v.valueReference], [str(value)])
+            _, put = self._accessors(v.type)
+            self._call(f"setting {name}", put, [v.valueReference],
+                       [self._CONVERT[v.type](value)])
 
-    def enter_initialization(self, start: float, stop: float) -> None:
-        self._call("fmi2SetupExperiment", self.slave.setupExperiment, None, start, stop)
+    def check_parameters(self, params: dict) -> None:
+        """Read every parameter set back: one that does not hold its value is an error."""
+        for name, value in params.items():
+            v = self.vars[name]
+            get, _ = self._accessors(v.type)
+            want = self._CONVERT[v.type](value)
+            got = self._call(f"reading {name} back", get, [v.valueReference])[0]
+            if isinstance(got, bytes):
+                got = got.decode("utf-8", "replace")
+            if not _holds(got, want):
+                raise RunError(self.name, f"{self.path.name}: parameter {name} was set to "
+                               f"{want!r} but reads back {got!r} after {self._last_call}: the "
+                               "FMU does not keep the value, so the run would silently use "
+                               "another one", self._t, during="initialisation")
+
+    def enter_initialization(self) -> None:
         self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
         self.state = "initialising"
+        self._last_call = "fmi2EnterInitializationMode"
+
+    def get_initial_outputs(self):
+        return self.get_outputs()
 
     def exit_initialization(self) -> None:
         self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
         self.state = "ready"
+        self._last_call = "fmi2ExitInitializationMode"
 
     def bind(self, inputs: list[tuple[str, str]], outputs: list[tuple[str, str]]) -> None:
         """Prepare value-reference and value arrays for the loop (names, types)."""
@@ -337,8 +387,8 @@ class FmuInstance3(_FmuBase):
             self._fail(what, getattr(exc, "status", 3))
 
     def _accessor(self, prefix: str, fmi_type: str):
-        name = {"Float64": "Float64", "Float32": "Float32", "Int32": "Int32",
-                "Int64": "Int64", "Boolean": "Boolean", "String": "String"}.get(fmi_type)
+        fmi_type = "Int64" if fmi_type == "Enumeration" else fmi_type
+        name = fmi_type if fmi_type in FMI3_TYPES else None
         if name is None:
             raise RunError(self.name, f"FMI 3.0 type {fmi_type} is not supported", self._t)
         return getattr(self.slave, prefix + name)
@@ -351,14 +401,40 @@ class FmuInstance3(_FmuBase):
             self._call(f"setting {name}", self._accessor("set", v.type), [v.valueReference],
                        [conv(value)])
 
-    def enter_initialization(self, start: float, stop: float) -> None:
+    def setup(self, start: float, stop: float) -> None:
+        self._experiment = (start, stop)      # FMI 3.0 passes them on entering initialisation
+        self._last_call = "fmi3InstantiateCoSimulation"
+
+    def check_parameters(self, params: dict) -> None:
+        for name, value in params.items():
+            v = self.vars[name]
+            conv = {"Boolean": bool, "String": str}.get(v.type, float if v.type.startswith(
+                "Float") else int)
+            want = conv(value)
+            got = self._call(f"reading {name} back", self._accessor("get", v.type),
+                             [v.valueReference])[0]
+            if isinstance(got, bytes):
+                got = got.decode("utf-8", "replace")
+            if not _holds(got, want):
+                raise RunError(self.name, f"{self.path.name}: parameter {name} was set to "
+                               f"{want!r} but reads back {got!r} after {self._last_call}: the "
+                               "FMU does not keep the value, so the run would silently use "
+                               "another one", self._t, during="initialisation")
+
+    def enter_initialization(self) -> None:
+        start, stop = self._experiment
         self._call("fmi3EnterInitializationMode", self.slave.enterInitializationMode,
                    startTime=start, stopTime=stop)
         self.state = "initialising"
+        self._last_call = "fmi3EnterInitializationMode"
+
+    def get_initial_outputs(self):
+        return self.get_outputs()
 
     def exit_initialization(self) -> None:
         self._call("fmi3ExitInitializationMode", self.slave.exitInitializationMode)
         self.state = "ready"
+        self._last_call = "fmi3ExitInitializationMode"
 
     def bind(self, inputs, outputs) -> None:
         def groups(items):

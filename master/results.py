@@ -94,7 +94,7 @@ def summary(res: RunResult) -> dict:
                      "tracking_mean_um": float(np.mean(track) * 1e6),
                      "tracking_std_um": float(np.std(track) * 1e6),
                      "start_overshoot_um": start_overshoot(t, ref, act - mean_vec) * 1e6}
-    sim_time = res.steps * sc.step
+    sim_time = float(sc.time(res.steps))
     ctrl = sc.component(sc.controller).label if sc.controller else None
     out = {
         "scenario": sc.name,
@@ -110,6 +110,8 @@ def summary(res: RunResult) -> dict:
         "algorithm": sc.algorithm,
         "setup_time_s": res.setup_time_s,
         "scenario_file": str(sc.path),
+        "final_values": ({c: float(v) for c, v in zip(res.columns, res.data[-1, 1:])}
+                         if len(res.data) else {}),
     }
     if not res.completed:
         out["reason"] = res.reason
@@ -125,6 +127,11 @@ def write(res: RunResult, out_dir: Path) -> dict:
         w.writerow(["time", *res.columns])
         for row in res.data:
             w.writerow([repr(float(v)) if math.isfinite(v) else "" for v in row])
+    log = out_dir / "fmu_output.log"
+    if res.fmu_output:
+        log.write_text(res.fmu_output)
+    elif log.exists():
+        log.unlink()                 # a previous run's, not this one's
     s = summary(res)
     (out_dir / "summary.json").write_text(json.dumps(s, indent=2) + "\n")
     return s

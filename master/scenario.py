@@ -9,6 +9,7 @@ and the key (with a close match where there is one).
 """
 from __future__ import annotations
 
+import csv
 import difflib
 import re
 import zlib
@@ -40,10 +41,20 @@ class IdentificationSpec(_Strict):
     seed: int | None = None
 
 
+class SeriesSpec(_Strict):
+    """An input's values over time, from a CSV file with a header row."""
+
+    file: str
+    column: str
+    time: str = "time"
+    interpolation: Literal["linear", "hold"] = "linear"
+
+
 class ComponentSpec(_Strict):
     fmu: str
     rate_hz: float | None = Field(default=None, gt=0)
     parameters: dict[str, float | int | str | bool] = Field(default_factory=dict)
+    inputs: dict[str, bool | int | float | SeriesSpec] = Field(default_factory=dict)
     identification: IdentificationSpec | None = None
 
 
@@ -64,7 +75,7 @@ class ScenarioSpec(_Strict):
     components: dict[str, ComponentSpec] = Field(min_length=1)
     connections: list[str] = Field(default_factory=list)
     record: list[str] | None = None
-    metrics: MetricsSpec | None = Field(default_factory=MetricsSpec)
+    metrics: MetricsSpec | None = None
 
 
 # ------------------------------------------------------------------------------------------
@@ -111,11 +122,23 @@ class Connection:
 
 
 @dataclass(frozen=True)
+class InputValue:
+    """An unconnected input given a value by the scenario: a constant, or a series sampled
+    at every base tick (``values[n]`` at t = n / rate_hz)."""
+
+    component: str
+    variable: str
+    constant: float | int | bool | None
+    values: tuple | None = None
+    source: str = ""                # how the scenario gave it, for messages and tables
+
+
+@dataclass(frozen=True)
 class Scenario:
     path: Path
     name: str
     stop_time: float
-    step: float                 # base tick, s
+    step: float                 # base tick, s (1 / rate_hz; times are n / rate_hz exactly)
     n_ticks: int
     seed: int
     algorithm: str
@@ -126,8 +149,15 @@ class Scenario:
     reference: tuple[tuple[str, str], ...]
     actual: tuple[tuple[str, str], ...]
     window: tuple[float, float]
+    inputs: tuple[InputValue, ...] = ()
     description: str | None = None
     spec: dict = field(default_factory=dict, compare=False, repr=False)
+    rate_hz: float = 0.0        # the base rate; 0: 1 / step
+
+    def time(self, n):
+        """Communication point of tick ``n`` (an int or an integer array): ``n / rate_hz``,
+        the correctly rounded value of the exact instant, never an accumulated sum."""
+        return n / (self.rate_hz or 1.0 / self.step)
 
     def component(self, name: str) -> Component:
         return next(c for c in self.components if c.name == name)
@@ -352,7 +382,9 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
             elif var.causality != "parameter" or var.variability == "constant":
                 what = "a constant" if var.variability == "constant" else f"an {var.causality}"
                 problems.append(f"{where}: {key}.parameters.{pname}: is {what}, not a "
-                                "parameter the scenario may set")
+                                "parameter the scenario may set"
+                                + (f"; give it a value under {key}.inputs"
+                                   if var.causality == "input" else ""))
             elif var.type in ("Real",) and isinstance(value, str):
                 problems.append(f"{where}: {key}.parameters.{pname}: expected a number instead "
                                 f"of {value!r}")
@@ -465,6 +497,32 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
             fed[d] = s_text
             conns.append(Connection(s[0], s[1], d[0], d[1]))
 
+    # inputs given values ------------------------------------------------------------------
+    n_ticks = spec.stop_time * spec.rate_hz
+    given: list[InputValue] = []
+    for name, cs in spec.components.items():
+        if name not in comps:
+            continue
+        for vname, value in cs.inputs.items():
+            key = f"{where}: components.{name}.inputs.{vname}"
+            var = comps[name].variables.get(vname)
+            if var is None:
+                problems.append(f"{key}: {comps[name].label} has no such variable"
+                                f"{_close(vname, comps[name].variables)}")
+                continue
+            if var.causality != "input":
+                problems.append(f"{key}: is an {var.causality}, not an input"
+                                + ("; set it under parameters" if var.causality == "parameter"
+                                   else ""))
+                continue
+            if (name, vname) in fed:
+                problems.append(f"{key}: is already fed by {fed[(name, vname)]}; an input "
+                                "takes a value or a connection, not both")
+                continue
+            item = _input_value(name, vname, var, value, key, base, spec, problems)
+            if item is not None:
+                given.append(item)
+
     # record and metrics --------------------------------------------------------------------
     def refs(texts, key, want) -> tuple[tuple[str, str], ...]:
         out = []
@@ -480,8 +538,14 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
                        if v.causality == "output" and v.type in ("Real", "Integer", "Boolean"))
     else:
         record = refs(spec.record, "record", ("output",))
+    # metrics: given, null (none), or absent: the robot's default when the system has a
+    # trajectory and a plant to compare, else none (a system that is not the robot)
+    if "metrics" in raw:
+        wanted = spec.metrics is not None
+    else:
+        wanted = {"trajectory", "plant"} <= set(spec.components)
     m = spec.metrics if spec.metrics is not None else MetricsSpec()
-    if spec.metrics is None:            # metrics: null -- no accuracy for this system
+    if not wanted:
         reference = actual = ()
         broken = False
     else:
@@ -534,7 +598,6 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
                         + (f" (from {list(m.window)})" if any(isinstance(b, str)
                                                               for b in m.window) else ""))
 
-    n_ticks = spec.stop_time * spec.rate_hz
     if abs(n_ticks - round(n_ticks)) > 1e-6:
         problems.append(f"{where}: stop_time: {spec.stop_time:g} s is not a whole number of base "
                         f"ticks of 1/{spec.rate_hz:g} s")
@@ -547,13 +610,83 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         algorithm=spec.algorithm,
         controller=spec.controller if spec.controller in comps else None,
         components=tuple(comps.values()), connections=tuple(conns), record=record,
-        reference=reference, actual=actual, window=(lo, hi), description=spec.description,
-        spec=spec.model_dump())
+        reference=reference, actual=actual, window=(lo, hi), inputs=tuple(given),
+        description=spec.description,
+        spec=spec.model_dump(), rate_hz=spec.rate_hz)
+
+
+def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Path,
+                 spec: ScenarioSpec, problems: list[str]) -> InputValue | None:
+    """One input's value, checked against its type, or None with the problem recorded."""
+    if not isinstance(value, SeriesSpec):
+        if var.type == "Real" and not isinstance(value, bool):
+            return InputValue(comp, vname, float(value), source=repr(float(value)))
+        if var.type == "Integer" and isinstance(value, int) and not isinstance(value, bool):
+            return InputValue(comp, vname, value, source=str(value))
+        if var.type == "Boolean" and isinstance(value, bool):
+            return InputValue(comp, vname, value, source=str(value).lower())
+        problems.append(f"{key}: expected a {var.type} value or a series "
+                        f"({{file, column}}) instead of {value!r}")
+        return None
+    if var.type != "Real" and value.interpolation != "hold":
+        problems.append(f"{key}.interpolation: {var.type} input: expected 'hold' (values "
+                        "between samples cannot be interpolated)")
+        return None
+    path = (base / value.file).resolve()
+    where = f"{key}.file: {path}"
+    try:
+        with open(path, newline="") as f:
+            rows = list(csv.reader(f))
+    except OSError as exc:
+        problems.append(f"{where}: cannot read it ({exc.strerror or exc})")
+        return None
+    header = [h.strip() for h in rows[0]] if rows else []
+    for col, what in ((value.time, "time"), (value.column, "column")):
+        if col not in header:
+            problems.append(f"{key}.{what}: {path.name} has no column {col!r}"
+                            f"{_close(col, header)} (its header: {', '.join(header)})")
+            return None
+    it, iv = header.index(value.time), header.index(value.column)
+    try:
+        t = np.array([float(r[it]) for r in rows[1:] if r], dtype=float)
+        v = np.array([float(r[iv]) for r in rows[1:] if r], dtype=float)
+    except (ValueError, IndexError):
+        problems.append(f"{where}: expected numbers in columns {value.time!r} and "
+                        f"{value.column!r} on every row after the header")
+        return None
+    if len(t) == 0 or not np.all(np.isfinite(t)) or not np.all(np.isfinite(v)):
+        problems.append(f"{where}: expected finite numbers, at least one row")
+        return None
+    if np.any(np.diff(t) <= 0):
+        problems.append(f"{where}: the {value.time!r} column must increase strictly")
+        return None
+    if t[0] > 0.0 or t[-1] < spec.stop_time:
+        problems.append(f"{where}: the series covers {t[0]:g} to {t[-1]:g} s, not the run's "
+                        f"0 to {spec.stop_time:g} s (values are not extrapolated)")
+        return None
+    ticks = np.arange(int(round(spec.stop_time * spec.rate_hz)) + 1) / spec.rate_hz
+    if value.interpolation == "linear":
+        samples = np.interp(ticks, t, v)
+    else:                                   # the last sample at or before each tick
+        samples = v[np.searchsorted(t, ticks, side="right") - 1]
+    if var.type == "Integer":
+        if not np.all(samples == np.round(samples)):
+            problems.append(f"{where}: Integer input: expected whole numbers in "
+                            f"{value.column!r}")
+            return None
+        values = tuple(int(x) for x in samples)
+    elif var.type == "Boolean":
+        values = tuple(bool(x) for x in samples)
+    else:
+        values = tuple(float(x) for x in samples)
+    return InputValue(comp, vname, None, values,
+                      source=f"{value.file}:{value.column} ({value.interpolation})")
 
 
 def label(kind: str | None, fmu_path: Path | None) -> str:
     return f"component kind {kind!r}" if kind else f"FMU {fmu_path.name if fmu_path else '?'}"
 
 
-__all__ = ["load", "from_dict", "Scenario", "Component", "Connection", "Variable", "expand",
+__all__ = ["load", "from_dict", "Scenario", "Component", "Connection", "InputValue",
+           "Variable", "expand",
            "ALGORITHMS"]

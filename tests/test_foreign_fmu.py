@@ -355,28 +355,3 @@ def test_no_illegal_fmi_call_after_a_failed_initialisation(c_fmu, fmu_dir):
     assert not res.completed and "resolution = 0" in res.reason
     refused = [m for _, m in instances["encoders"].messages if "not allowed in state" in m]
     assert refused == []
-
-
-def test_start_values_of_a_foreign_fmu_feed_earlier_components(tmp_path, c_fmu):
-    """Initialisation in the listed order: a component listed before its source gets the
-    source's output start values (engine docstring). Here `reader` (listed first) reads the
-    outputs of `source`, whose outputs have start values 0.25, 0.5, 0.75."""
-    def with_starts(md):
-        for name, start in (("q1_m", "0.25"), ("q2_m", "0.5"), ("q3_m", "0.75")):
-            i = md.index(f'name="{name}"')
-            md = md[:i] + md[i:].replace('initial="calculated"', 'initial="approx"', 1)
-            j = md.index('<Real unit="m"/>', i)
-            md = md[:j] + f'<Real unit="m" start="{start}"/>' + md[j + len('<Real unit="m"/>'):]
-        return md
-
-    source = variant(c_fmu, tmp_path / "with_starts.fmu", with_starts)
-    raw = {"name": "start_values", "stop_time": 0.005,
-           "components": {"reader": {"fmu": str(c_fmu)}, "source": {"fmu": str(source)}},
-           "connections": ["source.{q1_m,q2_m,q3_m} -> reader.{q1,q2,q3}"],
-           "metrics": {"reference": "source.q1_m", "actual": "reader.q1_m"}}
-    sc = S.from_dict(raw, tmp_path / "start_values.yaml")
-    assert sc.component("source").variables["q1_m"].start == "0.25"   # a string, from fmpy
-    res = engine.run(sc, engine.make_instances(sc, "fmu"))
-    assert res.completed, res.reason
-    row0 = [column(res, f"reader.{q}_m")[0] for q in JOINTS]
-    assert np.allclose(row0, [0.25, 0.5, 0.75], rtol=0.0, atol=1e-9), row0

@@ -268,7 +268,9 @@ class Camera(Component):
 
     def step(self, t: float, h: float) -> None:
         now = t + h
-        if h != self._checked_h:        # a master that did not check the rates beforehand
+        checked = self._checked_h       # h = t(n+1) - t(n) varies in its last bits
+        if checked is None or abs(h - checked) > 1e-9 * checked:
+            # a master that did not check the rates beforehand
             self._check_parameters(1.0 / h)
             self._checked_h = h
         self._capture(now)
