@@ -140,7 +140,11 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
         table.add_column("run (no accuracy metrics for this system)")
         table.add_column("value", justify="right")
         table.add_row("steps", f"{s['steps']} of {sc.n_ticks}")
-        finals = list(s["final_values"].items())
+        # the first output of each component first, then the others, in the record's order
+        firsts = list(dict.fromkeys(c.split(".", 1)[0] for c in s["final_values"]))
+        order = [next(c for c in s["final_values"] if c.split(".", 1)[0] == f) for f in firsts]
+        order += [c for c in s["final_values"] if c not in order]
+        finals = [(c, s["final_values"][c]) for c in order]
         for name, value in finals[:_FINALS]:
             table.add_row(f"final {name}", f"{value:.6g}")
         if len(finals) > _FINALS:

@@ -71,7 +71,7 @@ class RunResult:
 class _Slot:
     """One component in the loop: its instance, its inputs' sources and its output range."""
 
-    def __init__(self, comp, inst, src_index, out_offset, n_out):
+    def __init__(self, comp, inst, src_index, out_offset, n_out, transforms=()):
         self.comp = comp
         self.inst = inst
         self.name = comp.name
@@ -80,6 +80,19 @@ class _Slot:
         self.out_offset = out_offset
         self.n_out = n_out
         self.cost = 0.0
+        # a callable giving the inputs from the cache (None without inputs), with the
+        # connections' transformations applied (positions, functions)
+        self.inputs = _getter(src_index)
+        if transforms and self.inputs is not None:
+            plain = self.inputs
+
+            def transformed(seq):
+                values = list(plain(seq))
+                for k, fn in transforms:
+                    values[k] = fn(values[k])
+                return values
+
+            self.inputs = transformed
 
 
 def _used_outputs(sc: Scenario) -> dict[str, list[str]]:
@@ -116,18 +129,23 @@ def _initialise(sc: Scenario, slots: list, cache: list, names: list) -> None:
         s.inst.enter_initialization()
         s.inst.check_parameters(s.comp.parameters)
     rounds = len(slots) + 1
+    changed: set[int] = set()
+    last: set[int] = set()
     for _ in range(rounds):
         before = list(cache)
         for s in slots:
-            if s.src_index:
-                s.inst.set_inputs([before[i] for i in s.src_index])
+            if s.inputs is not None:
+                s.inst.set_inputs(s.inputs(before))
         for s in slots:
             if s.n_out:
                 cache[s.out_offset:s.out_offset + s.n_out] = s.inst.get_initial_outputs()
-        if all(_same(x, y) for x, y in zip(cache, before)):
+        now = {i for i, (x, y) in enumerate(zip(cache, before)) if not _same(x, y)}
+        if not now:
             break
+        changed, last = now, changed
     else:
-        moving = [f"{c}.{v}" for (c, v), x, y in zip(names, cache, before) if not _same(x, y)]
+        # a loop's outputs need not all change in the same round: name those of the last two
+        moving = [f"{c}.{v}" for i, (c, v) in enumerate(names) if i in changed | last]
         shown = ", ".join(moving[:6]) + (f" and {len(moving) - 6} more" if len(moving) > 6
                                          else "")
         raise RunError("the system", f"the outputs did not settle in {rounds} rounds of "
@@ -160,13 +178,14 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     index = {n: i for i, n in enumerate(names)}
     feeds: dict[str, list] = {c.name: [] for c in sc.components}
     for con in sc.connections:
-        feeds[con.dst].append((con.dst_var, index[(con.src, con.src_var)]))
+        feeds[con.dst].append((con.dst_var, index[(con.src, con.src_var)],
+                               con.transform if con.transformed else None))
     # inputs given values: one more cache entry each, after the outputs. A series entry is
     # set to its sample at the start of each step of its component (every tick for most)
     series = []
     every_of = {c.name: c.every for c in sc.components}
     for given in sc.inputs:
-        feeds[given.component].append((given.variable, len(start)))
+        feeds[given.component].append((given.variable, len(start), None))
         if given.values is None:
             start.append(given.constant)
         else:
@@ -176,11 +195,12 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     slots = []
     for c in sc.components:
         inst = instances[c.name]
-        inputs = [(v, c.variables[v].type) for v, _ in feeds[c.name]]
+        inputs = [(v, c.variables[v].type) for v, _, _ in feeds[c.name]]
         outputs = [(v, c.variables[v].type) for v in used[c.name]]
         inst.bind(inputs, outputs)
-        slots.append(_Slot(c, inst, [i for _, i in feeds[c.name]], offsets[c.name],
-                           len(outputs)))
+        slots.append(_Slot(c, inst, [i for _, i, _ in feeds[c.name]], offsets[c.name],
+                           len(outputs), [(k, f) for k, (_, _, f) in enumerate(feeds[c.name])
+                                          if f is not None]))
 
     rec_idx = [index[r] for r in sc.record]
     columns = [f"{a}.{b}" for a, b in sc.record]
@@ -199,7 +219,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
 
         # -- the tick loop -----------------------------------------------------------------
         # everything the loop touches is prepared here: bound methods and index getters
-        plan = [(s.every, _getter(s.src_index), s.inst.set_inputs,
+        plan = [(s.every, s.inputs, s.inst.set_inputs,
                  s.inst.do_step, s.inst.get_outputs if s.n_out else None, s.out_offset,
                  s.out_offset + s.n_out, s) for s in slots]
         record = _getter(rec_idx) or (lambda seq: ())

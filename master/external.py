@@ -32,6 +32,12 @@ def outputs(ssp: Path) -> list[tuple[str, str, str]]:
     return out
 
 
+def _time(k: int, step: float) -> float:
+    """Communication point k as libcosim computes it: integer nanoseconds to seconds (the
+    same double as our master's k / rate_hz when the step is whole nanoseconds)."""
+    return k * round(step * 1e9) / 1e9
+
+
 def run_libcosim(ssp: Path, step: float, steps: int) -> tuple[list[str], list[list]]:
     from ctypes import POINTER, c_double, c_int, c_int64, c_size_t, c_uint32
 
@@ -82,7 +88,7 @@ def run_libcosim(ssp: Path, step: float, steps: int) -> tuple[list[str], list[li
         return row
 
     series = [samples(idx, vr, typ) for _, idx, vr, typ in cols]
-    rows = [[k * step, *[s[k] for s in series]] for k in range(steps + 1)]
+    rows = [[_time(k, step), *[s[k] for s in series]] for k in range(steps + 1)]
     return [c[0] for c in cols], rows
 
 
@@ -126,7 +132,7 @@ def run_ecos(ssp: Path, step: float, steps: int) -> tuple[list[str], list[list]]
     rows = [[0.0, *read()]]
     for k in range(steps):
         sim.step(1)
-        rows.append([(k + 1) * step, *read()])   # ecos accumulates its clock: use ours
+        rows.append([_time(k + 1, step), *read()])   # ecos accumulates its clock: use ours
     sim.terminate()
     sim.free()
     for folder in set(glob.glob(pattern)) - before:

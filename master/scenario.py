@@ -50,6 +50,19 @@ class SeriesSpec(_Strict):
     interpolation: Literal["linear", "hold"] = "linear"
 
 
+class ConnectionSpec(_Strict):
+    """A connection with a transformation of the value on its way (SSP's connection
+    transformations): ``factor * value + offset`` (Real, Integer), or a value ``map``
+    (Integer, Boolean; a value the map does not name passes unchanged)."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
+    src: str = Field(alias="from")
+    dst: str = Field(alias="to")
+    factor: float | None = None
+    offset: float | None = None
+    map: dict[int | bool, int | bool] | None = None
+
+
 class ComponentSpec(_Strict):
     fmu: str
     rate_hz: float | None = Field(default=None, gt=0)
@@ -73,7 +86,7 @@ class ScenarioSpec(_Strict):
     algorithm: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
     controller: str = "controller"
     components: dict[str, ComponentSpec] = Field(min_length=1)
-    connections: list[str] = Field(default_factory=list)
+    connections: list[str | ConnectionSpec] = Field(default_factory=list)
     record: list[str] | None = None
     metrics: MetricsSpec | None = None
 
@@ -119,6 +132,19 @@ class Connection:
     src_var: str
     dst: str
     dst_var: str
+    factor: float = 1.0              # the destination gets factor * value + offset
+    offset: float = 0.0
+    mapping: tuple = ()              # (from, to) pairs: Integer and Boolean values
+
+    @property
+    def transformed(self) -> bool:
+        return self.factor != 1.0 or self.offset != 0.0 or bool(self.mapping)
+
+    def transform(self, value):
+        """The value the destination gets."""
+        if self.mapping:
+            return dict(self.mapping).get(value, value)
+        return value * self.factor + self.offset if self.transformed else value
 
 
 @dataclass(frozen=True)
@@ -294,7 +320,7 @@ def from_dict(raw: dict, path: Path) -> Scenario:
         spec = ScenarioSpec.model_validate(raw)
     except ValidationError as exc:
         problems = []
-        for err in exc.errors():
+        for err in _merge_unions(exc.errors()):
             loc = _loc(err["loc"])
             if err["type"] == "extra_forbidden":
                 parent_fields = _fields_at(err["loc"][:-1])
@@ -306,6 +332,42 @@ def from_dict(raw: dict, path: Path) -> Scenario:
                 problems.append(f"{where}: {loc}: {err['msg']} (got {err.get('input')!r})")
         raise ScenarioError(problems) from None
     return _resolve(spec, path, raw)
+
+
+#: pydantic's names of the members of a union in an error's location, and what they mean
+_UNION_TAGS = {"bool": "true/false", "int": "an integer", "float": "a number",
+               "str": "a string", "SeriesSpec": "a series {file, column, time, interpolation}",
+               "ConnectionSpec": "a connection {from, to, factor, offset, map}"}
+
+
+def _merge_unions(errors: list[dict]) -> list[dict]:
+    """pydantic reports a value that fits no member of a union once per member: keep one
+    error per location, saying what was expected; a mapping is judged against the union's
+    mapping member alone (whose errors name the key)."""
+    def clean(loc):
+        return tuple(p for p in loc if p not in _UNION_TAGS)
+
+    deep = [clean(e["loc"]) for e in errors
+            if any(p in _UNION_TAGS for p in e["loc"][:-1])]
+    out, merged = [], {}
+    for err in errors:
+        loc = err["loc"]
+        if not loc or loc[-1] not in _UNION_TAGS:
+            out.append({**err, "loc": clean(loc)})
+            continue
+        at = clean(loc)
+        if any(d[:len(at)] == at and len(d) > len(at) for d in deep) \
+                or isinstance(err.get("input"), dict) and loc[-1] not in ("SeriesSpec",
+                                                                          "ConnectionSpec"):
+            continue              # the mapping member's own errors say what is wrong
+        if at not in merged:
+            merged[at] = {"loc": at, "type": "union", "input": err.get("input"), "_w": []}
+            out.append(merged[at])
+        merged[at]["_w"].append(_UNION_TAGS[loc[-1]])
+    for m in merged.values():
+        w = list(dict.fromkeys(m.pop("_w")))
+        m["msg"] = "expected " + (", ".join(w[:-1]) + " or " + w[-1] if len(w) > 1 else w[0])
+    return out
 
 
 def _fields_at(loc) -> list[str]:
@@ -468,12 +530,16 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
 
     conns: list[Connection] = []
     fed: dict[tuple[str, str], str] = {}
-    for i, text in enumerate(spec.connections):
+    for i, item in enumerate(spec.connections):
         key = f"connections[{i}]"
-        if "->" not in text:
-            problems.append(f"{where}: {key}: expected 'a.out -> b.in' instead of {text!r}")
+        if isinstance(item, ConnectionSpec):
+            left, right = item.src.strip(), item.dst.strip()
+        elif "->" not in item:
+            problems.append(f"{where}: {key}: expected 'a.out -> b.in' instead of {item!r}")
             continue
-        left, right = (s.strip() for s in text.split("->", 1))
+        else:
+            left, right = (s.strip() for s in item.split("->", 1))
+            item = None
         srcs, dsts = expand(left), expand(right)
         if len(srcs) != len(dsts):
             problems.append(f"{where}: {key}: {len(srcs)} outputs for {len(dsts)} inputs")
@@ -487,15 +553,20 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
             if sv.type != dv.type:
                 problems.append(f"{where}: {key}: {s_text} is {sv.type}, {d_text} is {dv.type}")
                 continue
-            if sv.unit and dv.unit and sv.unit != dv.unit:
+            extra = _transformation(item, sv.type, f"{where}: {key}", problems)
+            if extra is None:
+                continue
+            linear = extra.get("factor", 1.0) != 1.0 or extra.get("offset", 0.0) != 0.0
+            if sv.unit and dv.unit and sv.unit != dv.unit and not linear:
                 problems.append(f"{where}: {key}: unit mismatch, {s_text} is in {sv.unit} and "
-                                f"{d_text} in {dv.unit}")
+                                f"{d_text} in {dv.unit} (give the conversion as a factor and "
+                                "an offset if it is meant)")
                 continue
             if d in fed:
                 problems.append(f"{where}: {key}: {d_text} is already fed by {fed[d]}")
                 continue
             fed[d] = s_text
-            conns.append(Connection(s[0], s[1], d[0], d[1]))
+            conns.append(Connection(s[0], s[1], d[0], d[1], **extra))
 
     # inputs given values ------------------------------------------------------------------
     n_ticks = spec.stop_time * spec.rate_hz
@@ -511,7 +582,8 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
                                 f"{_close(vname, comps[name].variables)}")
                 continue
             if var.causality != "input":
-                problems.append(f"{key}: is an {var.causality}, not an input"
+                article = "an" if var.causality[0] in "aeiou" else "a"
+                problems.append(f"{key}: is {article} {var.causality}, not an input"
                                 + ("; set it under parameters" if var.causality == "parameter"
                                    else ""))
                 continue
@@ -613,6 +685,39 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         reference=reference, actual=actual, window=(lo, hi), inputs=tuple(given),
         description=spec.description,
         spec=spec.model_dump(), rate_hz=spec.rate_hz)
+
+
+def _transformation(item, vtype: str, key: str, problems: list[str]) -> dict | None:
+    """The Connection fields of a connection's transformation ({} for none), or None with
+    the problem recorded."""
+    if item is None:
+        return {}
+    if item.map is not None:
+        if item.factor is not None or item.offset is not None:
+            problems.append(f"{key}: give a map or a factor and offset, not both")
+            return None
+        if vtype not in ("Integer", "Boolean"):
+            problems.append(f"{key}.map: a value map is for Integer and Boolean connections; "
+                            f"this one is {vtype} (use factor and offset)")
+            return None
+        want = bool if vtype == "Boolean" else int
+        pairs = tuple(item.map.items())
+        if any(type(a) is not want or type(b) is not want for a, b in pairs):
+            problems.append(f"{key}.map: expected {vtype} values on both sides")
+            return None
+        return {"mapping": pairs}
+    if item.factor is None and item.offset is None:
+        return {}
+    if vtype not in ("Real", "Integer"):
+        problems.append(f"{key}: factor and offset apply to Real and Integer connections, not "
+                        f"{vtype} (use a map)")
+        return None
+    factor = 1.0 if item.factor is None else item.factor
+    offset = 0.0 if item.offset is None else item.offset
+    if vtype == "Integer" and not (float(factor).is_integer() and float(offset).is_integer()):
+        problems.append(f"{key}: an Integer connection takes a whole factor and offset")
+        return None
+    return {"factor": factor, "offset": offset}
 
 
 def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Path,

@@ -22,6 +22,7 @@ from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
 from . import build, scenario
+from .errors import ScenarioError
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -46,12 +47,29 @@ def _value(vtype: str, value) -> str:
     return str(value)
 
 
-def parameter_set(comp: scenario.Component, name: str, indent: str, standalone=False) -> str:
+def _values(sc: scenario.Scenario, comp: scenario.Component) -> dict:
+    """What the component's parameter set holds: its parameters, then the constant values
+    of its unconnected inputs (SSP sets any connector's value this way; our import reads
+    an input's entry back as an input value)."""
+    out = dict(comp.parameters)
+    for given in sc.inputs:
+        if given.component == comp.name:
+            if given.values is not None:
+                raise ScenarioError(
+                    f"{sc.path}: components.{comp.name}.inputs.{given.variable}: a time "
+                    f"series ({given.source}) has no SSP form; export refuses it rather "
+                    "than write a system that would run without it")
+            out[given.variable] = given.constant
+    return out
+
+
+def parameter_set(comp: scenario.Component, name: str, indent: str, standalone=False,
+                  values: dict | None = None) -> str:
     ns = "".join(f' xmlns:{k}="{v}"' for k, v in NS.items() if k in ("ssv", "ssc")) \
         if standalone else ""
     lines = [f'{indent}<ssv:ParameterSet version="1.0" name={quoteattr(name)}{ns}>',
              f"{indent}  <ssv:Parameters>"]
-    for pname, value in comp.parameters.items():
+    for pname, value in (comp.parameters if values is None else values).items():
         vtype = _TYPES[comp.variables[pname].type]
         lines.append(f"{indent}    <ssv:Parameter name={quoteattr(pname)}>"
                      f"<ssv:{vtype} value={quoteattr(_value(vtype, value))}/></ssv:Parameter>")
@@ -71,24 +89,25 @@ def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = T
         out.append(f"      <ssd:Component name={quoteattr(comp.name)} "
                    f'type="application/x-fmu-sharedlibrary" '
                    f'source="resources/{comp.name}.fmu">')
+        values = _values(sc, comp)
         out.append("        <ssd:Connectors>")
         for v in comp.variables.values():
             if v.causality not in ("input", "output", "parameter"):
                 continue
             if not all_connectors and (comp.name, v.name) not in used \
-                    and v.name not in comp.parameters:
+                    and v.name not in values:
                 continue
             out.append(f"          <ssd:Connector name={quoteattr(v.name)} "
                        f'kind="{v.causality}"><ssc:{_TYPES[v.type]}/></ssd:Connector>')
         out.append("        </ssd:Connectors>")
-        if comp.parameters:
+        if values:
             out.append("        <ssd:ParameterBindings>")
             if ssv_files:
                 out.append(f'          <ssd:ParameterBinding source="resources/{comp.name}.ssv"/>')
             else:
                 out.append("          <ssd:ParameterBinding>")
                 out.append("            <ssd:ParameterValues>")
-                out.append(parameter_set(comp, PARAMETER_SET, " " * 14))
+                out.append(parameter_set(comp, PARAMETER_SET, " " * 14, values=values))
                 out.append("            </ssd:ParameterValues>")
                 out.append("          </ssd:ParameterBinding>")
             out.append("        </ssd:ParameterBindings>")
@@ -102,9 +121,24 @@ def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = T
     out.append("    </ssd:Elements>")
     out.append("    <ssd:Connections>")
     for c in sc.connections:
-        out.append(f"      <ssd:Connection startElement={quoteattr(c.src)} "
-                   f"startConnector={quoteattr(c.src_var)} endElement={quoteattr(c.dst)} "
-                   f"endConnector={quoteattr(c.dst_var)}/>")
+        head = (f"      <ssd:Connection startElement={quoteattr(c.src)} "
+                f"startConnector={quoteattr(c.src_var)} endElement={quoteattr(c.dst)} "
+                f"endConnector={quoteattr(c.dst_var)}")
+        if not c.transformed:
+            out.append(head + "/>")
+            continue
+        out.append(head + ">")
+        if c.mapping:
+            kind = "Boolean" if isinstance(c.mapping[0][0], bool) else "Integer"
+            out.append(f"        <ssc:{kind}MappingTransformation>")
+            for a, b in c.mapping:
+                out.append(f'          <ssc:MapEntry source="{_value(kind, a)}" '
+                           f'target="{_value(kind, b)}"/>')
+            out.append(f"        </ssc:{kind}MappingTransformation>")
+        else:
+            out.append(f'        <ssc:LinearTransformation factor="{c.factor!r}" '
+                       f'offset="{c.offset!r}"/>')
+        out.append("      </ssd:Connection>")
     out.append("    </ssd:Connections>")
     out.append("  </ssd:System>")
     out.append(f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{sc.stop_time!r}">')
@@ -124,16 +158,18 @@ def export(sc: scenario.Scenario, out_path, ssv_files: bool = False,
     """Write the scenario's system as an .ssp package at out_path; returns the path."""
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
+    text = ssd(sc, ssv_files, all_connectors)     # refuses what SSP cannot say, first
     with zipfile.ZipFile(out_path, "w", zipfile.ZIP_DEFLATED) as z:
-        z.writestr("SystemStructure.ssd", ssd(sc, ssv_files, all_connectors))
+        z.writestr("SystemStructure.ssd", text)
         for comp in sc.components:
             fmu = comp.fmu_path or build.fmu_path(comp.kind, fmu_dir)
             if not fmu.is_file():
                 fmu = build.build(comp.kind, fmu_dir)[0]
             # FMUs are stored uncompressed: they are zips already
             z.write(fmu, f"resources/{comp.name}.fmu", compress_type=zipfile.ZIP_STORED)
-            if ssv_files and comp.parameters:
+            values = _values(sc, comp)
+            if ssv_files and values:
                 z.writestr(f"resources/{comp.name}.ssv",
                            '<?xml version="1.0" encoding="UTF-8"?>\n'
-                           + parameter_set(comp, PARAMETER_SET, "", True) + "\n")
+                           + parameter_set(comp, PARAMETER_SET, "", True, values) + "\n")
     return out_path

@@ -1,11 +1,30 @@
 """Read an SSP package made elsewhere into a scenario our master runs (``import``).
 
-Components come from the ``ssd:Component`` elements whose source is an FMU (in the package
-or a path relative to it), in document order (the stepping order); parameter values from
-their parameter bindings (inline ``ssv:ParameterSet`` or an ``.ssv`` file); connections from
-``ssd:Connection``; the stop time from ``ssd:DefaultExperiment`` and the step from its Open
-Simulation Platform ``FixedStepAlgorithm`` annotation unless given. The system runs in
-Jacobi stepping, the semantics of the tools that write SSP, unless told otherwise.
+Read whole: every element of ``SystemStructure.ssd`` (and of the ``.ssv`` files it binds)
+is either honoured or refused with an error naming it; none is dropped. Honoured:
+
+- ``ssd:Component`` whose source is an FMU (in the package or a path relative to it), in
+  document order (the stepping order), with its ``ssd:Connectors`` (type and unit) and the
+  Open Simulation Platform ``StepSizeHint`` annotation (the component's rate);
+- ``ssd:ParameterBinding`` with inline ``ssv:ParameterSet`` values or an ``.ssv`` file,
+  applied in order (a later binding overrides an earlier one); an entry naming an input
+  connector becomes that input's value; a Real value with a ``unit`` is converted to the
+  connector's unit;
+- ``ssd:Connection`` with ``ssc:LinearTransformation``, ``ssc:IntegerMappingTransformation``
+  or ``ssc:BooleanMappingTransformation``, and the conversion between the units of its two
+  connectors (``ssd:Units``: factor and offset to the SI base unit) unless
+  ``suppressUnitConversion``;
+- ``ssd:DefaultExperiment`` (start time 0, the stop time) and its OSP
+  ``FixedStepAlgorithm`` annotation (the base step);
+- geometry and graphical elements (layout only), and annotations of other types (the
+  standard lets a tool ignore those).
+
+Refused with the element named: nested systems, signal dictionaries, system connectors and
+system-level parameter bindings, ``ssd:ParameterMapping``, binding prefixes, component
+sources that are not FMU files (``proxyfmu://`` remote FMUs among them), model exchange
+implementations, enumeration and binary values, a transformation on a connection that
+also converts units, a start time other than 0. The system runs in Jacobi stepping, the
+semantics of the tools that write SSP, unless told otherwise.
 """
 from __future__ import annotations
 
@@ -19,40 +38,150 @@ from .errors import ScenarioError
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
+      "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
+_PREFIX = {v: k for k, v in NS.items()}
+_OSP = "com.opensimulationplatform"
+#: elements that only place things on a drawing
+_LAYOUT = {"ssd:ElementGeometry", "ssd:ConnectorGeometry", "ssd:ConnectionGeometry",
+           "ssd:SystemGeometry", "ssd:GraphicalElements"}
+_BASE = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
 
 
-def _parameters(binding, base: Path, where: str) -> dict:
-    src = binding.get("source")
-    if src:
-        path = base / src
-        if not path.is_file():
-            raise ScenarioError(f"{where}: parameter binding source {src!r}: no such file")
-        root = ET.parse(path).getroot()
-    else:
-        root = binding.find("ssd:ParameterValues", NS)
-        if root is None:
-            return {}
-    out = {}
-    for p in root.iterfind(".//ssv:Parameter", NS):
-        child = next(iter(p), None)
-        if child is None:
-            continue
-        kind, value = child.tag.split("}")[1], child.get("value")
-        if kind == "Real":
-            out[p.get("name")] = float(value)
-        elif kind in ("Integer", "Enumeration"):
-            out[p.get("name")] = int(value)
-        elif kind == "Boolean":
-            out[p.get("name")] = value.lower() in ("true", "1")
-        else:
-            out[p.get("name")] = value
-    return out
+def _tag(e) -> str:
+    uri, _, local = e.tag[1:].partition("}") if e.tag.startswith("{") else ("", "", e.tag)
+    return f"{_PREFIX.get(uri, uri)}:{local}" if uri else local
+
+
+class _Reader:
+    def __init__(self, where: str, base: Path):
+        self.where = where
+        self.base = base
+        self.units: dict[str, tuple[tuple, float, float]] = {}
+
+    def refuse(self, at: str, what: str):
+        raise ScenarioError(f"{self.where}: {at}: {what}")
+
+    def children(self, e, at: str, allowed: set[str]) -> list:
+        """e's children, after refusing any that is neither allowed nor layout/annotation."""
+        out = []
+        for c in e:
+            t = _tag(c)
+            if t in allowed:
+                out.append(c)
+            elif t in _LAYOUT or t == "ssd:Annotations" or t == "ssd:MetaData":
+                continue
+            else:
+                self.refuse(at, f"element {t} is not supported by this master (it would be "
+                                "dropped, so the package is refused)")
+        return out
+
+    # -- units --------------------------------------------------------------------------
+    def read_units(self, e, at: str) -> None:
+        for u in e:
+            if _tag(u) != "ssc:Unit":
+                self.refuse(at, f"element {_tag(u)} in a unit list")
+            b = u.find("ssc:BaseUnit", NS)
+            exps = tuple(int(b.get(k, "0")) for k in _BASE) if b is not None else (0,) * 8
+            factor = float(b.get("factor", "1")) if b is not None else 1.0
+            offset = float(b.get("offset", "0")) if b is not None else 0.0
+            self.units[u.get("name")] = (exps, factor, offset)
+
+    def conversion(self, src: str, dst: str, at: str) -> tuple[float, float]:
+        """(factor, offset) taking a value in unit src to unit dst."""
+        for u in (src, dst):
+            if u not in self.units:
+                self.refuse(at, f"unit {u!r} is not defined in ssd:Units, so the conversion "
+                                f"from {src!r} to {dst!r} is unknown")
+        (e1, f1, o1), (e2, f2, o2) = self.units[src], self.units[dst]
+        if e1 != e2:
+            self.refuse(at, f"units {src!r} and {dst!r} are not of the same quantity")
+        return f1 / f2, (o1 - o2) / f2
+
+    # -- parameter values -----------------------------------------------------------------
+    def parameter_set(self, root, at: str) -> list[tuple[str, str, object, str | None]]:
+        """(name, type, value, unit) of every entry of an ssv:ParameterSet."""
+        if _tag(root) != "ssv:ParameterSet":
+            self.refuse(at, f"expected an ssv:ParameterSet, found {_tag(root)}")
+        out = []
+        for part in self.children(root, at, {"ssv:Parameters", "ssv:Units",
+                                             "ssv:Enumerations"}):
+            if _tag(part) == "ssv:Units":
+                self.read_units(part, at)
+                continue
+            if _tag(part) == "ssv:Enumerations":
+                continue            # declarations; an Enumeration value is refused below
+            for p in self.children(part, at, {"ssv:Parameter"}):
+                name = p.get("name")
+                pat = f"{at}: parameter {name!r}"
+                values = self.children(p, pat, {"ssv:Real", "ssv:Integer", "ssv:Boolean",
+                                                "ssv:String", "ssv:Enumeration",
+                                                "ssv:Binary"})
+                if len(values) != 1:
+                    self.refuse(pat, "expected exactly one value element")
+                kind = _tag(values[0]).split(":")[1]
+                raw = values[0].get("value")
+                if kind in ("Enumeration", "Binary"):
+                    self.refuse(pat, f"ssv:{kind} values are not supported by this master")
+                if raw is None:
+                    self.refuse(pat, "the value element has no value attribute")
+                try:
+                    value = {"Real": float, "Integer": int, "String": str,
+                             "Boolean": lambda v: {"true": True, "false": False, "1": True,
+                                                   "0": False}[v.strip().lower()]}[kind](raw)
+                except (ValueError, KeyError):
+                    self.refuse(pat, f"{raw!r} is not a {kind} value")
+                out.append((name, kind, value, values[0].get("unit")))
+        return out
+
+    def binding(self, b, at: str) -> list:
+        for attr in ("prefix",):
+            if b.get(attr):
+                self.refuse(at, f"ssd:ParameterBinding {attr}={b.get(attr)!r} is not "
+                                "supported by this master")
+        kind = b.get("type", "application/x-ssp-parameter-set")
+        if kind != "application/x-ssp-parameter-set":
+            self.refuse(at, f"ssd:ParameterBinding type {kind!r} is not supported (only "
+                            "SSP parameter sets)")
+        if b.get("sourceBase", "SSD") != "SSD":
+            self.refuse(at, f"ssd:ParameterBinding sourceBase={b.get('sourceBase')!r} is not "
+                            "supported by this master")
+        parts = self.children(b, at, {"ssd:ParameterValues", "ssd:ParameterMapping"})
+        if any(_tag(p) == "ssd:ParameterMapping" for p in parts):
+            self.refuse(at, "ssd:ParameterMapping is not supported by this master")
+        src = b.get("source")
+        if src:
+            path = self.base / src
+            if not path.is_file():
+                self.refuse(at, f"parameter binding source {src!r}: no such file")
+            try:
+                root = ET.parse(path).getroot()
+            except ET.ParseError as exc:
+                self.refuse(at, f"{src}: malformed XML ({exc})")
+            return self.parameter_set(root, f"{at} ({src})")
+        values = [p for p in parts if _tag(p) == "ssd:ParameterValues"]
+        out = []
+        for v in values:
+            for ps in v:
+                out += self.parameter_set(ps, at)
+        return out
+
+
+def _osp(e, name: str):
+    """The OSP annotation element ``name`` under e's ssd:Annotations, or None."""
+    for a in e.iterfind("ssd:Annotations/ssc:Annotation", NS):
+        if a.get("type") == _OSP:
+            found = a.find(f".//osp:{name}", NS)
+            if found is not None:
+                return found
+    return None
 
 
 def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
          stop_time: float | None = None, algorithm: str = "jacobi") -> tuple[dict, Path]:
     """The scenario dict of an SSP package (unpacked into ``workdir``) and its location."""
+    from .scenario import fmu_variables
+
     ssp = Path(ssp)
     where = str(ssp)
     if ssp.is_dir():
@@ -71,27 +200,142 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
         root = ET.parse(ssd).getroot()
     except ET.ParseError as exc:
         raise ScenarioError(f"{where}: SystemStructure.ssd: malformed XML ({exc})") from None
+    r = _Reader(f"{where}: SystemStructure.ssd", base)
+    top = r.children(root, "ssd:SystemStructureDescription",
+                     {"ssd:System", "ssd:Units", "ssd:Enumerations", "ssd:DefaultExperiment",
+                      "ssd:Signature"})
+    for e in top:
+        if _tag(e) == "ssd:Units":
+            r.read_units(e, "ssd:Units")
     system = root.find("ssd:System", NS)
     if system is None:
         raise ScenarioError(f"{where}: SystemStructure.ssd has no ssd:System")
-    comps = {}
-    for c in system.iterfind("ssd:Elements/ssd:Component", NS):
-        name, src = c.get("name"), c.get("source", "")
+    sys_at = f"ssd:System {system.get('name')!r}"
+    parts = r.children(system, sys_at, {"ssd:Elements", "ssd:Connections", "ssd:Connectors",
+                                        "ssd:ParameterBindings", "ssd:SignalDictionaries"})
+    for p in parts:
+        if _tag(p) == "ssd:ParameterBindings":
+            r.refuse(sys_at, "system-level ssd:ParameterBindings are not supported by this "
+                             "master (bind the values to the components)")
+        if _tag(p) == "ssd:SignalDictionaries":
+            r.refuse(sys_at, "ssd:SignalDictionaries are not supported by this master")
+
+    comps: dict[str, dict] = {}
+    units: dict[tuple[str, str], str] = {}       # connector units
+    variables: dict[str, dict] = {}
+    elements = system.find("ssd:Elements", NS)
+    for c in (r.children(elements, f"{sys_at}: ssd:Elements",
+                         {"ssd:Component", "ssd:System", "ssd:SignalDictionaryReference"})
+              if elements is not None else []):
+        name = c.get("name")
+        at = f"component {name!r}"
+        if _tag(c) != "ssd:Component":
+            r.refuse(at, f"{_tag(c)} elements (nested systems, signal dictionaries) are not "
+                         "supported by this master")
+        src = c.get("source", "")
+        if src.startswith("proxyfmu://"):
+            r.refuse(at, f"source {src!r} is a remote FMU served by FMU-proxy, which this "
+                         "master cannot run (give the FMU file itself)")
+        if "://" in src or src.startswith("file:"):
+            r.refuse(at, f"source {src!r}: only FMU files in the package or relative to it "
+                         "are supported")
         if not src.endswith(".fmu"):
-            raise ScenarioError(f"{where}: component {name!r}: source {src!r} is not an FMU")
-        entry = {"fmu": str((base / src).resolve())}
-        params = {}
-        for b in c.iterfind("ssd:ParameterBindings/ssd:ParameterBinding", NS):
-            params.update(_parameters(b, base, f"{where}: component {name!r}"))
+            r.refuse(at, f"source {src!r} is not an FMU")
+        kind = c.get("type", "application/x-fmu-sharedlibrary")
+        if kind != "application/x-fmu-sharedlibrary":
+            r.refuse(at, f"type {kind!r} is not supported (only FMUs)")
+        if c.get("implementation", "any") not in ("any", "CoSimulation"):
+            r.refuse(at, f"implementation {c.get('implementation')!r} is not supported (this "
+                         "master runs co-simulation FMUs)")
+        fmu = (base / src).resolve()
+        entry: dict = {"fmu": str(fmu)}
+        try:
+            variables[name] = fmu_variables(fmu) if fmu.is_file() else {}
+        except Exception:                  # the scenario check reports the FMU's problem
+            variables[name] = {}
+        inner = r.children(c, at, {"ssd:Connectors", "ssd:ParameterBindings"})
+        kinds: dict[str, str] = {}
+        for part in inner:
+            if _tag(part) == "ssd:Connectors":
+                for con in r.children(part, at, {"ssd:Connector"}):
+                    cat = f"{at}: connector {con.get('name')!r}"
+                    typed = r.children(con, cat, {"ssc:Real", "ssc:Integer", "ssc:Boolean",
+                                                  "ssc:String", "ssc:Enumeration",
+                                                  "ssc:Binary"})
+                    if typed and _tag(typed[0]) in ("ssc:Enumeration", "ssc:Binary"):
+                        r.refuse(cat, f"{_tag(typed[0])} connectors are not supported by this "
+                                      "master")
+                    if typed and typed[0].get("unit"):
+                        units[(name, con.get("name"))] = typed[0].get("unit")
+                    kinds[con.get("name")] = con.get("kind", "")
+        params, inputs = {}, {}
+        for part in inner:
+            if _tag(part) != "ssd:ParameterBindings":
+                continue
+            for b in r.children(part, at, {"ssd:ParameterBinding"}):
+                for pname, ptype, value, unit in r.binding(b, at):
+                    var = variables[name].get(pname)
+                    have = units.get((name, pname)) or (var.unit if var else "") or None
+                    if unit and have and unit != have:
+                        f, o = r.conversion(unit, have, f"{at}: parameter {pname!r}")
+                        value = value * f + o
+                    causality = var.causality if var else kinds.get(pname, "parameter")
+                    (inputs if causality == "input" else params)[pname] = value
         if params:
             entry["parameters"] = params
+        if inputs:
+            entry["inputs"] = inputs
+        hint = _osp(c, "StepSizeHint")
+        if hint is not None and hint.get("value"):
+            entry["rate_hz"] = 1.0 / float(hint.get("value"))
         comps[name] = entry
     if not comps:
         raise ScenarioError(f"{where}: the system has no FMU component")
-    conns = [f"{e.get('startElement')}.{e.get('startConnector')} -> "
-             f"{e.get('endElement')}.{e.get('endConnector')}"
-             for e in system.iterfind("ssd:Connections/ssd:Connection", NS)]
+
+    conns: list = []
+    block = system.find("ssd:Connections", NS)
+    for e in (r.children(block, f"{sys_at}: ssd:Connections", {"ssd:Connection"})
+              if block is not None else []):
+        a, b = e.get("startElement"), e.get("endElement")
+        text = f"{a}.{e.get('startConnector')} -> {b}.{e.get('endConnector')}"
+        at = f"connection {text!r}"
+        if not a or not b:
+            r.refuse(at, "connections to the system's own connectors are not supported by "
+                         "this master")
+        tf = r.children(e, at, {"ssc:LinearTransformation", "ssc:IntegerMappingTransformation",
+                                "ssc:BooleanMappingTransformation",
+                                "ssc:EnumerationMappingTransformation"})
+        item: dict = {"from": f"{a}.{e.get('startConnector')}",
+                      "to": f"{b}.{e.get('endConnector')}"}
+        if tf:
+            t = _tag(tf[0])
+            if t == "ssc:EnumerationMappingTransformation":
+                r.refuse(at, "ssc:EnumerationMappingTransformation is not supported")
+            if t == "ssc:LinearTransformation":
+                item["factor"] = float(tf[0].get("factor", "1"))
+                item["offset"] = float(tf[0].get("offset", "0"))
+            else:
+                conv = int if t == "ssc:IntegerMappingTransformation" else (
+                    lambda v: {"true": True, "false": False}[v.strip().lower()])
+                entries = r.children(tf[0], at, {"ssc:MapEntry"})
+                try:
+                    item["map"] = {conv(m.get("source")): conv(m.get("target"))
+                                   for m in entries}
+                except (ValueError, KeyError, AttributeError):
+                    r.refuse(at, f"{t}: expected map entries with source and target values")
+        u1, u2 = units.get((a, e.get("startConnector"))), units.get((b, e.get("endConnector")))
+        if u1 and u2 and u1 != u2 and e.get("suppressUnitConversion", "false") != "true":
+            if tf:
+                r.refuse(at, f"it has a transformation and joins units {u1!r} and {u2!r}; "
+                             "which applies first is not settled here (set "
+                             "suppressUnitConversion or fold the conversion in)")
+            item["factor"], item["offset"] = r.conversion(u1, u2, at)
+        conns.append(text if len(item) == 2 else item)
+
     exp = root.find("ssd:DefaultExperiment", NS)
+    if exp is not None and float(exp.get("startTime", "0")) != 0.0:
+        r.refuse("ssd:DefaultExperiment", f"startTime {exp.get('startTime')}: this master "
+                                          "starts every run at 0")
     if stop_time is None:
         stop = exp.get("stopTime") if exp is not None else None
         if stop is None:
@@ -103,10 +347,9 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
             raise ScenarioError(f"{where}: no fixed step in the package; give --step")
         step = float(fixed.get("baseStepSize"))
     names = set(comps)
-    metrics = ({} if {"trajectory", "plant"} <= names else None)
     raw = {"name": root.get("name") or ssp.stem, "stop_time": stop_time,
            "rate_hz": 1.0 / step, "algorithm": algorithm, "components": comps,
-           "connections": conns, "metrics": metrics}
-    if "controller" not in names:
-        raw["controller"] = next(iter(comps))
+           "connections": conns}
+    if not {"trajectory", "plant"} <= names:
+        raw["metrics"] = None
     return raw, base / "imported.yaml"

@@ -30,6 +30,8 @@
  *                   right after fmi2Instantiate are lost.
  *   RESET_IN_EXIT   "c_probe_reset_exit": fmi2ExitInitializationMode resets gain to its
  *                   start value (a parameter that does not stick through initialisation).
+ *   BANNER          "c_probe_banner": fmi2Instantiate prints a banner on standard output
+ *                   with printf (as some exporters' runtimes do), not through the logger.
  *
  * Every refused call is logged at fmi2Error with its reason. A non-finite u (at a step or
  * at the end of initialisation) or a period not > 0 puts the instance in the error state.
@@ -49,6 +51,8 @@
 #define MODEL_ID "c_probe_reset_setup"
 #elif defined(RESET_IN_EXIT)
 #define MODEL_ID "c_probe_reset_exit"
+#elif defined(BANNER)
+#define MODEL_ID "c_probe_banner"
 #else
 #define MODEL_ID "c_probe"
 #endif
@@ -212,6 +216,9 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
         return NULL;
     }
     strcpy(m->name, instanceName);
+#ifdef BANNER
+    printf("c_probe runtime 1.0 (banner variant): instance %s\n", instanceName);
+#endif
     m->log_lifecycle = loggingOn;
     m->state = S_INSTANTIATED;
     set_defaults(m);
