@@ -39,6 +39,9 @@ Initialisation, the same whatever the listed order and the algorithm:
    error naming them;
 3. every instance exits initialisation mode; the parameters are read back again and the
    outputs read. The first recorded row (t = 0) holds these outputs.
+
+After the last step the parameters are read back once more: one an FMU changed during the
+run (a tunable parameter it resets) marks the run as not completed, with both values.
 """
 from __future__ import annotations
 
@@ -275,6 +278,8 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
             if progress is not None:
                 progress(n_done)
         wall = clock() - t_start
+        for s in slots:        # a tunable parameter an FMU reset during the run is caught here
+            s.inst.check_parameters(s.comp.parameters, "the last step")
     except RunError as exc:
         reason = str(exc)
         wall = time.perf_counter() - t_start

@@ -57,7 +57,7 @@ class PyInstance:
     def enter_initialization(self) -> None:
         pass
 
-    def check_parameters(self, params: dict) -> None:
+    def check_parameters(self, params: dict, after: str | None = None) -> None:
         pass
 
     def get_initial_outputs(self):
@@ -119,6 +119,21 @@ class _FmuBase:
 
     def _may_free(self) -> bool:
         return True
+
+    def check_parameters(self, params: dict, after: str | None = None) -> None:
+        """Read every parameter set back: one that does not hold its value is an error
+        (``after``: the call it is checked after; default the last FMI call of the set-up)."""
+        for name, value in params.items():
+            want, got = self._read_back(name, value)
+            if isinstance(got, bytes):
+                got = got.decode("utf-8", "replace")
+            if not _holds(got, want):
+                during = "step" if after else "initialisation"
+                raise RunError(self.name, f"{self.path.name}: parameter {name} was set to "
+                               f"{want!r} but reads back {got!r} after "
+                               f"{after or self._last_call}: the FMU does not keep the value, "
+                               "so the run would silently use another one", self._t,
+                               during=during)
 
     def terminate(self) -> None:
         """End the instance with the calls its state allows: fmi*Terminate only after a
@@ -240,20 +255,11 @@ class FmuInstance(_FmuBase):
             self._call(f"setting {name}", put, [v.valueReference],
                        [self._CONVERT[v.type](value)])
 
-    def check_parameters(self, params: dict) -> None:
-        """Read every parameter set back: one that does not hold its value is an error."""
-        for name, value in params.items():
-            v = self.vars[name]
-            get, _ = self._accessors(v.type)
-            want = self._CONVERT[v.type](value)
-            got = self._call(f"reading {name} back", get, [v.valueReference])[0]
-            if isinstance(got, bytes):
-                got = got.decode("utf-8", "replace")
-            if not _holds(got, want):
-                raise RunError(self.name, f"{self.path.name}: parameter {name} was set to "
-                               f"{want!r} but reads back {got!r} after {self._last_call}: the "
-                               "FMU does not keep the value, so the run would silently use "
-                               "another one", self._t, during="initialisation")
+    def _read_back(self, name: str, value):
+        v = self.vars[name]
+        get, _ = self._accessors(v.type)
+        return self._CONVERT[v.type](value), self._call(f"reading {name} back", get,
+                                                        [v.valueReference])[0]
 
     def enter_initialization(self) -> None:
         self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
@@ -405,21 +411,12 @@ class FmuInstance3(_FmuBase):
         self._experiment = (start, stop)      # FMI 3.0 passes them on entering initialisation
         self._last_call = "fmi3InstantiateCoSimulation"
 
-    def check_parameters(self, params: dict) -> None:
-        for name, value in params.items():
-            v = self.vars[name]
-            conv = {"Boolean": bool, "String": str}.get(v.type, float if v.type.startswith(
-                "Float") else int)
-            want = conv(value)
-            got = self._call(f"reading {name} back", self._accessor("get", v.type),
-                             [v.valueReference])[0]
-            if isinstance(got, bytes):
-                got = got.decode("utf-8", "replace")
-            if not _holds(got, want):
-                raise RunError(self.name, f"{self.path.name}: parameter {name} was set to "
-                               f"{want!r} but reads back {got!r} after {self._last_call}: the "
-                               "FMU does not keep the value, so the run would silently use "
-                               "another one", self._t, during="initialisation")
+    def _read_back(self, name: str, value):
+        v = self.vars[name]
+        conv = {"Boolean": bool, "String": str}.get(v.type, float if v.type.startswith(
+            "Float") else int)
+        return conv(value), self._call(f"reading {name} back", self._accessor("get", v.type),
+                                       [v.valueReference])[0]
 
     def enter_initialization(self) -> None:
         start, stop = self._experiment

@@ -24,6 +24,7 @@ VARIANTS: dict[str, tuple[str, str | None]] = {
     "reset_in_setup": ("c_probe_reset_setup", "RESET_IN_SETUP"),
     "reset_in_exit": ("c_probe_reset_exit", "RESET_IN_EXIT"),
     "banner": ("c_probe_banner", "BANNER"),
+    "reset_in_step": ("c_probe_reset_step", "RESET_IN_STEP"),
 }
 
 

@@ -32,7 +32,7 @@ OUTS = ("y", "t_seen", "h_seen", "samples", "held")
 def probes(tmp_path_factory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("probes")
     return {v: build_probe(root, v) for v in ("plain", "reset_in_setup", "reset_in_exit",
-                                                 "banner")}
+                                                 "reset_in_step", "banner")}
 
 
 def system(probes, comps: dict, connections=(), stop=1.0, rate=10.0, algorithm="jacobi",
@@ -41,6 +41,12 @@ def system(probes, comps: dict, connections=(), stop=1.0, rate=10.0, algorithm="
     return {"name": "probes", "stop_time": stop, "rate_hz": rate, "algorithm": algorithm,
             "components": {n: {"fmu": str(probes[v]), **spec} for n, (v, spec) in comps.items()},
             "connections": list(connections), **extra}
+
+
+def source(value: float) -> tuple[str, dict]:
+    """A probe whose y is the constant ``value`` (its bias, with no input): an input's
+    source that needs nothing newer than the connections every master has."""
+    return ("plain", {"parameters": {"bias": value}})
 
 
 def ours(raw: dict, tmp: Path) -> tuple[list[str], np.ndarray]:
@@ -82,8 +88,9 @@ def assert_same(a, b, rtol=1e-12):
 def test_parameters_survive_an_fmu_that_resets_them_in_setup(probes, tmp_path):
     """The 20-sim behaviour: fmi2SetupExperiment resets gain and bias. Set before it, as the
     master did, y came out 1 * 2 + 0 = 2; set after it, y = 69 * 2 + 1 = 139, as libcosim."""
-    raw = system(probes, {"p": ("reset_in_setup", {"parameters": {"gain": 69.0, "bias": 1.0},
-                                                    "inputs": {"u": 2.0}})})
+    raw = system(probes, {"src": source(2.0),
+                          "p": ("reset_in_setup", {"parameters": {"gain": 69.0, "bias": 1.0}})},
+                 ["src.y -> p.u"])
     mine = ours(raw, tmp_path)
     assert np.all(col(*mine, "p.y") == 139.0)
     assert_same(mine, libcosim(raw, tmp_path))
@@ -91,8 +98,9 @@ def test_parameters_survive_an_fmu_that_resets_them_in_setup(probes, tmp_path):
 
 def test_a_parameter_the_fmu_resets_later_is_an_error(probes, tmp_path):
     """gain reset in fmi2ExitInitializationMode: read back, it is refused with both values."""
-    raw = system(probes, {"p": ("reset_in_exit", {"parameters": {"gain": 69.0},
-                                                   "inputs": {"u": 2.0}})})
+    raw = system(probes, {"src": source(2.0),
+                          "p": ("reset_in_exit", {"parameters": {"gain": 69.0}})},
+                 ["src.y -> p.u"])
     path = tmp_path / "reset.yaml"
     path.write_text(yaml.safe_dump(raw))
     proc = run_cli("run", str(path), "--out", str(tmp_path / "out"))
@@ -102,6 +110,25 @@ def test_a_parameter_the_fmu_resets_later_is_an_error(probes, tmp_path):
     for needle in ("p failed during initialisation", "c_probe_reset_exit.fmu",
                    "parameter gain", "69.0", "reads back 1.0", "fmi2ExitInitializationMode"):
         assert needle in line, (needle, line)
+
+
+def test_a_parameter_the_fmu_changes_during_the_run_marks_it_incomplete(probes, tmp_path):
+    """gain reset by the step that reaches 0.5 s: the results are kept, the run is not
+    reported as completed, and the reason names the parameter and both values."""
+    raw = system(probes, {"src": source(2.0),
+                          "p": ("reset_in_step", {"parameters": {"gain": 69.0}})},
+                 ["src.y -> p.u"])
+    path = tmp_path / "reset_step.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "out"
+    proc = run_cli("run", str(path), "--out", str(out))
+    assert proc.returncode == 1, proc.stdout + proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["completed"] is False and summary["steps"] == 10
+    for needle in ("parameter gain", "69.0", "reads back 1.0", "after the last step"):
+        assert needle in summary["reason"], summary["reason"]
+    cols, data = results.read_csv(out / "results.csv")
+    assert col(cols, data, "p.y")[4] == 138.0 and col(cols, data, "p.y")[5] == 2.0
 
 
 # -- 2. exact communication points ----------------------------------------------------------
@@ -119,10 +146,10 @@ def old_clock(n_steps: int, rate: float, period: float) -> list[int]:
 
 
 def test_communication_points_are_exact_and_agree_with_libcosim(probes, tmp_path):
-    raw = system(probes, {"p": ("plain", {"parameters": {"period": 0.1},
-                                           "inputs": {"u": 1.0}}),
-                          "slow": ("plain", {"rate_hz": 5.0, "parameters": {"period": 0.3},
-                                             "inputs": {"u": 1.0}})}, stop=6.0, rate=10.0)
+    raw = system(probes, {"src": source(1.0),
+                          "p": ("plain", {"parameters": {"period": 0.1}}),
+                          "slow": ("plain", {"rate_hz": 5.0, "parameters": {"period": 0.3}})},
+                 ["src.y -> p.u", "src.y -> slow.u"], stop=6.0, rate=10.0)
     mine = ours(raw, tmp_path)
     cols, data = mine
     n = np.arange(data.shape[0])
@@ -144,8 +171,8 @@ def test_communication_points_are_exact_and_agree_with_libcosim(probes, tmp_path
 
 def test_libcosim_keeps_every_sample_of_a_long_run(probes, tmp_path):
     """12,001 rows: libcosim's time series keep 10,000 samples unless sized to the run."""
-    raw = system(probes, {"p": ("plain", {"parameters": {"period": 0.01},
-                                           "inputs": {"u": 1.0}})}, stop=30.0, rate=400.0)
+    raw = system(probes, {"src": source(1.0), "p": ("plain", {"parameters": {"period": 0.01}})},
+                 ["src.y -> p.u"], stop=30.0, rate=400.0)
     theirs = libcosim(raw, tmp_path)
     assert theirs[1].shape[0] == 12001
     assert np.all(np.isfinite(theirs[1]))
@@ -153,7 +180,7 @@ def test_libcosim_keeps_every_sample_of_a_long_run(probes, tmp_path):
 
 
 # -- 3. initialisation whatever the order ---------------------------------------------------
-CHAIN = {"a": ("plain", {"parameters": {"gain": 2.0}, "inputs": {"u": 0.5}}),
+CHAIN = {"a": ("plain", {"parameters": {"gain": 2.0, "bias": 1.0}}),
          "b": ("plain", {"parameters": {"gain": 3.0, "bias": 1.0}}),
          "c": ("plain", {"parameters": {"gain": -1.0}})}
 CHAIN_LINKS = ["a.y -> b.u", "b.y -> c.u"]
@@ -162,7 +189,7 @@ CHAIN_LINKS = ["a.y -> b.u", "b.y -> c.u"]
 @pytest.mark.parametrize("order", ["abc", "cba", "bca"])
 def test_initialisation_does_not_depend_on_the_listed_order(probes, tmp_path, order):
     """c listed before b before a: the former sequential initialisation gave c the start
-    value of b.y (0), so c.y started at 0 instead of -(3 * (2 * 0.5) + 1) = -4."""
+    value of b.y (0), so c.y started at 0 instead of -(3 * (2 * 0 + 1) + 1) = -4."""
     raw = system(probes, {k: CHAIN[k] for k in order}, CHAIN_LINKS)
     mine = ours(raw, tmp_path)
     assert col(*mine, "c.y")[0] == -4.0 and col(*mine, "b.y")[0] == 4.0
@@ -241,7 +268,7 @@ def test_a_linear_transformation_is_applied_and_round_trips(probes, tmp_path):
     by libcosim, and the three runs agree."""
     raw = system(probes, CHAIN, TRANSFORMED, stop=2.0)
     mine = ours(raw, tmp_path)
-    assert np.all(col(*mine, "c.u" if False else "c.y") == -(2.0 * 4.0 + 1.0))
+    assert np.all(col(*mine, "c.y") == -(2.0 * 4.0 + 1.0))
     sc = S.from_dict(raw, tmp_path / "probes.yaml")
     pkg = ssp.export(sc, tmp_path / "pkg" / "chain.ssp")
     text = zipfile.ZipFile(pkg).read("SystemStructure.ssd").decode()
@@ -256,11 +283,13 @@ def test_a_linear_transformation_is_applied_and_round_trips(probes, tmp_path):
 
 def test_input_values_round_trip_through_ssp(probes, tmp_path):
     raw = system(probes, CHAIN, CHAIN_LINKS)
+    raw["components"]["a"]["inputs"] = {"u": 0.5}
     sc = S.from_dict(raw, tmp_path / "probes.yaml")
     pkg = ssp.export(sc, tmp_path / "chain.ssp")
     imported, _ = __import__("master.ssp_import", fromlist=["read"]).read(pkg, tmp_path / "x")
     assert imported["components"]["a"]["inputs"] == {"u": 0.5}
     assert "u" not in imported["components"]["a"].get("parameters", {})
+    assert imported["components"]["a"]["parameters"] == {"gain": 2.0, "bias": 1.0}
 
 
 def test_a_time_series_input_is_not_exported_silently(probes, tmp_path):
@@ -331,7 +360,7 @@ def test_import_converts_between_connector_units(probes, tmp_path):
     (lambda t: _units(t).replace('endConnector="u"/>', 'endConnector="u"><ssc:Linear'
                                  'Transformation factor="2"/></ssd:Connection>'),
      "joins units 'mm' and 'm'"),
-    (lambda t: t.replace('<ssv:Real value="0.5"/>', '<ssv:Enumeration value="half"/>'),
+    (lambda t: t.replace('<ssv:Real value="2.0"/>', '<ssv:Enumeration value="two"/>'),
      "ssv:Enumeration values are not supported"),
 ])
 def test_import_refuses_what_it_cannot_honour_by_name(probes, tmp_path, edit, named):

@@ -30,6 +30,8 @@
  *                   right after fmi2Instantiate are lost.
  *   RESET_IN_EXIT   "c_probe_reset_exit": fmi2ExitInitializationMode resets gain to its
  *                   start value (a parameter that does not stick through initialisation).
+ *   RESET_IN_STEP   "c_probe_reset_step": the first step that ends at or after t = 0.5 s
+ *                   resets gain to its start value (a parameter changed during the run).
  *   BANNER          "c_probe_banner": fmi2Instantiate prints a banner on standard output
  *                   with printf (as some exporters' runtimes do), not through the logger.
  *
@@ -53,6 +55,8 @@
 #define MODEL_ID "c_probe_reset_exit"
 #elif defined(BANNER)
 #define MODEL_ID "c_probe_banner"
+#elif defined(RESET_IN_STEP)
+#define MODEL_ID "c_probe_reset_step"
 #else
 #define MODEL_ID "c_probe"
 #endif
@@ -424,6 +428,9 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
         m->r[VR_HELD] = m->r[VR_U];
         m->k += 1;
     }
+#ifdef RESET_IN_STEP
+    if (t + h >= 0.5) m->r[VR_GAIN] = GAIN_START;   /* a parameter reset during the run */
+#endif
     m->r[VR_Y] = output_y(m);
     m->time = t + h;
     return fmi2OK;
