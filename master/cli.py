@@ -116,11 +116,11 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
     """Run a checked scenario, write its results, print the table; exit 1 if it failed."""
     from . import results
 
-    ctrl = sc.component(sc.controller).label if sc.controller else "no controller"
+    ctrl = sc.component(sc.controller).label + ", " if sc.controller else ""
     law = sc.component(sc.controller).value("law") if sc.controller and "law" in \
         sc.component(sc.controller).variables else None
-    ctrl += f" ({law} law)" if law else ""
-    out.print(f"[bold]{sc.name}[/]: {ctrl}, {sc.stop_time:g} s at {1 / sc.step:g} Hz, "
+    ctrl = ctrl[:-2] + f" ({law} law), " if law else ctrl
+    out.print(f"[bold]{sc.name}[/]: {ctrl}{sc.stop_time:g} s at {sc.rate_hz:g} Hz, "
               f"{len(sc.components)} components, {mode} mode, {sc.algorithm}")
     res = execute(sc, mode, fmu_dir)
     s = results.write(res, target)

@@ -5,9 +5,12 @@ names are the scenario's, so ``component.variable`` means the same in every tool
 parameter value the scenario resolves (its own values, the controller's identification-
 perturbed model, each component's derived seed) is an inline ``ssv:ParameterSet`` named
 ``initialValues`` in the component's parameter bindings (or, with ``ssv_files``,
-``resources/<component>.ssv``). The default experiment carries the stop time and, as an
-Open Simulation Platform annotation, the fixed base step; a component with its own rate a
-step-size hint.
+``resources/<component>.ssv``), and so is the constant value of an unconnected input (a
+time-series input has no SSP form: refused). A connection's transformation is written as
+``ssc:LinearTransformation`` or an Integer/Boolean mapping transformation. The default
+experiment carries the stop time and, as an Open Simulation Platform annotation, the fixed
+base step; a component with its own rate a step-size hint. :mod:`master.ssp_import` reads
+all of this back.
 
 Measured here (see tests/test_cross_master.py): libcosim (libcosimpy) reads the package
 with ``CosimExecution.from_ssp_file`` and applies each component's first parameter set;

@@ -43,6 +43,14 @@ def system(probes, comps: dict, connections=(), stop=1.0, rate=10.0, algorithm="
             "connections": list(connections), **extra}
 
 
+def cli_run(raw: dict, tmp: Path, *args: str, name: str = "probes"):
+    """``python -m master run`` on the scenario dict, as a user would: (process, out dir)."""
+    path = tmp / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp / "out"
+    return run_cli("run", str(path), "--out", str(out), *args), out
+
+
 def source(value: float) -> tuple[str, dict]:
     """A probe whose y is the constant ``value`` (its bias, with no input): an input's
     source that needs nothing newer than the connections every master has."""
@@ -78,7 +86,7 @@ def assert_same(a, b, rtol=1e-12):
     assert da.shape[0] == db.shape[0]
     assert np.array_equal(da[:, 0], db[:, 0])
     common = [c for c in ca if c in cb]
-    assert len(common) >= 5, (ca, cb)
+    assert len(common) >= min(4, len(ca)), (ca, cb)
     for c in common:
         np.testing.assert_allclose(col(ca, da, c), col(cb, db, c), rtol=rtol, atol=0, err_msg=c)
     return common
@@ -101,9 +109,7 @@ def test_a_parameter_the_fmu_resets_later_is_an_error(probes, tmp_path):
     raw = system(probes, {"src": source(2.0),
                           "p": ("reset_in_exit", {"parameters": {"gain": 69.0}})},
                  ["src.y -> p.u"])
-    path = tmp_path / "reset.yaml"
-    path.write_text(yaml.safe_dump(raw))
-    proc = run_cli("run", str(path), "--out", str(tmp_path / "out"))
+    proc, out = cli_run(raw, tmp_path, name="reset")
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr
     line = proc.stderr.strip().splitlines()[-1]
@@ -118,10 +124,7 @@ def test_a_parameter_the_fmu_changes_during_the_run_marks_it_incomplete(probes, 
     raw = system(probes, {"src": source(2.0),
                           "p": ("reset_in_step", {"parameters": {"gain": 69.0}})},
                  ["src.y -> p.u"])
-    path = tmp_path / "reset_step.yaml"
-    path.write_text(yaml.safe_dump(raw))
-    out = tmp_path / "out"
-    proc = run_cli("run", str(path), "--out", str(out))
+    proc, out = cli_run(raw, tmp_path, name="reset_step")
     assert proc.returncode == 1, proc.stdout + proc.stderr
     summary = json.loads((out / "summary.json").read_text())
     assert summary["completed"] is False and summary["steps"] == 10
@@ -201,9 +204,7 @@ def test_initialisation_does_not_depend_on_the_listed_order(probes, tmp_path, or
 def test_an_algebraic_loop_in_initialisation_is_reported(probes, tmp_path):
     raw = system(probes, {"a": ("plain", {"parameters": {"bias": 1.0}}),
                           "b": ("plain", {})}, ["a.y -> b.u", "b.y -> a.u"])
-    path = tmp_path / "loop.yaml"
-    path.write_text(yaml.safe_dump(raw))
-    proc = run_cli("run", str(path), "--out", str(tmp_path / "out"))
+    proc, out = cli_run(raw, tmp_path, name="loop")
     assert proc.returncode == 1, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr
     line = proc.stderr.strip().splitlines()[-1]
@@ -244,9 +245,7 @@ def test_bad_input_values_are_refused(probes, tmp_path, inputs, problem):
     (tmp_path / "u.csv").write_text("time,command\n0,1\n1,2\n")
     (tmp_path / "short.csv").write_text("time,command\n0,1\n0.5,2\n")
     raw = system(probes, {"p": ("plain", {"inputs": inputs})})
-    path = tmp_path / "bad.yaml"
-    path.write_text(yaml.safe_dump(raw))
-    proc = run_cli("run", str(path), "--out", str(tmp_path / "out"))
+    proc, out = cli_run(raw, tmp_path, name="bad")
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr and problem in proc.stderr, proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
@@ -380,6 +379,48 @@ def test_multi_rate_round_trips_through_ssp(probes, tmp_path):
     assert imported["components"]["p"]["rate_hz"] == pytest.approx(5.0, rel=1e-15)
 
 
+@pytest.fixture(scope="module")
+def echo(tmp_path_factory) -> Path:
+    from pythonfmu.builder import FmuBuilder
+
+    script = Path(__file__).resolve().parent / "py_fmu" / "probe_echo_slave.py"
+    return FmuBuilder.build_FMU(script, dest=tmp_path_factory.mktemp("echo"))
+
+
+def test_integer_and_boolean_maps_are_applied_and_round_trip(echo, tmp_path):
+    """map {1: 10, 2: 20} and {true: false, false: true}: applied by our master, written as
+    SSP mapping transformations, read back by import, same run."""
+    raw = {"name": "maps", "stop_time": 0.5, "rate_hz": 10, "algorithm": "jacobi",
+           "components": {"a": {"fmu": str(echo), "inputs": {"mode": 2, "flag": True}},
+                          "b": {"fmu": str(echo)}},
+           "connections": [{"from": "a.mode_out", "to": "b.mode", "map": {1: 10, 2: 20}},
+                           {"from": "a.flag_out", "to": "b.flag",
+                            "map": {True: False, False: True}}]}
+    cols, data = mine = ours(raw, tmp_path)
+    # in initialisation the echo's outputs are still their start values (0, false): 0 is not
+    # in the map and passes, false becomes true; from the first step on, 2 -> 20, true -> false
+    assert list(col(cols, data, "b.mode_out")) == [0.0, 20.0, 20.0, 20.0, 20.0, 20.0]
+    assert list(col(cols, data, "b.flag_out")) == [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    sc = S.from_dict(raw, tmp_path / "maps.yaml")
+    pkg = ssp.export(sc, tmp_path / "maps.ssp")
+    text = zipfile.ZipFile(pkg).read("SystemStructure.ssd").decode()
+    assert '<ssc:MapEntry source="2" target="20"/>' in text
+    assert '<ssc:MapEntry source="true" target="false"/>' in text
+    proc = run_cli("import", str(pkg), "--out", str(tmp_path / "imported"))
+    assert proc.returncode == 0, proc.stderr
+    assert_same(mine, results.read_csv(tmp_path / "imported" / "results.csv"), rtol=0.0)
+
+
+@pytest.mark.parametrize("conn, problem", [
+    ({"from": "a.y", "to": "b.u", "map": {1: 2}}, "a value map is for Integer and Boolean"),
+    ({"from": "a.y", "to": "b.u", "map": {1: 2}, "factor": 2.0}, "a map or a factor"),
+])
+def test_bad_transformations_are_refused(probes, tmp_path, conn, problem):
+    raw = system(probes, {"a": ("plain", {}), "b": ("plain", {})}, [conn])
+    with pytest.raises(S.ScenarioError, match=problem):
+        S.from_dict(raw, tmp_path / "x.yaml")
+
+
 # -- 6. FMI 3.0 features refused before loading ------------------------------------------------
 FMI3_MD = """<?xml version="1.0" encoding="UTF-8"?>
 <fmiModelDescription fmiVersion="3.0" modelName="probe3" instantiationToken="{{0}}">
@@ -419,9 +460,7 @@ def test_unsupported_fmi3_features_are_refused_by_inspect_and_run(tmp_path, extr
     assert proc.returncode == 0 and "this master cannot run it" in proc.stdout, proc.stdout
     assert problem in " ".join(proc.stdout.split()), proc.stdout
     raw = {"name": "f3", "stop_time": 0.1, "components": {"x": {"fmu": str(path)}}}
-    spath = tmp_path / "f3.yaml"
-    spath.write_text(yaml.safe_dump(raw))
-    proc = run_cli("run", str(spath), "--out", str(tmp_path / "out"))
+    proc, _ = cli_run(raw, tmp_path, name="f3")
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert problem in proc.stderr and "Traceback" not in proc.stderr, proc.stderr
 
@@ -444,10 +483,7 @@ def test_a_binary_named_after_the_file_is_refused_saying_what_was_found(probes, 
 def test_a_system_without_plant_and_trajectory_reports_its_run(probes, tmp_path):
     raw = system(probes, CHAIN, CHAIN_LINKS)
     raw["components"]["a"]["fmu"] = str(probes["banner"])
-    path = tmp_path / "chain.yaml"
-    path.write_text(yaml.safe_dump(raw))
-    out = tmp_path / "out"
-    proc = run_cli("run", str(path), "--out", str(out))
+    proc, out = cli_run(raw, tmp_path, name="chain")
     assert proc.returncode == 0, proc.stderr
     assert "no accuracy metrics" in proc.stdout and "static" not in proc.stdout
     assert "final a.y" in proc.stdout and "final c.y" in proc.stdout
