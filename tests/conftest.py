@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import zipfile
+
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
@@ -33,3 +35,15 @@ def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300) -> subpro
     env = dict(os.environ)
     return subprocess.run([sys.executable, "-m", "master", *args], cwd=cwd or REPO,
                           capture_output=True, text=True, timeout=timeout, env=env)
+
+
+def rewrite_zip(src: Path, dst: Path, member: str, edit, rename=None) -> Path:
+    """A copy of the zip ``src`` (an FMU, an SSP package) at ``dst`` with the text of
+    ``member`` passed through ``edit``, and each name passed through ``rename`` if given."""
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w") as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == member:
+                data = edit(data.decode()).encode()
+            zout.writestr(rename(item.filename) if rename else item.filename, data)
+    return dst

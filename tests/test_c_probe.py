@@ -1,4 +1,4 @@
-"""The c_probe test FMU (tests/c_fmu/c_probe.c, built by tests/c_probe.py) through fmpy alone:
+"""The c_probe test FMU (tests/c_fmu/c_probe.c, built by tests/c_fmus.py) through fmpy alone:
 each FMI call one by one, so that the tests of the master that use the probe can rely on it.
 
 The probe: y = gain*u + bias, the communication point and step size of the last step, and a
@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pytest
 
-from c_probe import VARIANTS, build_probe
+from c_fmus import VARIANTS, build_probe
 
 NAMES = ("gain", "bias", "period", "u", "y", "t_seen", "h_seen", "samples", "held")
 VR = {name: i for i, name in enumerate(NAMES)}

@@ -14,10 +14,6 @@ from __future__ import annotations
 
 import copy
 import json
-import platform
-import shutil
-import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -29,9 +25,9 @@ from master import build, engine, results
 from master import scenario as S
 from master.instances import FmuInstance
 
-from conftest import SCENARIOS, run_cli
+from c_fmus import C_DIR, compile_c_fmu
+from conftest import SCENARIOS, rewrite_zip, run_cli
 
-C_DIR = Path(__file__).resolve().parent / "c_fmu"
 SCENARIO = SCENARIOS / "square_cartesian_ctc.yaml"
 JOINTS = ("q1", "q2", "q3")
 
@@ -40,28 +36,9 @@ JOINTS = ("q1", "q2", "q3")
 @pytest.fixture(scope="session")
 def c_build(tmp_path_factory) -> tuple[Path, str]:
     """(the compiled c_encoders.fmu, the compiler's messages)."""
-    if platform.system() != "Linux" or sys.maxsize <= 2 ** 32:
-        pytest.skip("the C FMU is built for linux64 only")
-    gcc = shutil.which("gcc")
-    if gcc is None:
-        pytest.skip("gcc not found on PATH: cannot compile the C FMU tests/c_fmu/c_encoders.c")
-    import fmpy
-
-    headers = Path(fmpy.__file__).parent / "c-code"
-    if not (headers / "fmi2Functions.h").is_file():
-        pytest.skip(f"fmpy ships no FMI 2.0 headers in {headers}")
-    root = tmp_path_factory.mktemp("c_encoders")
-    lib = root / "binaries" / "linux64" / "c_encoders.so"
-    lib.parent.mkdir(parents=True)
-    cmd = [gcc, "-shared", "-fPIC", "-O2", "-Wall", "-Wextra", f"-I{headers}", "-o", str(lib),
-           str(C_DIR / "c_encoders.c"), "-lm"]
-    proc = subprocess.run(cmd, capture_output=True, text=True)
-    assert proc.returncode == 0, f"{' '.join(cmd)}\n{proc.stderr}"
-    fmu = root / "c_encoders.fmu"
-    with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
-        z.write(C_DIR / "modelDescription.xml", "modelDescription.xml")
-        z.write(lib, "binaries/linux64/c_encoders.so")
-    return fmu, proc.stderr
+    md = (C_DIR / "modelDescription.xml").read_text(encoding="utf-8")
+    return compile_c_fmu(tmp_path_factory.mktemp("c_encoders"), C_DIR / "c_encoders.c",
+                         "c_encoders", md)
 
 
 @pytest.fixture(scope="session")
@@ -321,13 +298,7 @@ def test_c_fmu_error_is_reported_with_its_message(tmp_path, c_fmu):
 # -- what the master gets wrong with a foreign FMU (expected failures, see each reason) -------
 def variant(c_fmu: Path, dst: Path, edit) -> Path:
     """A copy of the C FMU with its model description edited (the same binary)."""
-    with zipfile.ZipFile(c_fmu) as zin, zipfile.ZipFile(dst, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename == "modelDescription.xml":
-                data = edit(data.decode()).encode()
-            zout.writestr(item, data)
-    return dst
+    return rewrite_zip(c_fmu, dst, "modelDescription.xml", edit)
 
 
 def test_failed_instantiation_is_a_one_line_error(tmp_path, c_fmu, monkeypatch):

@@ -22,8 +22,8 @@ import yaml
 from master import engine, results, ssp
 from master import scenario as S
 
-from c_probe import build_probe
-from conftest import run_cli
+from c_fmus import build_probe
+from conftest import rewrite_zip, run_cli
 
 OUTS = ("y", "t_seen", "h_seen", "samples", "held")
 
@@ -306,14 +306,7 @@ def ssd_package(tmp: Path, probes, body_edit, name="edited") -> Path:
     raw = system(probes, {"a": CHAIN["a"], "b": CHAIN["b"]}, ["a.y -> b.u"])
     sc = S.from_dict(raw, tmp / "probes.yaml")
     pkg = ssp.export(sc, tmp / "orig.ssp")
-    dst = tmp / f"{name}.ssp"
-    with zipfile.ZipFile(pkg) as zin, zipfile.ZipFile(dst, "w") as zout:
-        for item in zin.infolist():
-            data = zin.read(item.filename)
-            if item.filename == "SystemStructure.ssd":
-                data = body_edit(data.decode()).encode()
-            zout.writestr(item, data)
-    return dst
+    return rewrite_zip(pkg, tmp / f"{name}.ssp", "SystemStructure.ssd", body_edit)
 
 
 UNITS = ('<ssd:Units><ssc:Unit name="mm"><ssc:BaseUnit m="1" factor="0.001"/></ssc:Unit>'
@@ -466,11 +459,8 @@ def test_unsupported_fmi3_features_are_refused_by_inspect_and_run(tmp_path, extr
 
 
 def test_a_binary_named_after_the_file_is_refused_saying_what_was_found(probes, tmp_path):
-    bad = tmp_path / "renamed.fmu"
-    with zipfile.ZipFile(probes["plain"]) as zin, zipfile.ZipFile(bad, "w") as zout:
-        for item in zin.infolist():
-            name = item.filename.replace("c_probe.so", "renamed.so")
-            zout.writestr(name, zin.read(item.filename))
+    bad = rewrite_zip(probes["plain"], tmp_path / "renamed.fmu", "", None,
+                      rename=lambda n: n.replace("c_probe.so", "renamed.so"))
     raw = system(probes, {"p": ("plain", {})})
     raw["components"]["p"]["fmu"] = str(bad)
     with pytest.raises(S.ScenarioError) as err:

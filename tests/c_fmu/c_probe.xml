@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- The template of the c_probe FMUs (tests/c_probe.py): the modelName and modelIdentifier
+<!-- The template of the c_probe FMUs (tests/c_fmus.py): the modelName and modelIdentifier
      are those of the variant (c_probe, c_probe_reset_setup, c_probe_reset_exit); the guid is
      the same for all (it is compiled into tests/c_fmu/c_probe.c). -->
 <fmiModelDescription
