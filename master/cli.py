@@ -55,7 +55,30 @@ def _prebuild(sc, fmu_dir: Path) -> None:
         _built_message(fmu_build.build_all(fmu_dir, stale))
 
 
-def execute(sc, mode: str, fmu_dir: Path, profile: bool = False):
+class _Signals:
+    """While a run goes, SIGINT and SIGTERM only ask it to stop at the next tick (so that
+    the rows so far and the summary are written); ``stop[0]`` is the signal's number."""
+
+    def __init__(self) -> None:
+        self.stop = [0]
+
+    def __enter__(self) -> "_Signals":
+        import signal
+
+        def ask(signum, frame):
+            self.stop[0] = signum
+
+        self._old = {n: signal.signal(n, ask) for n in (signal.SIGINT, signal.SIGTERM)}
+        return self
+
+    def __exit__(self, *exc) -> None:
+        import signal
+
+        for n, h in self._old.items():
+            signal.signal(n, h)
+
+
+def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop=None):
     """Build what is stale, load, run; returns the RunResult."""
     from . import engine
 
@@ -71,7 +94,8 @@ def execute(sc, mode: str, fmu_dir: Path, profile: bool = False):
 
     with FmuStdout() as cap:        # what the FMUs print goes to fmu_output.log
         instances = engine.make_instances(sc, mode, fmu_dir)
-        res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile)
+        res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,
+                         sink=sink, stop=stop)
     return replace(res, fmu_output=cap.text)
 
 
@@ -122,8 +146,14 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
     ctrl = ctrl[:-2] + f" ({law} law), " if law else ctrl
     out.print(f"[bold]{sc.name}[/]: {ctrl}{sc.stop_time:g} s at {sc.rate_hz:g} Hz, "
               f"{len(sc.components)} components, {mode} mode, {sc.algorithm}")
-    res = execute(sc, mode, fmu_dir)
-    s = results.write(res, target)
+    files = results.RunFiles(target, sc)      # checked, and the old run's files gone
+    with _Signals() as signals:
+        try:
+            res = execute(sc, mode, fmu_dir, sink=files.rows, stop=signals.stop)
+        except MasterError as exc:            # it did not load: the summary says why
+            files.finish(None, str(exc))
+            raise
+    s = files.finish(res)
     table = Table(show_header=True, header_style="bold")
     rtf = s["real_time_factor"]
     if sc.reference:
@@ -163,7 +193,7 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
         out.print(f"figure: {path_and_error(target)}")
     if not s["completed"]:
         err.print(f"error: run stopped: {s['reason']}", markup=False, soft_wrap=True)
-        sys.exit(1)
+        sys.exit(128 + res.interrupted if res.interrupted else 1)
 
 
 @main.command()

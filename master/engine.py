@@ -52,7 +52,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import RunError
+from .errors import Interrupted, RunError
+
+#: rows handed to a run's sink (master.results.RunFiles.rows) at a time
+FLUSH_ROWS = 256
 from .scenario import Scenario
 
 
@@ -69,6 +72,7 @@ class RunResult:
     setup_time_s: float            # build, load, instantiate, initialise
     step_cost_us: dict[str, float] = field(default_factory=dict)
     fmu_output: str = ""           # what the FMUs wrote on standard output (master.capture)
+    interrupted: int | None = None  # the signal that stopped the run, if one did
 
 
 class _Slot:
@@ -164,8 +168,12 @@ def _initialise(sc: Scenario, slots: list, cache: list, names: list) -> None:
 
 
 def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool = False,
-        progress=None) -> RunResult:
-    """Initialise and step ``instances`` (name -> instance) through the scenario."""
+        progress=None, sink=None, stop: list | None = None) -> RunResult:
+    """Initialise and step ``instances`` (name -> instance) through the scenario.
+
+    ``sink(first_tick, rows)`` receives the recorded rows as the run goes (every
+    FLUSH_ROWS ticks; row k is tick k, the t = 0 row first); ``stop`` is a one-item list a
+    signal handler sets to the signal's number: the run then ends at the next tick."""
     used = _used_outputs(sc)
     # the output cache: every used output of every component, one flat list
     offsets, names, start = {}, [], []
@@ -213,12 +221,17 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     n_done = 0
     rows: list = []
     reason = None
+    interrupted = None
     t0 = t_start = time.perf_counter()
     try:
         _initialise(sc, slots, cache, names)
         data[0, 0] = 0.0
         data[0, 1:] = [cache[i] for i in rec_idx]
         setup_time_s += time.perf_counter() - t0
+        halt = stop if stop is not None else [0]
+        if sink is not None:
+            sink(0, [tuple(data[0, 1:])])
+        flushed = 0                      # rows (ticks 1..) handed to the sink
 
         # -- the tick loop -----------------------------------------------------------------
         # everything the loop touches is prepared here: bound methods and index getters
@@ -250,6 +263,11 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
             rows.append(record(cache))
             if progress is not None:
                 progress(n_done)
+            if halt[0]:
+                raise Interrupted(halt[0], t)
+            if sink is not None and n_done - flushed >= FLUSH_ROWS:
+                sink(flushed + 1, rows[flushed:n_done])
+                flushed = n_done
         latched: dict[int, tuple] = {}
         for n in range(0 if single_rate else sc.n_ticks):
             for i, values, every in series:
@@ -277,11 +295,17 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
             rows.append(record(cache))
             if progress is not None:
                 progress(n_done)
+            if halt[0]:
+                raise Interrupted(halt[0], t_next)
+            if sink is not None and n_done - flushed >= FLUSH_ROWS:
+                sink(flushed + 1, rows[flushed:n_done])
+                flushed = n_done
         wall = clock() - t_start
         for s in slots:        # a tunable parameter an FMU reset during the run is caught here
             s.inst.check_parameters(s.comp.parameters, "the last step")
     except RunError as exc:
         reason = str(exc)
+        interrupted = getattr(exc, "signum", None)
         wall = time.perf_counter() - t_start
     finally:
         for s in slots:
@@ -297,7 +321,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
             costs[s.name] = s.cost / steps_of * 1e6
     return RunResult(sc, next(iter(instances.values())).mode if instances else "?", columns,
                      data[: n_done + 1], reason is None, reason, n_done, wall, setup_time_s,
-                     costs)
+                     costs, interrupted=interrupted)
 
 
 def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,

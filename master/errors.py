@@ -33,3 +33,16 @@ class RunError(MasterError):
         where = {"step": f"in its step from t = {time:.6g} s", "initialisation":
                  "during initialisation", "loading": "to load"}[during]
         super().__init__(f"{component} failed {where}: {message}")
+
+
+class Interrupted(RunError):
+    """The run was stopped by a signal (SIGINT, SIGTERM) at a tick boundary."""
+
+    def __init__(self, signum: int, time: float):
+        import signal
+
+        self.signum = signum
+        self.exit_code = 128 + signum
+        name = signal.Signals(signum).name
+        super().__init__("the run", f"interrupted by {name} at t = {time:.6g} s; the rows "
+                         "up to there are written", time)

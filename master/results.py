@@ -14,11 +14,14 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
 
 from .engine import RunResult
+from .errors import ScenarioError
 
 
 def error_signal(res: RunResult, full: bool = False):
@@ -118,23 +121,87 @@ def summary(res: RunResult) -> dict:
     return out
 
 
+def _cells(row) -> str:
+    return ",".join(repr(float(v)) if math.isfinite(v) else "" for v in row) + "\n"
+
+
+def _atomic_json(path: Path, obj: dict) -> None:
+    """Write JSON so that a reader sees the old file or the new one, never a part."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    tmp.write_text(json.dumps(obj, indent=2) + "\n")
+    os.replace(tmp, path)
+
+
+class RunFiles:
+    """``results.csv`` and ``summary.json`` of one run, consistent on disk whatever ends it.
+
+    Made before anything is loaded: the folder is created and checked for writing, the files
+    a previous run left there are removed, and ``summary.json`` says ``"status": "running",
+    "completed": false``. Rows are appended to ``results.csv`` as the run goes (``rows``,
+    flushed each time); ``finish`` writes the rest and replaces the summary atomically with
+    the run's, whose ``status`` is ``completed``, ``failed`` or ``interrupted``. A run killed
+    outright leaves the rows written so far and a summary that says it was still running.
+    """
+
+    FILES = ("results.csv", "summary.json", "fmu_output.log", "path_error.png")
+
+    def __init__(self, out_dir: Path, sc, where: str = "--out"):
+        self.dir = Path(out_dir)
+        self.sc = sc
+        try:
+            self.dir.mkdir(parents=True, exist_ok=True)
+            with tempfile.NamedTemporaryFile(dir=self.dir, prefix=".write-check-"):
+                pass
+        except OSError as exc:
+            raise ScenarioError(f"{where} {self.dir}: cannot write the results there "
+                                f"({exc.strerror or exc})") from None
+        for name in self.FILES:
+            (self.dir / name).unlink(missing_ok=True)
+        _atomic_json(self.dir / "summary.json",
+                     {"scenario": sc.name, "completed": False, "status": "running",
+                      "scenario_file": str(sc.path)})
+        # one os.write per batch of whole rows: a killed run never leaves half a row
+        self._fd = os.open(self.dir / "results.csv", os.O_WRONLY | os.O_CREAT | os.O_TRUNC,
+                           0o644)
+        self._write(",".join(["time", *[f"{a}.{b}" for a, b in sc.record]]) + "\n")
+        self.written = 0                       # data rows on disk (row k is tick k)
+
+    def _write(self, text: str) -> None:
+        data = text.encode()
+        while data:
+            data = data[os.write(self._fd, data):]
+
+    def rows(self, first: int, values: list) -> None:
+        """Append the rows of ticks first, first + 1, ...: each a tuple of recorded values."""
+        if first != self.written:
+            return                           # out of sequence: finish() writes from data
+        time = self.sc.time
+        self._write("".join(_cells((time(k), *row)) for k, row in enumerate(values, first)))
+        self.written = first + len(values)
+
+    def finish(self, res: RunResult | None, reason: str | None = None) -> dict:
+        """Write what is not on disk yet and the final summary; returns the summary.
+        ``res`` None: the run never started (it failed to load, with ``reason``)."""
+        if res is not None:
+            self._write("".join(_cells(row) for row in res.data[self.written:]))
+            self.written = len(res.data)
+        os.close(self._fd)
+        if res is not None and res.fmu_output:
+            (self.dir / "fmu_output.log").write_text(res.fmu_output)
+        if res is None:
+            s = {"scenario": self.sc.name, "completed": False, "status": "failed",
+                 "steps": 0, "reason": reason, "scenario_file": str(self.sc.path)}
+        else:
+            s = summary(res)
+            s["status"] = ("completed" if res.completed else
+                           "interrupted" if res.interrupted else "failed")
+        _atomic_json(self.dir / "summary.json", s)
+        return s
+
+
 def write(res: RunResult, out_dir: Path) -> dict:
-    """Write ``results.csv`` and ``summary.json`` into out_dir; returns the summary."""
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    with open(out_dir / "results.csv", "w", newline="") as f:
-        w = csv.writer(f)
-        w.writerow(["time", *res.columns])
-        for row in res.data:
-            w.writerow([repr(float(v)) if math.isfinite(v) else "" for v in row])
-    log = out_dir / "fmu_output.log"
-    if res.fmu_output:
-        log.write_text(res.fmu_output)
-    elif log.exists():
-        log.unlink()                 # a previous run's, not this one's
-    s = summary(res)
-    (out_dir / "summary.json").write_text(json.dumps(s, indent=2) + "\n")
-    return s
+    """Write ``results.csv`` and ``summary.json`` of a finished run into out_dir."""
+    return RunFiles(out_dir, res.scenario).finish(res)
 
 
 def read_csv(path: Path) -> tuple[list[str], np.ndarray]:

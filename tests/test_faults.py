@@ -1,0 +1,140 @@
+"""Runs that end badly leave consistent files: a run stopped by SIGTERM or SIGINT, a run
+killed outright, a run whose component fails, a run that cannot load, an unwritable --out,
+and a folder holding a previous run's files."""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+import yaml
+
+from master import results
+
+from c_fmus import build_probe
+from conftest import REPO, run_cli
+
+
+@pytest.fixture(scope="module")
+def probe(tmp_path_factory) -> Path:
+    return build_probe(tmp_path_factory.mktemp("probe"), "plain")
+
+
+def long_system(probe: Path, tmp: Path, stop: float = 600.0) -> Path:
+    """Two probes at 400 Hz for ``stop`` s: long enough to be stopped while it runs."""
+    raw = {"name": "long", "stop_time": stop, "rate_hz": 400.0,
+           "components": {"src": {"fmu": str(probe), "parameters": {"bias": 1.0}},
+                          "p": {"fmu": str(probe), "parameters": {"gain": 2.0}}},
+           "connections": ["src.y -> p.u"]}
+    path = tmp / "long.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def start(path: Path, out: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "master", "run", str(path), "--out",
+                             str(out)], cwd=REPO, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+
+
+def wait_for_rows(out: Path, rows: int, timeout: float = 120.0) -> None:
+    """Until results.csv has at least ``rows`` data rows (the run is stepping)."""
+    csv = out / "results.csv"
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if csv.is_file() and csv.read_text().count("\n") > rows:
+            return
+        time.sleep(0.05)
+    raise AssertionError(f"no {rows} rows in {csv} after {timeout} s")
+
+
+def on_disk(out: Path) -> tuple[dict, list[str], list]:
+    summary = json.loads((out / "summary.json").read_text())
+    cols, data = results.read_csv(out / "results.csv")
+    return summary, cols, data
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+def test_a_signal_stops_the_run_at_a_tick_and_everything_is_written(probe, tmp_path, sig,
+                                                                     code):
+    out = tmp_path / "out"
+    proc = start(long_system(probe, tmp_path), out)
+    wait_for_rows(out, 1000)
+    assert json.loads((out / "summary.json").read_text())["status"] == "running"
+    proc.send_signal(sig)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == code, (stdout, stderr)
+    assert "Traceback" not in stderr
+    assert f"interrupted by {signal.Signals(sig).name}" in stderr, stderr
+    summary, cols, data = on_disk(out)
+    assert summary["completed"] is False and summary["status"] == "interrupted"
+    assert 1000 <= summary["steps"] < 240000
+    assert data.shape[0] == summary["steps"] + 1               # every row, up to the stop
+    assert data[-1, 0] == summary["steps"] / 400.0
+    assert (data[1:, 1 + cols.index("p.y")] == 2.0).all()
+
+
+def test_a_killed_run_leaves_rows_and_a_summary_that_says_running(probe, tmp_path):
+    out = tmp_path / "out"
+    proc = start(long_system(probe, tmp_path), out)
+    wait_for_rows(out, 2000)
+    proc.kill()
+    proc.communicate(timeout=60)
+    summary, cols, data = on_disk(out)
+    assert summary == {"scenario": "long", "completed": False, "status": "running",
+                       "scenario_file": str(tmp_path / "long.yaml")}
+    assert data.shape[0] >= 2000 and data.shape[1] == len(cols) + 1
+    assert (data[1:, 1 + cols.index("p.y")] == 2.0).all()     # whole rows only
+
+
+def test_a_previous_runs_files_never_stay_beside_a_new_run(probe, tmp_path):
+    out = tmp_path / "out"
+    path = long_system(probe, tmp_path, stop=1.0)
+    assert run_cli("run", str(path), "--out", str(out)).returncode == 0
+    (out / "fmu_output.log").write_text("an old log\n")
+    raw = yaml.safe_load(path.read_text())
+    raw["components"]["p"]["parameters"]["period"] = 0.0      # refused at initialisation
+    path.write_text(yaml.safe_dump(raw))
+    proc = run_cli("run", str(path), "--out", str(out))
+    assert proc.returncode == 1, proc.stderr
+    summary, _, data = on_disk(out)
+    assert summary["completed"] is False and summary["status"] == "failed"
+    assert "period = 0" in summary["reason"]
+    assert not (out / "fmu_output.log").exists()
+
+
+def test_a_run_that_cannot_load_says_so_in_its_summary(probe, tmp_path, monkeypatch):
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    bad = tmp_path / "bad.fmu"
+    from conftest import rewrite_zip
+
+    rewrite_zip(probe, bad, "modelDescription.xml",
+                lambda md: md.replace("c0de0003}", "c0de0004}"))        # a wrong GUID
+    raw = {"name": "bad", "stop_time": 0.1, "components": {"p": {"fmu": str(bad)}}}
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "out"
+    proc = run_cli("run", str(path), "--out", str(out))
+    assert proc.returncode == 1 and "Traceback" not in proc.stderr, proc.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "GUID" in summary["reason"], summary
+
+
+def test_an_unwritable_out_is_refused_before_anything_is_loaded(probe, tmp_path):
+    if os.geteuid() == 0:
+        target = Path("/proc/version/out")                  # not a folder, even for root
+    else:
+        locked = tmp_path / "locked"
+        locked.mkdir(mode=0o500)
+        target = locked / "out"
+    path = long_system(probe, tmp_path, stop=1.0)
+    proc = run_cli("run", str(path), "--out", str(target))
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "--out" in lines[0] and "cannot write" in lines[0], lines
+    assert "Traceback" not in proc.stderr
