@@ -25,8 +25,14 @@ fmu_dir_option = click.option("--fmu-dir", type=click.Path(file_okay=False),
 err = Console(stderr=True, highlight=False)
 
 
+#: what str.splitlines() splits on besides \n: escaped in a message, which stays one line
+_BREAKS = {c: repr(c)[1:-1] for c in "\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"}
+
+
 def _fail(exc: MasterError) -> None:
-    for line in str(exc).splitlines():
+    lines = exc.problems if isinstance(exc, ScenarioError) else str(exc).split("\n")
+    for line in lines:
+        line = "".join(_BREAKS.get(c, c) for c in str(line)).replace("\n", " ")
         err.print(f"error: {line}", markup=False, soft_wrap=True)
     sys.exit(exc.exit_code)
 
@@ -332,8 +338,6 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
               show_default=True)
 def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
     """Run an SSP system (SYSTEM.ssp, or its unpacked folder) made by another tool."""
-    import yaml
-
     from . import scenario as sc_mod
     from . import ssp_import
 
@@ -341,9 +345,10 @@ def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
 
     try:
         with tempfile.TemporaryDirectory(prefix="ssp-") as work:
-            raw, where = ssp_import.read(Path(system), Path(work), step, stop_time, algorithm)
-            where.write_text(yaml.safe_dump(raw, sort_keys=False))
-            sc = sc_mod.load(where)
+            raw, _ = ssp_import.read(Path(system), Path(work), step, stop_time, algorithm)
+            # checked under the package's name: every message names the .ssp, and nothing
+            # is written into an unpacked package's folder
+            sc = sc_mod.from_dict(raw, Path(system))
             target = Path(out_dir) if out_dir else Path("results") / sc.name
             out.print(f"imported {system}: {len(sc.components)} components, "
                       f"{len(sc.connections)} connections")
@@ -390,10 +395,11 @@ def inspect(fmu, as_json) -> None:
         _fail(ScenarioError(f"{fmu}: no such FMU file"))
         return
     trouble = problem(path)
-    if trouble and ("not an FMU" in trouble or "cannot be read" in trouble):
-        _fail(ScenarioError(f"{fmu}: {trouble}"))
+    try:
+        info = describe(path)
+    except Exception as exc:      # no description to show: say why this master refuses it
+        _fail(ScenarioError(f"{fmu}: {trouble or str(exc).splitlines()[0]}"))
         return
-    info = describe(path)
     if as_json:
         out.print_json(_json.dumps(info, default=str))
         return

@@ -26,8 +26,17 @@ def path_and_error(results_dir: Path, out: Path | None = None,
     csv = results_dir / "results.csv"
     if not csv.is_file():
         raise ScenarioError(f"{csv}: no such results file (run the scenario first)")
-    header, data = read_csv(csv)
-    summary = json.loads((results_dir / "summary.json").read_text())
+    try:
+        header, data = read_csv(csv)
+    except (ValueError, StopIteration, OSError, UnicodeDecodeError) as exc:
+        raise ScenarioError(f"{csv}: not a results file of this tool ({exc})") from None
+    if data.ndim != 2 or data.shape[1] != len(header) + 1 or not np.isfinite(data[:, 0]).all():
+        raise ScenarioError(f"{csv}: not a results file of this tool (expected a time column "
+                            f"and {len(header)} numeric columns on every row)")
+    try:
+        summary = json.loads((results_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        summary = {}                      # only the controller's name is read from it
     try:
         ref = np.column_stack([_signal(header, data, f"{reference}.{a}") for a in "xyz"])
         act = np.column_stack([_signal(header, data, f"{actual}.{a}") for a in "xyz"])

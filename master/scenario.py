@@ -11,11 +11,12 @@ from __future__ import annotations
 
 import csv
 import difflib
+import math
 import re
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
@@ -34,11 +35,15 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
+Seed = Annotated[int, Field(ge=0, le=2 ** 31 - 1)]
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
 class IdentificationSpec(_Strict):
     level: Literal["exact", "accurate", "classical"] = "accurate"
     of: str = "plant"
     distribution: Literal["normal", "uniform", "sign"] = "normal"
-    seed: int | None = None
+    seed: Seed | None = None
 
 
 class SeriesSpec(_Strict):
@@ -58,31 +63,31 @@ class ConnectionSpec(_Strict):
     model_config = ConfigDict(extra="forbid", frozen=True, populate_by_name=True)
     src: str = Field(alias="from")
     dst: str = Field(alias="to")
-    factor: float | None = None
-    offset: float | None = None
+    factor: Finite | None = None
+    offset: Finite | None = None
     map: dict[int | bool, int | bool] | None = None
 
 
 class ComponentSpec(_Strict):
     fmu: str
-    rate_hz: float | None = Field(default=None, gt=0)
+    rate_hz: float | None = Field(default=None, gt=0, allow_inf_nan=False)
     parameters: dict[str, float | int | str | bool] = Field(default_factory=dict)
-    inputs: dict[str, bool | int | float | SeriesSpec] = Field(default_factory=dict)
+    inputs: dict[str, bool | int | Finite | SeriesSpec] = Field(default_factory=dict)
     identification: IdentificationSpec | None = None
 
 
 class MetricsSpec(_Strict):
     reference: str = "trajectory.{x,y,z}"
     actual: str = "plant.{x,y,z}"
-    window: tuple[float | str, float | str | None] = (0.0, None)
+    window: tuple[Finite | str, Finite | str | None] = (0.0, None)
 
 
 class ScenarioSpec(_Strict):
     name: str | None = None
     description: str | None = None
-    stop_time: float = Field(gt=0)
-    rate_hz: float = Field(default=400.0, gt=0)
-    seed: int = 0
+    stop_time: float = Field(gt=0, allow_inf_nan=False)
+    rate_hz: float = Field(default=400.0, gt=0, allow_inf_nan=False)
+    seed: Seed = 0
     algorithm: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
     controller: str = "controller"
     components: dict[str, ComponentSpec] = Field(min_length=1)
@@ -102,6 +107,8 @@ class Variable:
     unit: str
     variability: str
     start: Any = None
+    min: float | None = None        # the range the FMU declares (inclusive)
+    max: float | None = None
 
 
 @dataclass(frozen=True)
@@ -212,7 +219,8 @@ def _builtin_variables(kind: str) -> dict[str, Variable]:
     for v in KINDS[kind].VARIABLES:
         variability = ("fixed" if v.causality == "parameter"
                        else "continuous" if v.type == "Real" else "discrete")
-        out[v.name] = Variable(v.name, v.causality, v.type, v.unit, variability, v.start)
+        out[v.name] = Variable(v.name, v.causality, v.type, v.unit, variability, v.start,
+                               v.min, v.max)
     return out
 
 
@@ -225,6 +233,18 @@ def normal_type(t: str) -> str:
     return t
 
 
+def _bound(v, attr: str) -> float | None:
+    """A variable's min or max from fmpy's model description (its declared type's if the
+    variable has none), as a float; None if there is none or it is not a number."""
+    raw = getattr(v, attr, None)
+    if raw is None and getattr(v, "declaredType", None) is not None:
+        raw = getattr(v.declaredType, attr, None)
+    try:
+        return float(raw) if raw is not None else None
+    except (TypeError, ValueError):
+        return None
+
+
 def fmu_variables(path: Path) -> dict[str, Variable]:
     """Variables of an FMU file, read from its model description (nothing is loaded)."""
     md = model_description(path)
@@ -234,7 +254,7 @@ def fmu_variables(path: Path) -> dict[str, Variable]:
     for v in md.modelVariables:
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
         out[v.name] = Variable(v.name, v.causality, normal_type(v.type), unit,
-                               v.variability or "", v.start)
+                               v.variability or "", v.start, _bound(v, "min"), _bound(v, "max"))
     return out
 
 
@@ -245,25 +265,89 @@ def component_seed(scenario_seed: int, name: str, stream: int = 0) -> int:
 
 
 def _loc(loc) -> str:
-    return ".".join(str(p) for p in loc)
+    """A key path as the file spells it; a key that is not plain text is quoted (a control
+    character in a key must not split the one-line message)."""
+    return ".".join(str(p) if re.fullmatch(r"[\w\-]+", str(p)) else repr(p) for p in loc)
+
+
+#: limits on what a scenario or sweep file may be and ask for (documented in the README)
+MAX_FILE_BYTES = 1_000_000
+MAX_YAML_NODES = 100_000        # values after alias expansion
+MAX_TICKS = 10_000_000          # base ticks of one run (7 h at 400 Hz)
+MAX_RECORDED = 50_000_000       # recorded values of one run (400 MB in memory)
+INT_MIN, INT_MAX = -2 ** 31, 2 ** 31 - 1     # an FMI 2.0 Integer (C int)
+
+
+class _Loader(yaml.SafeLoader):
+    """PyYAML's safe loader that refuses a key given twice in one mapping (the last would
+    silently win)."""
+
+    def construct_mapping(self, node, deep=False):
+        seen = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                if key in seen:
+                    raise yaml.constructor.ConstructorError(
+                        None, None, f"key {key!r} is given twice (first on line "
+                        f"{seen[key] + 1})", key_node.start_mark)
+                seen[key] = key_node.start_mark.line
+            except TypeError:
+                pass                              # an unhashable key: the checks refuse it
+        return super().construct_mapping(node, deep)
+
+
+def _size(obj, limit: int) -> int:
+    """How many values ``obj`` holds with every alias expanded, counting up to ``limit``."""
+    count, stack = 0, [obj]
+    while stack:
+        item = stack.pop()
+        count += 1
+        if count > limit:
+            return count
+        if isinstance(item, dict):
+            stack.extend(item.keys())
+            stack.extend(item.values())
+        elif isinstance(item, list):
+            stack.extend(item)
+    return count
 
 
 def read_yaml(path: Path, what: str = "scenario") -> dict:
     """A YAML mapping from a file, or a ScenarioError naming the file and the line."""
     where = str(path)
+    path = Path(path)
     try:
-        text = Path(path).read_text()
+        if not path.exists():
+            raise FileNotFoundError
+        if not path.is_file():
+            raise ScenarioError(f"{where}: not a regular file (expected a {what} YAML file)")
+        with open(path, "rb") as f:
+            data = f.read(MAX_FILE_BYTES + 1)
     except FileNotFoundError:
         raise ScenarioError(f"{where}: no such {what} file") from None
     except OSError as exc:
         raise ScenarioError(f"{where}: cannot read it ({exc.strerror})") from None
+    if len(data) > MAX_FILE_BYTES:
+        raise ScenarioError(f"{where}: larger than {MAX_FILE_BYTES:,} bytes; a {what} file "
+                            "is a few kilobytes")
     try:
-        raw = yaml.safe_load(text)
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ScenarioError(f"{where}: not UTF-8 text (byte {exc.start}: "
+                            f"{data[exc.start:exc.start + 1]!r}); save it as UTF-8") from None
+    try:
+        raw = yaml.load(text, Loader=_Loader)
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         at = f" line {mark.line + 1}, column {mark.column + 1}" if mark else ""
         problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
         raise ScenarioError(f"{where}:{at}: malformed YAML: {problem}") from None
+    except RecursionError:
+        raise ScenarioError(f"{where}: nested too deeply to be a {what}") from None
+    if _size(raw, MAX_YAML_NODES) > MAX_YAML_NODES:
+        raise ScenarioError(f"{where}: more than {MAX_YAML_NODES:,} values once its YAML "
+                            "aliases are expanded; a scenario needs a few hundred")
     if not isinstance(raw, dict):
         raise ScenarioError(f"{where}: expected a mapping of {what} keys at the top level")
     return raw
@@ -404,7 +488,8 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
     for name, cs in spec.components.items():
         key = f"components.{name}"
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-            problems.append(f"{where}: {key}: component names must be identifiers")
+            problems.append(f"{where}: {_loc(('components', name))}: component names must be "
+                            "identifiers")
             continue
         kind, fmu_path, variables = None, None, {}
         if cs.fmu in KINDS:
@@ -447,13 +532,27 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
                                 "parameter the scenario may set"
                                 + (f"; give it a value under {key}.inputs"
                                    if var.causality == "input" else ""))
-            elif var.type in ("Real",) and isinstance(value, str):
-                problems.append(f"{where}: {key}.parameters.{pname}: expected a number instead "
-                                f"of {value!r}")
-            elif var.type == "Integer" and not (isinstance(value, int)
-                                                or float(value).is_integer()):
+            elif var.type == "Real" and (isinstance(value, (str, bool))
+                                         or not math.isfinite(value)):
+                problems.append(f"{where}: {key}.parameters.{pname}: expected a finite number "
+                                f"instead of {_shown(value)}")
+            elif var.type == "Integer" and (isinstance(value, (str, bool))
+                                            or not math.isfinite(value)
+                                            or not float(value).is_integer()):
                 problems.append(f"{where}: {key}.parameters.{pname}: expected an integer "
-                                f"instead of {value!r}")
+                                f"instead of {_shown(value)}")
+            elif var.type == "Integer" and not INT_MIN <= int(value) <= INT_MAX:
+                problems.append(f"{where}: {key}.parameters.{pname}: {int(value)} is outside "
+                                f"the FMI Integer range [{INT_MIN}, {INT_MAX}]")
+            elif var.type == "Boolean" and not isinstance(value, bool):
+                problems.append(f"{where}: {key}.parameters.{pname}: expected true or false "
+                                f"instead of {_shown(value)}")
+            elif var.type == "String" and not isinstance(value, str):
+                problems.append(f"{where}: {key}.parameters.{pname}: expected a string "
+                                f"(quote it) instead of {_shown(value)}")
+            elif _out_of_range(var, value):
+                problems.append(f"{where}: {key}.parameters.{pname}: "
+                                f"{_out_of_range(var, value)}")
         # derived seeds for components with a 'seed' parameter the scenario does not set
         if "seed" in variables and variables["seed"].causality == "parameter" \
                 and "seed" not in params:
@@ -498,7 +597,10 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         if any(f not in src.variables for f in FIELDS):
             problems.append(f"{key}.of: {ident.of!r} has no model parameters")
             continue
-        true = src.model_params()
+        try:
+            true = src.model_params()
+        except (TypeError, ValueError):
+            continue                     # a model parameter's own problem is reported above
         geo, dyn = IDENTIFICATION_LEVELS[ident.level]
         seed = ident.seed if ident.seed is not None else component_seed(spec.seed, name, 1)
         est = perturbed(true, geo, dyn, np.random.default_rng(seed), ident.distribution)
@@ -661,7 +763,10 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
             problems.append(f"{key}: {value!r} is not a Real parameter of {cname}"
                             f"{_close(pname, comp.variables) if var is None else ''}")
             return None
-        return float(comp.value(pname))
+        try:
+            return float(comp.value(pname))
+        except (TypeError, ValueError):
+            return None                  # the parameter's own problem is reported above
 
     lo, hi = bound(m.window[0], 0), bound(m.window[1], 1)
     if lo is not None and hi is not None and not (0.0 <= lo < hi <= spec.stop_time + 1e-12):
@@ -670,6 +775,14 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
                         + (f" (from {list(m.window)})" if any(isinstance(b, str)
                                                               for b in m.window) else ""))
 
+    if n_ticks > MAX_TICKS:
+        problems.append(f"{where}: stop_time: {spec.stop_time:g} s at {spec.rate_hz:g} Hz is "
+                        f"{n_ticks:,.0f} ticks, more than the {MAX_TICKS:,} a run may have")
+    elif n_ticks * (len(record) + 1) > MAX_RECORDED:
+        problems.append(f"{where}: record: {len(record)} columns over {n_ticks:,.0f} ticks "
+                        f"are {n_ticks * (len(record) + 1):,.0f} values, more than the "
+                        f"{MAX_RECORDED:,} a run may keep; record fewer (record: [...]) or "
+                        "shorten stop_time")
     if abs(n_ticks - round(n_ticks)) > 1e-6:
         problems.append(f"{where}: stop_time: {spec.stop_time:g} s is not a whole number of base "
                         f"ticks of 1/{spec.rate_hz:g} s")
@@ -685,6 +798,24 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         reference=reference, actual=actual, window=(lo, hi), inputs=tuple(given),
         description=spec.description,
         spec=spec.model_dump(), rate_hz=spec.rate_hz)
+
+
+def _out_of_range(var: Variable, value) -> str:
+    """'' if a number is within the variable's declared range, else a sentence."""
+    if var.type not in ("Real", "Integer") or isinstance(value, (str, bool)):
+        return ""
+    if var.min is not None and value < var.min:
+        return f"{value:g} is below its minimum {var.min:g} (declared by the FMU)"
+    if var.max is not None and value > var.max:
+        return f"{value:g} is above its maximum {var.max:g} (declared by the FMU)"
+    return ""
+
+
+def _shown(value) -> str:
+    """A value as the YAML file spelled it (true, not True)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    return repr(value)
 
 
 def _transformation(item, vtype: str, key: str, problems: list[str]) -> dict | None:
@@ -724,6 +855,9 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
                  spec: ScenarioSpec, problems: list[str]) -> InputValue | None:
     """One input's value, checked against its type, or None with the problem recorded."""
     if not isinstance(value, SeriesSpec):
+        if _out_of_range(var, value):
+            problems.append(f"{key}: {_out_of_range(var, value)}")
+            return None
         if var.type == "Real" and not isinstance(value, bool):
             return InputValue(comp, vname, float(value), source=repr(float(value)))
         if var.type == "Integer" and isinstance(value, int) and not isinstance(value, bool):
@@ -737,6 +871,8 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
         problems.append(f"{key}.interpolation: {var.type} input: expected 'hold' (values "
                         "between samples cannot be interpolated)")
         return None
+    if spec.stop_time * spec.rate_hz > MAX_TICKS:
+        return None                       # the run's length is refused on its own
     path = (base / value.file).resolve()
     where = f"{key}.file: {path}"
     try:

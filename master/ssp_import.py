@@ -31,6 +31,8 @@ from __future__ import annotations
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
+
+import defusedxml.ElementTree as SafeET
 from pathlib import Path
 
 from .errors import ScenarioError
@@ -58,6 +60,14 @@ class _Reader:
         self.where = where
         self.base = base
         self.units: dict[str, tuple[tuple, float, float]] = {}
+
+    def inside(self, src: str, at: str) -> Path:
+        """The file ``src`` names, which must lie in the package: an SSP never makes the
+        master read a file elsewhere on the machine."""
+        path = (self.base / src).resolve()
+        if not path.is_relative_to(self.base.resolve()):
+            self.refuse(at, f"{src!r} lies outside the package (only files in it are read)")
+        return path
 
     def refuse(self, at: str, what: str):
         raise ScenarioError(f"{self.where}: {at}: {what}")
@@ -151,12 +161,12 @@ class _Reader:
             self.refuse(at, "ssd:ParameterMapping is not supported by this master")
         src = b.get("source")
         if src:
-            path = self.base / src
+            path = self.inside(src, at)
             if not path.is_file():
                 self.refuse(at, f"parameter binding source {src!r}: no such file")
             try:
-                root = ET.parse(path).getroot()
-            except ET.ParseError as exc:
+                root = SafeET.parse(path).getroot()
+            except (ET.ParseError, ValueError) as exc:
                 self.refuse(at, f"{src}: malformed XML ({exc})")
             return self.parameter_set(root, f"{at} ({src})")
         values = [p for p in parts if _tag(p) == "ssd:ParameterValues"]
@@ -179,7 +189,8 @@ def _osp(e, name: str):
 
 def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
          stop_time: float | None = None, algorithm: str = "jacobi") -> tuple[dict, Path]:
-    """The scenario dict of an SSP package (unpacked into ``workdir``) and its location."""
+    """The scenario dict of an SSP package (unpacked into ``workdir``) and the folder its
+    files are in (the package's folder, or ``workdir``)."""
     from .scenario import fmu_variables
 
     ssp = Path(ssp)
@@ -187,18 +198,24 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
     if ssp.is_dir():
         base = ssp
     else:
+        from .archive import problem as archive_problem
+
         try:
             z = zipfile.ZipFile(ssp)
         except (zipfile.BadZipFile, OSError) as exc:
             raise ScenarioError(f"{where}: not an SSP package ({exc})") from None
-        base = Path(workdir or tempfile.mkdtemp(prefix="ssp-"))
-        z.extractall(base)
+        with z:
+            unsafe = archive_problem(z)
+            if unsafe:
+                raise ScenarioError(f"{where}: refused before unpacking: {unsafe}")
+            base = Path(workdir or tempfile.mkdtemp(prefix="ssp-"))
+            z.extractall(base)
     ssd = base / "SystemStructure.ssd"
     if not ssd.is_file():
         raise ScenarioError(f"{where}: no SystemStructure.ssd in the package")
     try:
-        root = ET.parse(ssd).getroot()
-    except ET.ParseError as exc:
+        root = SafeET.parse(ssd).getroot()   # no DTD entities: they could expand without end
+    except (ET.ParseError, ValueError) as exc:
         raise ScenarioError(f"{where}: SystemStructure.ssd: malformed XML ({exc})") from None
     r = _Reader(f"{where}: SystemStructure.ssd", base)
     top = r.children(root, "ssd:SystemStructureDescription",
@@ -247,7 +264,7 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
         if c.get("implementation", "any") not in ("any", "CoSimulation"):
             r.refuse(at, f"implementation {c.get('implementation')!r} is not supported (this "
                          "master runs co-simulation FMUs)")
-        fmu = (base / src).resolve()
+        fmu = r.inside(src, at)
         entry: dict = {"fmu": str(fmu)}
         try:
             variables[name] = fmu_variables(fmu) if fmu.is_file() else {}
@@ -352,4 +369,4 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
            "connections": conns}
     if not {"trajectory", "plant"} <= names:
         raw["metrics"] = None
-    return raw, base / "imported.yaml"
+    return raw, base

@@ -42,6 +42,8 @@ class Var:
     description: str
     start: float | int | str = 0.0
     type: str = "Real"        # "Real", "Integer" or "String"
+    min: float | None = None  # the range a parameter may take (inclusive; None: unbounded),
+    max: float | None = None  # declared as the FMI variable's min and max
 
 
 def _vec(prefix: str, causality: str, unit: str, what: str, suffix: str = "",
@@ -60,7 +62,7 @@ def _joints(name: str, causality: str, unit: str, what: str) -> tuple[Var, ...]:
 def _model_params(role: str) -> tuple[Var, ...]:
     true = Params()
     return tuple(Var(n, "parameter", META[n]["unit"], f"{role}: {META[n]['description']}",
-                     getattr(true, n)) for n in FIELDS)
+                     getattr(true, n), min=META[n]["min"], max=META[n]["max"]) for n in FIELDS)
 
 
 class Component:
@@ -120,7 +122,7 @@ class Plant(Component):
         *_model_params("true plant"),
         *_vec("", "parameter", "m", "initial platform position", suffix="0", start=tuple(_ISO)),
         Var("n_substeps", "parameter", "1", "RK4 sub-steps per communication step", 4,
-            "Integer"),
+            "Integer", min=1, max=1000),
         Var("workspace_low", "parameter", "m", "lower bound of each coordinate of the workspace "
             "box, relative to the isotropic pose", Workspace().low),
         Var("workspace_high", "parameter", "m", "upper bound of each coordinate of the workspace "
@@ -168,7 +170,7 @@ class Encoders(Component):
         *_joints("q{i}", "input", "m", "true joint position"),
         *_joints("q{i}_m", "output", "m", "measured joint position"),
         Var("resolution", "parameter", "m", "encoder resolution: the reading is the count "
-            "nearest the position times the resolution", 10e-6),
+            "nearest the position times the resolution", 10e-6, min=0.0),
     )
 
     def initialize(self) -> None:
@@ -215,10 +217,11 @@ class Camera(Component):
         Var("t_frame", "output", "s", "capture time of the frame being output"),
         Var("frame", "output", "1", "number of frames delivered so far", 0, "Integer"),
         Var("sigma", "parameter", "m", "standard deviation of the measurement noise, per axis",
-            10e-6),
-        Var("latency", "parameter", "s", "time from frame capture to output", 0.0025),
-        Var("frame_rate", "parameter", "Hz", "frames per second", 400.0),
-        Var("seed", "parameter", "1", "seed of the noise generator", 0, "Integer"),
+            10e-6, min=0.0),
+        Var("latency", "parameter", "s", "time from frame capture to output", 0.0025, min=0.0),
+        Var("frame_rate", "parameter", "Hz", "frames per second", 400.0, min=0.0),
+        Var("seed", "parameter", "1", "seed of the noise generator", 0, "Integer", min=0,
+            max=2 ** 31 - 1),
     )
     _BATCH = 1024
 
@@ -297,12 +300,12 @@ class TrajectorySource(Component):
         Var("shape", "parameter", "", f"trajectory shape: {', '.join(traj.SHAPES)}", "square",
             "String"),
         Var("size", "parameter", "m", "size of the shape: side of the square, diameter of the "
-            "circle, height of the step (along X)", 0.05),
+            "circle, height of the step (along X)", 0.05, min=0.0),
         Var("peak_accel", "parameter", "m/s2", "peak acceleration: of each side of the square; "
-            "of the total (tangential + centripetal) acceleration on the circle", 3.0),
-        Var("max_speed", "parameter", "m/s", "peak speed limit (0 = none)", 0.0),
+            "of the total (tangential + centripetal) acceleration on the circle", 3.0, min=0.0),
+        Var("max_speed", "parameter", "m/s", "peak speed limit (0 = none)", 0.0, min=0.0),
         *_vec("", "parameter", "m", "start point of the shape", suffix="0", start=tuple(_ISO)),
-        Var("t_start", "parameter", "s", "time at which the motion starts", 0.0),
+        Var("t_start", "parameter", "s", "time at which the motion starts", 0.0, min=0.0),
     )
 
     def initialize(self) -> None:
@@ -337,22 +340,24 @@ _CONTROLLER_COMMON = (
     *_joints("f{i}", "output", "N", "actuator force command"),
     *_model_params("controller model"),
     Var("bandwidth_hz", "parameter", "Hz", "PID tuning: triple closed-loop pole at "
-        "2*pi*bandwidth_hz (Kd = 3w, Kp = 3w^2, Ki = w^3)", 6.0),
-    Var("f_max", "parameter", "N", "actuator force saturation", 600.0),
+        "2*pi*bandwidth_hz (Kd = 3w, Kp = 3w^2, Ki = w^3)", 6.0, min=0.0),
+    Var("f_max", "parameter", "N", "actuator force saturation", 600.0, min=0.0),
     Var("velocity_cutoff_hz", "parameter", "Hz", "low-pass cut-off of the velocity "
-        "estimate (0 = plain backward difference)", 0.0),
+        "estimate (0 = plain backward difference)", 0.0, min=0.0),
     Var("law", "parameter", "", "control law variant: 'paper' (the paper's scheme: "
         "measurements compared with the current reference, eq. (9) with no friction term, no "
         "computation delay) or 'improved' (adds delay compensation and a friction "
         "feed-forward at the reference velocities)", "paper", "String"),
     Var("delay_compensation", "parameter", "1", "-1: as the law ('paper' 0, 'improved' 1); "
         "1: compare each measurement (and velocity estimate) with the reference of its own "
-        "instant; 0: with the current reference", -1, "Integer"),
+        "instant; 0: with the current reference", -1, "Integer", min=-1, max=1),
     Var("friction_compensation", "parameter", "1", "-1: as the law ('paper' 0, 'improved' 1); "
         "0: no friction term (eq. 9); 1: the model's joint friction at the reference joint "
-        "velocities (feed-forward); 2: at the estimated joint velocities", -1, "Integer"),
+        "velocities (feed-forward); 2: at the estimated joint velocities", -1, "Integer", min=-1,
+        max=2),
     Var("computation_delay", "parameter", "1", "1: the force computed at a sample is applied "
-        "one control period later; 0: at once (the paper's simulation)", 0, "Integer"),
+        "one control period later; 0: at once (the paper's simulation)", 0, "Integer", min=0,
+        max=1),
 )
 
 

@@ -17,7 +17,8 @@ from pythonfmu.enums import Fmi2Status
 
 from .components import Component, ComponentError, Var
 
-from .fmi_common import UNITS, ComponentSlaveMixin, guarded_step, used_units
+from .fmi_common import (UNITS, ComponentSlaveMixin, declare_ranges, guarded_step,
+                          used_units)
 
 
 class _RealU(Real):
@@ -53,6 +54,7 @@ class ComponentSlave(ComponentSlaveMixin, Fmi2Slave):
 
     def to_xml(self, model_options=dict()) -> Element:
         root = super().to_xml(model_options)
+        declare_ranges(root, self.component.VARIABLES)
         used = used_units(self.component.VARIABLES)
         units = Element("UnitDefinitions")
         for name in used:

@@ -12,7 +12,8 @@ from pythonfmu3.enums import Fmi3Status
 from pythonfmu3.unit import Unit
 
 from .components import Component, ComponentError, Var
-from .fmi_common import UNITS, ComponentSlaveMixin, guarded_step, used_units
+from .fmi_common import (UNITS, ComponentSlaveMixin, declare_ranges, guarded_step,
+                          used_units)
 
 
 def _variable(v: Var, **common):
@@ -37,6 +38,11 @@ class ComponentSlave3(ComponentSlaveMixin, Fmi3Slave):
         self.register_units([Unit(name, **UNITS[name])
                              for name in used_units(self.component.VARIABLES)])
         self._register_component(_variable, Fmi3Causality, Fmi3Variability)
+
+    def to_xml(self, model_options=dict()):
+        root = super().to_xml(model_options)
+        declare_ranges(root, self.component.VARIABLES, fmi3=True)
+        return root
 
     def exit_initialization_mode(self):
         try:

@@ -47,6 +47,21 @@ def accessors(comp, name: str):
     return get, put
 
 
+def declare_ranges(root, variables, fmi3: bool = False) -> None:
+    """Write each variable's range (Var.min, Var.max) into the model description ``root``
+    as the FMI min and max attributes, which the libraries do not write."""
+    ranged = {v.name: v for v in variables if v.min is not None or v.max is not None}
+    for node in root.find("ModelVariables"):
+        v = ranged.get(node.get("name"))
+        if v is None:
+            continue
+        target = node if fmi3 else node[0]         # FMI 2.0: the <Real>/<Integer> child
+        for attr in ("min", "max"):
+            value = getattr(v, attr)
+            if value is not None:
+                target.set(attr, repr(float(value)) if v.type == "Real" else str(int(value)))
+
+
 def used_units(variables) -> list[str]:
     return sorted({v.unit for v in variables if v.type == "Real" and v.unit in UNITS})
 

@@ -27,9 +27,13 @@ from dataclasses import dataclass, field, fields
 import numpy as np
 
 
-def _p(default: float, unit: str, description: str, kind: str) -> float:
-    """A dataclass field carrying its unit, description and kind (geometric/dynamic/other)."""
-    return field(default=default, metadata={"unit": unit, "description": description, "kind": kind})
+def _p(default: float, unit: str, description: str, kind: str, lo: float | None = None,
+       hi: float | None = None) -> float:
+    """A dataclass field carrying its unit, description, kind (geometric/dynamic/other) and
+    the range a value may take (``lo``/``hi``, inclusive; None: unbounded): the FMUs declare
+    it as the variable's min and max, and the master checks scenario values against it."""
+    return field(default=default, metadata={"unit": unit, "description": description,
+                                            "kind": kind, "min": lo, "max": hi})
 
 
 #: the axis each leg's prismatic joint slides along
@@ -39,7 +43,7 @@ _LEG_AXIS = {1: "Z", 2: "X", 3: "Y"}
 def _length(leg: int) -> float:
     """The parallelogram length field of one leg."""
     return _p(0.310, "m", f"parallelogram bar length of leg {leg} (axis {_LEG_AXIS[leg]}) "
-              "(Chablat and Wenger design: L = 310 mm)", "geometric")
+              "(Chablat and Wenger design: L = 310 mm)", "geometric", lo=0.0)
 
 
 def _offset(leg: int, carriage: str) -> float:
@@ -60,31 +64,33 @@ class Params:
     D6_2: float = _offset(2, "B2 = (q2 + D6_2 - a, 0, a)")
     D6_3: float = _offset(3, "B3 = (0, q3 + D6_3 - a, a)")
     a: float = _p(0.310, "m", "transverse offset of legs 2 and 3 in eq. (1); convention a = D4_i "
-                  "puts q = 0 at the isotropic pose", "geometric")
+                  "puts q = 0 at the isotropic pose", "geometric", lo=0.0)
     # --- masses and inertias (ASSUMPTION: plausible values, not identified) -----------
-    m_platform: float = _p(1.5, "kg", "platform (end-effector) mass, ASSUMPTION", "dynamic")
+    m_platform: float = _p(1.5, "kg", "platform (end-effector) mass, ASSUMPTION", "dynamic",
+                           lo=0.0)
     m_carriage: float = _p(2.0, "kg", "mass of one carriage (prismatic slider), ASSUMPTION",
-                           "dynamic")
+                           "dynamic", lo=0.0)
     J_rotor: float = _p(1.3e-4, "kg.m2", "motor rotor plus screw inertia of one axis, ASSUMPTION",
-                        "dynamic")
+                        "dynamic", lo=0.0)
     lead: float = _p(0.02, "m", "ball-screw lead (m per revolution); reflects J_rotor as a "
-                     "mass J_rotor*(2*pi/lead)^2 on the carriage, ASSUMPTION", "other")
-    m_bar: float = _p(1.0, "kg", "mass of one parallelogram (both bars), ASSUMPTION", "dynamic")
+                     "mass J_rotor*(2*pi/lead)^2 on the carriage, ASSUMPTION", "other", lo=1e-6)
+    m_bar: float = _p(1.0, "kg", "mass of one parallelogram (both bars), ASSUMPTION", "dynamic",
+                      lo=0.0)
     I_bar: float = _p(1.0 * 0.310 ** 2 / 12.0, "kg.m2",
                       "inertia of one parallelogram about its centre of mass, perpendicular to "
                       "the bars (slender rods: m_bar*D4^2/12 with the nominal D4 = 310 mm), "
-                      "ASSUMPTION", "dynamic")
+                      "ASSUMPTION", "dynamic", lo=0.0)
     c_bar: float = _p(0.5, "1", "position of the parallelogram's centre of mass along the bars, "
                       "as a fraction of the bar length D4_i from the carriage end, ASSUMPTION",
-                      "other")
+                      "other", lo=0.0, hi=1.0)
     # --- actuated-joint friction (ASSUMPTION) -----------------------------------------
     f_viscous: float = _p(30.0, "N.s/m", "viscous friction coefficient of each actuated joint, "
-                          "ASSUMPTION", "dynamic")
+                          "ASSUMPTION", "dynamic", lo=0.0)
     f_coulomb: float = _p(25.0, "N", "Coulomb friction force of each actuated joint, ASSUMPTION",
-                          "dynamic")
+                          "dynamic", lo=0.0)
     v_coulomb: float = _p(1.0e-3, "m/s", "velocity scale of the smooth Coulomb law "
                           "f_coulomb*tanh(qdot/v_coulomb); 0 gives the discontinuous sign law",
-                          "other")
+                          "other", lo=0.0)
     # --- gravity (ASSUMPTION: Z vertical) -------------------------------------------------
     gx: float = _p(0.0, "m/s2", "gravity acceleration, X component", "other")
     gy: float = _p(0.0, "m/s2", "gravity acceleration, Y component", "other")
