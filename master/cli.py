@@ -470,13 +470,17 @@ def bench(scenario, repeat, fmu_dir) -> None:
     for mode, r in report["modes"].items():
         table.add_row(mode, f"{r['wall_time_s'] * 1e3:.1f} ms", f"{r['real_time_factor']:.1f}x")
     out.print(table)
-    out.print(f"in-process / FMU speed ratio: {report['ratio']:.2f}")
+    ratio = f"{report['ratio']:.2f}" if report["ratio"] else "- (a foreign FMU)"
+    out.print(f"in-process / FMU speed ratio: {ratio}; isolated / FMU time ratio: "
+              f"{report['isolation_ratio']:.2f}")
     costs = Table(title="mean cost of one step of each component (profiled run)",
                   header_style="bold")
     costs.add_column("component")
     costs.add_column("FMU mode", justify="right")
     costs.add_column("in-process", justify="right")
-    for name in report["step_cost_us"]["fmu"]:
-        costs.add_row(name, f"{report['step_cost_us']['fmu'][name]:.1f} us",
-                      f"{report['step_cost_us']['in-process'][name]:.1f} us")
+    costs.add_column("isolated", justify="right")
+    c = report["step_cost_us"]
+    for name in c["fmu"]:
+        costs.add_row(name, *[f"{c[m][name]:.1f} us" if m in c else "-"
+                              for m in ("fmu", "in-process", "isolated")])
     out.print(costs)

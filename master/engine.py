@@ -123,6 +123,32 @@ def _getter(indices):
     return operator.itemgetter(*indices)
 
 
+class _NotFinite(RunError):
+    """A recorded output is NaN or infinite: the run stops there (``row``: rows index)."""
+
+    def __init__(self, component: str, message: str, time: float, row: int):
+        super().__init__(component, message, time)
+        self.row = row
+
+
+def _check_finite(rows: list, start: int, columns: list[str], rate: float) -> None:
+    """Raise _NotFinite at the first NaN or infinite value among rows[start:] (rows[k] is
+    tick k + 1): a non-finite output passed on would make every later value meaningless,
+    and the component that produced it must be the one named."""
+    if start >= len(rows) or not columns:
+        return
+    block = np.asarray(rows[start:], dtype=float)
+    bad = ~np.isfinite(block)
+    if not bad.any():
+        return
+    r, c = (int(i) for i in np.argwhere(bad)[0])
+    tick = start + r + 1
+    name = columns[c]
+    raise _NotFinite(name.split(".", 1)[0], f"its output {name.split('.', 1)[1]} is "
+                     f"{block[r, c]} at t = {tick / rate:.6g} s (a non-finite value would "
+                     "poison every component it reaches)", (tick - 1) / rate, start + r)
+
+
 def _same(a, b) -> bool:
     return a == b or (a != a and b != b)          # NaN settles too
 
@@ -227,6 +253,11 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         _initialise(sc, slots, cache, names)
         data[0, 0] = 0.0
         data[0, 1:] = [cache[i] for i in rec_idx]
+        bad = [c for c, v in zip(columns, data[0, 1:]) if not np.isfinite(v)]
+        if bad:
+            raise RunError(bad[0].split(".", 1)[0], f"its output {bad[0].split('.', 1)[1]} is "
+                           f"{data[0, 1 + columns.index(bad[0])]} after initialisation",
+                           0.0, during="initialisation")
         setup_time_s += time.perf_counter() - t0
         halt = stop if stop is not None else [0]
         if sink is not None:
@@ -265,8 +296,10 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                 progress(n_done)
             if halt[0]:
                 raise Interrupted(halt[0], t)
-            if sink is not None and n_done - flushed >= FLUSH_ROWS:
-                sink(flushed + 1, rows[flushed:n_done])
+            if n_done - flushed >= FLUSH_ROWS:
+                _check_finite(rows, flushed, columns, rate)
+                if sink is not None:
+                    sink(flushed + 1, rows[flushed:n_done])
                 flushed = n_done
         latched: dict[int, tuple] = {}
         for n in range(0 if single_rate else sc.n_ticks):
@@ -297,15 +330,20 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                 progress(n_done)
             if halt[0]:
                 raise Interrupted(halt[0], t_next)
-            if sink is not None and n_done - flushed >= FLUSH_ROWS:
-                sink(flushed + 1, rows[flushed:n_done])
+            if n_done - flushed >= FLUSH_ROWS:
+                _check_finite(rows, flushed, columns, rate)
+                if sink is not None:
+                    sink(flushed + 1, rows[flushed:n_done])
                 flushed = n_done
         wall = clock() - t_start
+        _check_finite(rows, flushed, columns, rate)
         for s in slots:        # a tunable parameter an FMU reset during the run is caught here
             s.inst.check_parameters(s.comp.parameters, "the last step")
     except RunError as exc:
         reason = str(exc)
         interrupted = getattr(exc, "signum", None)
+        if isinstance(exc, _NotFinite):
+            n_done = exc.row + 1                 # keep the rows up to the first bad one
         wall = time.perf_counter() - t_start
     finally:
         for s in slots:
@@ -339,7 +377,12 @@ def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,
             else:
                 path = c.fmu_path or build.build(c.kind, fmu_dir or build.DEFAULT_OUT)[0]
                 fmi3 = model_description(path).fmiVersion == "3.0"
-                out[c.name] = (FmuInstance3 if fmi3 else FmuInstance)(c, path, unpack_root)
+                if c.isolation == "process":
+                    from .isolation import IsolatedInstance
+
+                    out[c.name] = IsolatedInstance(c, path, fmi3, unpack_root, c.timeout_s)
+                else:
+                    out[c.name] = (FmuInstance3 if fmi3 else FmuInstance)(c, path, unpack_root)
     except BaseException:
         for inst in out.values():
             inst.terminate()

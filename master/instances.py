@@ -15,9 +15,13 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 from .errors import RunError
 from .fmu_info import FMI3_TYPES, model_description
-from .scenario import Component
+
+if TYPE_CHECKING:                 # not at run time: an isolated FMU's process (master.isolation)
+    from .scenario import Component   # must not import the model package
 
 _FMI_WARNING = 1
 #: FMU log messages by instance name (see FmuInstance.__init__)

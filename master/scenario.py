@@ -10,6 +10,7 @@ and the key (with a close match where there is one).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import difflib
 import math
 import re
@@ -74,6 +75,8 @@ class ComponentSpec(_Strict):
     parameters: dict[str, float | int | str | bool] = Field(default_factory=dict)
     inputs: dict[str, bool | int | Finite | SeriesSpec] = Field(default_factory=dict)
     identification: IdentificationSpec | None = None
+    isolation: Literal["none", "process"] | None = None
+    timeout_s: float | None = Field(default=None, gt=0, allow_inf_nan=False)
 
 
 class MetricsSpec(_Strict):
@@ -119,6 +122,8 @@ class Component:
     every: int                  # steps every `every` base ticks
     parameters: dict[str, Any]
     variables: dict[str, Variable]
+    isolation: str = "none"         # "process": the FMU runs in a process of its own
+    timeout_s: float | None = None  # an isolated FMU's longest call, s
 
     @property
     def label(self) -> str:
@@ -276,6 +281,9 @@ MAX_YAML_NODES = 100_000        # values after alias expansion
 MAX_TICKS = 10_000_000          # base ticks of one run (7 h at 400 Hz)
 MAX_RECORDED = 50_000_000       # recorded values of one run (400 MB in memory)
 INT_MIN, INT_MAX = -2 ** 31, 2 ** 31 - 1     # an FMI 2.0 Integer (C int)
+#: whether another tool's FMU runs in a process of its own unless the scenario says
+#: (isolation: none | process); see the README's "Isolation" for the measured cost
+FOREIGN_ISOLATED = False
 
 
 class _Loader(yaml.SafeLoader):
@@ -557,7 +565,14 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         if "seed" in variables and variables["seed"].causality == "parameter" \
                 and "seed" not in params:
             params["seed"] = component_seed(spec.seed, name)
-        comp = Component(name, kind, fmu_path, every, params, variables)
+        isolation = cs.isolation or ("process" if kind is None and FOREIGN_ISOLATED
+                                     else "none")
+        if cs.timeout_s is not None and isolation != "process":
+            problems.append(f"{where}: {key}.timeout_s: a timeout needs the FMU in a process "
+                            "of its own (isolation: process): a call in this process cannot "
+                            "be interrupted")
+        comp = Component(name, kind, fmu_path, every, params, variables, isolation,
+                         cs.timeout_s)
         comps[name] = comp
         if kind is not None and not any(p.startswith(f"{where}: {key}.") for p in problems):
             values = {v: comp.value(v) for v, var in variables.items()
@@ -606,8 +621,7 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         est = perturbed(true, geo, dyn, np.random.default_rng(seed), ident.distribution)
         params = dict(comps[name].parameters)
         params.update({f: getattr(est, f) for f in FIELDS})
-        comps[name] = Component(name, comps[name].kind, comps[name].fmu_path, comps[name].every,
-                                params, comps[name].variables)
+        comps[name] = dataclasses.replace(comps[name], parameters=params)
 
     # connections ---------------------------------------------------------------------------
     def ref(text: str, key: str, want: tuple[str, ...]) -> tuple[str, str] | None:

@@ -195,6 +195,9 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
 
     ssp = Path(ssp)
     where = str(ssp)
+    for option, value in (("--step", step), ("--stop-time", stop_time)):
+        if value is not None and not (value > 0 and value != float("inf")):
+            raise ScenarioError(f"{option} {value:g}: expected a positive, finite time in s")
     if ssp.is_dir():
         base = ssp
     else:

@@ -243,13 +243,23 @@ def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
     dask.config.set({"distributed.worker.profile.enabled": False,
                      "distributed.admin.tick.interval": "1s",
                      "distributed.admin.system-monitor.interval": "5s"})
+    import tempfile
+
     cluster = None
+    scratch = tempfile.TemporaryDirectory(prefix="dask-")   # Dask's scratch space, removed
+    dask.config.set({"temporary-directory": scratch.name})
     if scheduler:
-        client = Client(scheduler)
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            scratch.cleanup()
+            raise ScenarioError(f"--scheduler {scheduler}: cannot reach it "
+                                f"({type(exc).__name__}: {str(exc).splitlines()[0]})") from None
     else:
         n = workers or os.cpu_count() or 1
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=50)
+                               dashboard_address=None, silence_logs=50,
+                               local_directory=scratch.name)
         client = Client(cluster)
     try:
         futures = [client.submit(run_one, r.raw, r.path, mode, str(fmu_dir), pure=False)
@@ -268,6 +278,7 @@ def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         client.close()
         if cluster is not None:
             cluster.close()
+        scratch.cleanup()
     rows = []
     for run, res in zip(sw.runs, out):
         rows.append({**dict(run.cell), "seed": run.seed,

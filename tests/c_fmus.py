@@ -24,6 +24,12 @@ VARIANTS: dict[str, tuple[str, str | None]] = {
     "reset_in_exit": ("c_probe_reset_exit", "RESET_IN_EXIT"),
     "banner": ("c_probe_banner", "BANNER"),
     "reset_in_step": ("c_probe_reset_step", "RESET_IN_STEP"),
+    "segv": ("c_probe_segv", "FAULT_SEGV"),
+    "exit": ("c_probe_exit", "FAULT_EXIT"),
+    "abort": ("c_probe_abort", "FAULT_ABORT"),
+    "hang": ("c_probe_hang", "FAULT_HANG"),
+    "nan": ("c_probe_nan", "FAULT_NAN"),
+    "error": ("c_probe_error", "FAULT_ERROR"),
 }
 
 

@@ -11,6 +11,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
@@ -138,3 +139,110 @@ def test_an_unwritable_out_is_refused_before_anything_is_loaded(probe, tmp_path)
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "--out" in lines[0] and "cannot write" in lines[0], lines
     assert "Traceback" not in proc.stderr
+
+
+# -- FMUs that fail in their step: isolated, each is the component's failure -------------------
+@pytest.fixture(scope="module")
+def faulty(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("faulty")
+    return {v: build_probe(root, v) for v in ("plain", "segv", "exit", "abort", "hang", "nan",
+                                                 "error")}
+
+
+def fault_system(faulty, tmp: Path, variant: str, isolation: str | None = "process",
+                 timeout: float | None = None) -> Path:
+    p = {"fmu": str(faulty[variant])}
+    if isolation:
+        p["isolation"] = isolation
+    if timeout:
+        p["timeout_s"] = timeout
+    raw = {"name": f"fault_{variant}", "stop_time": 1.0, "rate_hz": 10.0,
+           "components": {"src": {"fmu": str(faulty["plain"]), "parameters": {"bias": 2.0}},
+                          "p": p},
+           "connections": ["src.y -> p.u"]}
+    path = tmp / f"fault_{variant}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+@pytest.mark.parametrize("variant, why", [
+    ("segv", "process was killed by SIGSEGV"),
+    ("abort", "process was killed by SIGABRT"),
+    ("exit", "process exited with code 3"),
+    ("hang", "did not answer within 2 s (timeout_s); its process was killed"),
+    ("error", "the probe's model failed"),
+])
+def test_an_isolated_fmu_that_crashes_or_hangs_is_a_component_failure(faulty, tmp_path,
+                                                                      variant, why):
+    """The step that reaches 0.5 s fails: the master survives, keeps the 5 rows before it,
+    says which component failed, when and why, and exits 1."""
+    out = tmp_path / "out"
+    path = fault_system(faulty, tmp_path, variant, timeout=2.0)
+    proc = run_cli("run", str(path), "--out", str(out), timeout=120)
+    assert proc.returncode == 1, (proc.returncode, proc.stderr)
+    assert "Traceback" not in proc.stderr
+    line = proc.stderr.strip().splitlines()[-1]
+    assert "p failed in its step from t = 0.4 s" in line and why in line, line
+    summary, cols, data = on_disk(out)
+    assert summary["status"] == "failed" and summary["steps"] == 4, summary
+    assert data.shape[0] == 5 and (data[:, 1 + cols.index("p.y")] == 2.0).all()
+
+
+def test_a_nan_output_stops_the_run_naming_its_component(faulty, tmp_path):
+    out = tmp_path / "out"
+    proc = run_cli("run", str(fault_system(faulty, tmp_path, "nan", isolation=None)), "--out",
+                   str(out))
+    assert proc.returncode == 1, proc.stderr
+    line = proc.stderr.strip().splitlines()[-1]
+    assert "p failed" in line and "its output y is nan at t = 0.5 s" in line, line
+    summary, cols, data = on_disk(out)
+    assert summary["status"] == "failed" and data.shape[0] == 6    # the NaN row is kept
+    assert np.isnan(data[-1, 1 + cols.index("p.y")])
+
+
+def test_a_crash_without_isolation_leaves_what_was_written(faulty, tmp_path):
+    """In the master's own process a segfault ends the master: the summary still says
+    'running' and the rows written so far are whole (here the t = 0 row)."""
+    out = tmp_path / "out"
+    proc = run_cli("run", str(fault_system(faulty, tmp_path, "segv", isolation="none")),
+                   "--out", str(out))
+    assert proc.returncode == -signal.SIGSEGV, (proc.returncode, proc.stderr)
+    summary, cols, data = on_disk(out)
+    assert summary["status"] == "running" and data.shape[0] >= 1
+
+
+def test_a_timeout_without_isolation_is_refused(faulty, tmp_path):
+    proc = run_cli("run", str(fault_system(faulty, tmp_path, "hang", isolation="none",
+                                           timeout=1.0)))
+    assert proc.returncode == 2 and "timeout_s: a timeout needs" in proc.stderr, proc.stderr
+
+
+def test_sigint_stops_a_run_of_isolated_fmus_and_ends_their_processes(probe, tmp_path):
+    raw = yaml.safe_load(long_system(probe, tmp_path).read_text())
+    for c in raw["components"].values():
+        c["isolation"] = "process"
+    path = tmp_path / "long_isolated.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "out"
+    proc = start(path, out)
+    wait_for_rows(out, 300)
+    children = _children(proc.pid)
+    assert len(children) >= 2, children
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    summary, _, data = on_disk(out)
+    assert summary["status"] == "interrupted" and data.shape[0] == summary["steps"] + 1
+    end = time.monotonic() + 10.0          # multiprocessing's helpers exit on their own
+    while time.monotonic() < end and any(Path(f"/proc/{c}").exists() for c in children):
+        time.sleep(0.1)
+    left = [c for c in children if Path(f"/proc/{c}").exists()]
+    assert not left, [Path(f"/proc/{c}/cmdline").read_bytes() for c in left]
+
+
+def _children(pid: int) -> list[int]:
+    try:
+        text = Path(f"/proc/{pid}/task/{pid}/children").read_text()
+    except OSError:
+        return []
+    return [int(x) for x in text.split()]

@@ -160,6 +160,9 @@ VALUE_CASES = {
     "law unknown": (edit(**{"components.controller.parameters.law": "best"}), "law"),
     "law number": (edit(**{"components.controller.parameters.law": 3}), "expected a string"),
     "shape number": (edit(**{"components.trajectory.parameters.shape": 1}), "expected a string"),
+    "shape unknown": (edit(**{"components.trajectory.parameters.shape": "hexagon"}),
+                      "shape: expected one of square, circle, step"),
+    "size zero": (edit(**{"components.trajectory.parameters.size": 0.0}), "size: expected"),
     "friction option": (edit(**{"components.controller.parameters.friction_compensation": 7}),
                         "above its maximum 2"),
     "unknown parameter": (edit(**{"components.camera.parameters.sigmaa": 1e-6}),
@@ -314,7 +317,7 @@ def test_import_of_an_unpacked_folder_writes_nothing_into_it(tmp_path):
 
 # -- command-line arguments -------------------------------------------------------------------------
 @pytest.mark.parametrize("args, needle", [
-    (["import", "x.ssp", "--step", "-1"], "x.ssp"),
+    (["import", "x.ssp", "--step", "-1"], "--step -1: expected a positive"),
     (["run", str(PROBE_FREE), "--mode", "quantum"], "--mode"),
     (["run", str(PROBE_FREE), "--algorithm", "newton"], "--algorithm"),
     (["plot", "/nonexistent/results"], "/nonexistent/results"),

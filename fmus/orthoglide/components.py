@@ -308,11 +308,21 @@ class TrajectorySource(Component):
         Var("t_start", "parameter", "s", "time at which the motion starts", 0.0, min=0.0),
     )
 
+    @classmethod
+    def problems(cls, values: dict, step_hz: float) -> list[tuple[str, str]]:
+        out = []
+        if str(values["shape"]) not in traj.SHAPES:
+            out.append(("shape", f"expected one of {', '.join(traj.SHAPES)} instead of "
+                                 f"{values['shape']!r}"))
+        for name in ("size", "peak_accel"):
+            if not float(values[name]) > 0.0:
+                out.append((name, f"expected a value > 0 instead of {values[name]}"))
+        if float(values["max_speed"]) < 0.0:
+            out.append(("max_speed", "expected a value >= 0 (0 = no limit)"))
+        return out
+
     def initialize(self) -> None:
-        if not float(self.size) > 0.0 or not float(self.peak_accel) > 0.0:
-            raise ComponentError("size and peak_accel: expected values > 0")
-        if float(self.max_speed) < 0.0:
-            raise ComponentError("max_speed: expected a value >= 0 (0 = no limit)")
+        self._check_parameters()
         try:
             self._traj = traj.make(str(self.shape), (self.x0, self.y0, self.z0),
                                    float(self.size), float(self.peak_accel),

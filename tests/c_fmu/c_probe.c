@@ -34,6 +34,11 @@
  *                   resets gain to its start value (a parameter changed during the run).
  *   BANNER          "c_probe_banner": fmi2Instantiate prints a banner on standard output
  *                   with printf (as some exporters' runtimes do), not through the logger.
+ *   FAULT_SEGV, FAULT_EXIT, FAULT_ABORT, FAULT_HANG, FAULT_NAN, FAULT_ERROR
+ *                   "c_probe_segv", ...: the first step that ends at or after t = 0.5 s
+ *                   dereferences NULL, calls exit(3), calls abort(), never returns, outputs
+ *                   y = NaN, or fails with fmi2Error and a logged reason (the faults a
+ *                   master must survive and report).
  *
  * Every refused call is logged at fmi2Error with its reason. A non-finite u (at a step or
  * at the end of initialisation) or a period not > 0 puts the instance in the error state.
@@ -52,6 +57,18 @@
 #define MODEL_ID "c_probe_banner"
 #elif defined(RESET_IN_STEP)
 #define MODEL_ID "c_probe_reset_step"
+#elif defined(FAULT_SEGV)
+#define MODEL_ID "c_probe_segv"
+#elif defined(FAULT_EXIT)
+#define MODEL_ID "c_probe_exit"
+#elif defined(FAULT_ABORT)
+#define MODEL_ID "c_probe_abort"
+#elif defined(FAULT_HANG)
+#define MODEL_ID "c_probe_hang"
+#elif defined(FAULT_NAN)
+#define MODEL_ID "c_probe_nan"
+#elif defined(FAULT_ERROR)
+#define MODEL_ID "c_probe_error"
 #else
 #define MODEL_ID "c_probe"
 #endif
@@ -167,7 +184,28 @@ static fmi2Status model_do_step(FmuBase *b, double t, double h) {
 #ifdef RESET_IN_STEP
     if (t + h >= 0.5) m->r[VR_GAIN] = GAIN_START;   /* a parameter reset during the run */
 #endif
+#ifdef FAULT_SEGV
+    if (t + h >= 0.5) *(volatile double *)0 = 1.0;
+#endif
+#ifdef FAULT_EXIT
+    if (t + h >= 0.5) exit(3);
+#endif
+#ifdef FAULT_ABORT
+    if (t + h >= 0.5) abort();
+#endif
+#ifdef FAULT_ERROR
+    if (t + h >= 0.5) return error(b, "fmi2DoStep at t = %g s: the probe's model failed", t);
+#endif
+#ifdef FAULT_HANG
+    if (t + h >= 0.5) {
+        volatile int spin = 1;                      /* a step that never returns */
+        while (spin) { }
+    }
+#endif
     m->r[VR_Y] = output_y(m);
+#ifdef FAULT_NAN
+    if (t + h >= 0.5) m->r[VR_Y] = NAN;
+#endif
     b->time = t + h;
     return fmi2OK;
 }
