@@ -262,7 +262,21 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         halt = stop if stop is not None else [0]
         if sink is not None:
             sink(0, [tuple(data[0, 1:])])
-        flushed = 0                      # rows (ticks 1..) handed to the sink
+        flushed = 0                      # rows (ticks 1..) checked and handed to the sink
+
+        def end_tick(done: int, t_now: float) -> None:
+            """Record the tick; stop on a signal; check and hand on rows in batches."""
+            nonlocal flushed
+            rows.append(record(cache))
+            if progress is not None:
+                progress(done)
+            if halt[0]:
+                raise Interrupted(halt[0], t_now)
+            if done - flushed >= FLUSH_ROWS:
+                _check_finite(rows, flushed, columns, rate)
+                if sink is not None:
+                    sink(flushed + 1, rows[flushed:done])
+                flushed = done
 
         # -- the tick loop -----------------------------------------------------------------
         # everything the loop touches is prepared here: bound methods and index getters
@@ -291,16 +305,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                     cache[lo:hi] = get_outputs()
             t = t_next
             n_done = n + 1
-            rows.append(record(cache))
-            if progress is not None:
-                progress(n_done)
-            if halt[0]:
-                raise Interrupted(halt[0], t)
-            if n_done - flushed >= FLUSH_ROWS:
-                _check_finite(rows, flushed, columns, rate)
-                if sink is not None:
-                    sink(flushed + 1, rows[flushed:n_done])
-                flushed = n_done
+            end_tick(n_done, t)
         latched: dict[int, tuple] = {}
         for n in range(0 if single_rate else sc.n_ticks):
             for i, values, every in series:
@@ -325,16 +330,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                 if profile:
                     s.cost += clock() - c0
             n_done = n + 1
-            rows.append(record(cache))
-            if progress is not None:
-                progress(n_done)
-            if halt[0]:
-                raise Interrupted(halt[0], t_next)
-            if n_done - flushed >= FLUSH_ROWS:
-                _check_finite(rows, flushed, columns, rate)
-                if sink is not None:
-                    sink(flushed + 1, rows[flushed:n_done])
-                flushed = n_done
+            end_tick(n_done, t_next)
         wall = clock() - t_start
         _check_finite(rows, flushed, columns, rate)
         for s in slots:        # a tunable parameter an FMU reset during the run is caught here
