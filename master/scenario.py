@@ -574,6 +574,12 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         comp = Component(name, kind, fmu_path, every, params, variables, isolation,
                          cs.timeout_s)
         comps[name] = comp
+        if kind == "camera" and isinstance(comp.value("latency"), (int, float)) \
+                and not isinstance(comp.value("latency"), bool) \
+                and comp.value("latency") >= spec.stop_time:
+            problems.append(f"{where}: {key}.parameters.latency: {comp.value('latency'):g} s is "
+                            f"not shorter than the run ({spec.stop_time:g} s): no frame would "
+                            "ever arrive")
         if kind is not None and not any(p.startswith(f"{where}: {key}.") for p in problems):
             values = {v: comp.value(v) for v, var in variables.items()
                       if var.causality == "parameter"}

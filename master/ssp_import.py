@@ -28,6 +28,7 @@ semantics of the tools that write SSP, unless told otherwise.
 """
 from __future__ import annotations
 
+import math
 import tempfile
 import xml.etree.ElementTree as ET
 import zipfile
@@ -69,6 +70,19 @@ class _Reader:
             self.refuse(at, f"{src!r} lies outside the package (only files in it are read)")
         return path
 
+    def number(self, text, at: str, attr: str, positive: bool = False,
+               default: str | None = None) -> float:
+        """An attribute's value as a finite float (positive if asked), or refused."""
+        raw = default if text is None else text
+        try:
+            value = float(raw)
+        except (TypeError, ValueError):
+            self.refuse(at, f"{attr}={raw!r}: expected a number")
+        if not math.isfinite(value) or (positive and not value > 0):
+            self.refuse(at, f"{attr}={raw!r}: expected a {'positive' if positive else 'finite'}"
+                            " number")
+        return value
+
     def refuse(self, at: str, what: str):
         raise ScenarioError(f"{self.where}: {at}: {what}")
 
@@ -93,8 +107,11 @@ class _Reader:
                 self.refuse(at, f"element {_tag(u)} in a unit list")
             b = u.find("ssc:BaseUnit", NS)
             exps = tuple(int(b.get(k, "0")) for k in _BASE) if b is not None else (0,) * 8
-            factor = float(b.get("factor", "1")) if b is not None else 1.0
-            offset = float(b.get("offset", "0")) if b is not None else 0.0
+            where_u = f"unit {u.get('name')!r}"
+            factor = self.number(b.get("factor"), where_u, "factor", True, "1") \
+                if b is not None else 1.0
+            offset = self.number(b.get("offset"), where_u, "offset", False, "0") \
+                if b is not None else 0.0
             self.units[u.get("name")] = (exps, factor, offset)
 
     def conversion(self, src: str, dst: str, at: str) -> tuple[float, float]:
@@ -307,7 +324,8 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
             entry["inputs"] = inputs
         hint = _osp(c, "StepSizeHint")
         if hint is not None and hint.get("value"):
-            entry["rate_hz"] = 1.0 / float(hint.get("value"))
+            entry["rate_hz"] = 1.0 / r.number(hint.get("value"), at, "StepSizeHint value",
+                                              positive=True)
         comps[name] = entry
     if not comps:
         raise ScenarioError(f"{where}: the system has no FMU component")
@@ -332,8 +350,8 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
             if t == "ssc:EnumerationMappingTransformation":
                 r.refuse(at, "ssc:EnumerationMappingTransformation is not supported")
             if t == "ssc:LinearTransformation":
-                item["factor"] = float(tf[0].get("factor", "1"))
-                item["offset"] = float(tf[0].get("offset", "0"))
+                item["factor"] = r.number(tf[0].get("factor"), at, "factor", default="1")
+                item["offset"] = r.number(tf[0].get("offset"), at, "offset", default="0")
             else:
                 conv = int if t == "ssc:IntegerMappingTransformation" else (
                     lambda v: {"true": True, "false": False}[v.strip().lower()])
@@ -353,19 +371,21 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
         conns.append(text if len(item) == 2 else item)
 
     exp = root.find("ssd:DefaultExperiment", NS)
-    if exp is not None and float(exp.get("startTime", "0")) != 0.0:
+    if exp is not None and r.number(exp.get("startTime"), "ssd:DefaultExperiment", "startTime",
+                                    default="0") != 0.0:
         r.refuse("ssd:DefaultExperiment", f"startTime {exp.get('startTime')}: this master "
                                           "starts every run at 0")
     if stop_time is None:
         stop = exp.get("stopTime") if exp is not None else None
         if stop is None:
             raise ScenarioError(f"{where}: no DefaultExperiment stopTime; give --stop-time")
-        stop_time = float(stop)
+        stop_time = r.number(stop, "ssd:DefaultExperiment", "stopTime", positive=True)
     if step is None:
         fixed = root.find(".//osp:FixedStepAlgorithm", NS)
         if fixed is None or fixed.get("baseStepSize") is None:
             raise ScenarioError(f"{where}: no fixed step in the package; give --step")
-        step = float(fixed.get("baseStepSize"))
+        step = r.number(fixed.get("baseStepSize"), "osp:FixedStepAlgorithm", "baseStepSize",
+                        positive=True)
     names = set(comps)
     raw = {"name": root.get("name") or ssp.stem, "stop_time": stop_time,
            "rate_hz": 1.0 / step, "algorithm": algorithm, "components": comps,

@@ -80,6 +80,25 @@ def test_a_signal_stops_the_run_at_a_tick_and_everything_is_written(probe, tmp_p
     assert (data[1:, 1 + cols.index("p.y")] == 2.0).all()
 
 
+def test_ctrl_c_in_a_run_of_pythonfmu_fmus_is_an_interruption(tmp_path):
+    """Our FMUs run Python inside the master's interpreter: a SIGINT must stop the run, not
+    surface inside an FMU's code as that component's error."""
+    raw = __import__("master.scenario", fromlist=["read_raw"]).read_raw(
+        REPO / "scenarios" / "square.yaml")
+    raw["stop_time"] = 120.0
+    path = tmp_path / "square_long.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "out"
+    proc = start(path, out)
+    wait_for_rows(out, 600)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    summary, _, data = on_disk(out)
+    assert summary["status"] == "interrupted" and "interrupted by SIGINT" in summary["reason"]
+    assert data.shape[0] == summary["steps"] + 1
+
+
 def test_a_killed_run_leaves_rows_and_a_summary_that_says_running(probe, tmp_path):
     out = tmp_path / "out"
     proc = start(long_system(probe, tmp_path), out)

@@ -148,6 +148,8 @@ VALUE_CASES = {
     "frame_rate zero": (edit(**{"components.camera.parameters.frame_rate": 0.0}),
                         "frame_rate"),
     "latency negative": (edit(**{"components.camera.parameters.latency": -0.1}), "latency"),
+    "latency beyond the run": (edit(**{"components.camera.parameters.latency": 5.0}),
+                               "no frame would ever arrive"),
     "n_substeps huge": (edit(**{"components.plant.parameters.n_substeps": 2_000_000_000}),
                         "above its maximum 1000"),
     "n_substeps zero": (edit(**{"components.plant.parameters.n_substeps": 0}),
@@ -283,6 +285,10 @@ SSP_CASES = {
                                         'source="/etc/passwd"/></ssd:ParameterBindings>'
                                         '</ssd:Component>'), "outside the package"),
     "no step": (lambda t: t, "no fixed step"),
+    "text stop time": (lambda t: t.replace('stopTime="1"', 'stopTime="soon"'),
+                       "stopTime='soon': expected a number"),
+    "zero stop time": (lambda t: t.replace('stopTime="1"', 'stopTime="0"'),
+                       "stopTime='0': expected a positive number"),
     "entity bomb": (lambda t: t.replace('<?xml version="1.0"?>', '<?xml version="1.0"?>'
                                         '<!DOCTYPE x [<!ENTITY a "aaaa">]>'), "malformed XML"),
 }
