@@ -8,9 +8,11 @@ reported the same way. The child loads the FMU with the same :class:`FmuInstance
 master would in its own process and answers one request per call; a step is one round trip
 (the inputs go with it, the outputs come back with the reply).
 
-What was looked at first: FMPy's remoting runs 32-bit Windows FMUs through its own server
-binaries, not any FMU on Linux; libcosim's proxy FMUs need the ``proxyfmu`` server, which no
-pip package ships here. A ``multiprocessing`` pipe to a spawned Python process is what is
+What was looked at first: FMPy's remoting (``fmpy.util.add_remoting``) bridges platforms
+with its own client and server binaries (a 32-bit Windows FMU on win64, a Windows FMU on
+Linux through wine, a Linux FMU on Windows through WSL), not an FMU of this platform in
+another process; libcosim's proxy FMUs need the ``proxyfmu`` server, which no pip package
+ships here. A ``multiprocessing`` pipe to a spawned Python process is what is
 left that works for every FMU this master runs; ``python -m master bench`` measures what it
 costs per step.
 
