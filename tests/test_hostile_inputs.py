@@ -29,6 +29,19 @@ SQUARE = S.read_raw(SCENARIOS / "square.yaml")
 PROBE_FREE = SCENARIOS / "square.yaml"
 
 
+@pytest.fixture(autouse=True)
+def _empty_tmp(tmp_path, monkeypatch):
+    """Each case runs with an empty temporary folder of its own, which must stay empty."""
+    import tempfile
+
+    tmp = tmp_path / "system_tmp"
+    tmp.mkdir()
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
+    yield
+    left = sorted(p.name for p in tmp.iterdir())
+    assert not left, f"left in the temporary folder: {left}"
+
+
 def cli(*args, env=None):
     return CliRunner().invoke(main, list(args), env=env, catch_exceptions=True)
 
