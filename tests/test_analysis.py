@@ -146,7 +146,7 @@ def test_analyze_cli_writes_json_and_plots(tmp_path, fmu_dir):
 
 @pytest.mark.parametrize("change, needle", [
     (lambda r: r["components"]["camera"]["parameters"].update(latency=2.0),
-     "latency: 2 s is out of range"),
+     "latency: 2 s is not shorter than the run"),
     (lambda r: r["components"]["camera"]["parameters"].update(frame_rate=5.0),
      "frame_rate: 5 Hz is out of range"),
     (lambda r: r["components"]["camera"]["parameters"].update(latency=0.001),
