@@ -407,12 +407,12 @@ def cosim_step(raw: dict, path, mode: str = "fmu", fmu_dir=None) -> dict:
     """Rise time and overshoot of the co-simulated step (see :func:`step_scenario`)."""
     from pathlib import Path
 
-    from . import engine
     from . import scenario as S
+    from .pipeline import simulate
 
     sc = S.from_dict(step_scenario(raw), Path(path))
     plant = next(c.name for c in sc.components if c.kind == "plant")
-    res = engine.run(sc, engine.make_instances(sc, mode, fmu_dir))
+    res = simulate(sc, mode, fmu_dir)
     if not res.completed:
         from .errors import RunError
         raise RunError(plant, res.reason or "the step run failed", res.steps * sc.step)

@@ -12,9 +12,10 @@ from pathlib import Path
 import numpy as np
 
 from . import analysis as A
-from . import engine, results
+from . import results
 from . import scenario as S
 from .errors import ScenarioError
+from .pipeline import simulate
 
 
 def _public(d: dict) -> dict:
@@ -159,7 +160,7 @@ def _accuracy(raw, path, seeds, mode, fmu_dir) -> tuple[float, float, bool]:
         r = copy.deepcopy(raw)
         r["seed"] = seed
         sc = S.from_dict(r, path)
-        res = engine.run(sc, engine.make_instances(sc, mode, fmu_dir))
+        res = simulate(sc, mode, fmu_dir)
         s = results.summary(res)
         ok = ok and res.completed
         if res.completed:

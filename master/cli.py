@@ -7,7 +7,6 @@ exits 2; a component failing during a run writes the results so far, says why an
 from __future__ import annotations
 
 import sys
-import time
 from pathlib import Path
 
 import click
@@ -47,20 +46,6 @@ def _load(scenario: str):
     return sc_mod.load(scenario)
 
 
-def _built_message(rows) -> None:
-    for kind, path, built in rows:
-        if built:
-            out.print(f"built {path} (its sources changed)")
-
-
-def _prebuild(sc, fmu_dir: Path) -> None:
-    kinds = [c.kind for c in sc.components if c.fmu_path is None]
-    stale = [k for k in dict.fromkeys(kinds) if not fmu_build.is_fresh(k, fmu_dir)]
-    if stale:
-        out.print(f"building {len(stale)} FMU(s) into {fmu_dir}: {', '.join(stale)} ...")
-        _built_message(fmu_build.build_all(fmu_dir, stale))
-
-
 class _Signals:
     """While a run goes, SIGINT and SIGTERM only ask it to stop at the next tick (so that
     the rows so far and the summary are written); ``stop[0]`` is the signal's number."""
@@ -84,25 +69,18 @@ class _Signals:
             signal.signal(n, h)
 
 
+def _prebuild(sc, fmu_dir: Path) -> None:
+    from .pipeline import prebuild
+
+    prebuild([sc], fmu_dir, lambda text: out.print(text, markup=False))
+
+
 def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop=None):
-    """Build what is stale, load, run; returns the RunResult."""
-    from . import engine
+    """Run through the one pipeline (master.pipeline.simulate), telling the user of builds."""
+    from .pipeline import simulate
 
-    t0 = time.perf_counter()
-    if mode == "fmu":
-        _prebuild(sc, fmu_dir)
-    from orthoglide import kernels
-
-    kernels.warm_up()  # compile or load the kernels before the clock starts
-    from dataclasses import replace
-
-    from .capture import FmuStdout
-
-    with FmuStdout() as cap:        # what the FMUs print goes to fmu_output.log
-        instances = engine.make_instances(sc, mode, fmu_dir)
-        res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,
-                         sink=sink, stop=stop)
-    return replace(res, fmu_output=cap.text)
+    return simulate(sc, mode, fmu_dir, profile=profile, sink=sink, stop=stop,
+                    report=lambda text: out.print(text, markup=False))
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})

@@ -103,6 +103,8 @@ def summary(res: RunResult) -> dict:
         "scenario": sc.name,
         "controller": ctrl,
         "completed": res.completed,
+        "status": ("completed" if res.completed else
+                   "interrupted" if res.interrupted else "failed"),
         **stats,
         "metrics_window_s": list(sc.window) if sc.reference else None,
         "sim_time_s": sim_time,
@@ -193,8 +195,6 @@ class RunFiles:
                  "steps": 0, "reason": reason, "scenario_file": str(self.sc.path)}
         else:
             s = summary(res)
-            s["status"] = ("completed" if res.completed else
-                           "interrupted" if res.interrupted else "failed")
         _atomic_json(self.dir / "summary.json", s)
         return s
 

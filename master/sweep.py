@@ -212,16 +212,13 @@ def sensor_accuracy_um(sc: S.Scenario) -> float | None:
 # ------------------------------------------------------------------------------------------
 def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
     """One run, as a Dask task: the scenario's summary, or the reason it failed."""
-    from orthoglide import kernels
+    from . import results
+    from .pipeline import simulate
 
-    from . import engine, results
-
-    kernels.warm_up()
     sc = S.from_dict(raw, Path(path))
     t0 = time.perf_counter()
     try:
-        instances = engine.make_instances(sc, mode, Path(fmu_dir))
-        res = engine.run(sc, instances)
+        res = simulate(sc, mode, Path(fmu_dir))
     except Exception as exc:  # a run that fails is recorded, the sweep goes on
         return {"completed": False, "reason": f"{type(exc).__name__}: {exc}",
                 "run_wall_s": time.perf_counter() - t0}

@@ -10,10 +10,10 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich import box
 from rich.table import Table
 
-from . import build as fmu_build
-from . import differences, engine, findings, plot, sweep, tables
+from . import differences, findings, plot, sweep, tables
 from . import scenario as S
 from .errors import ScenarioError
+from .pipeline import prebuild, simulate
 
 def _cells_matching(sw: sweep.Sweep, want: dict) -> list:
     def ok(cell):
@@ -40,7 +40,7 @@ def _figure_runs(sw: sweep.Sweep, fig, fmu_dir: Path, mode: str):
         items.append((sc.component(sc.controller).label if sc.controller else sc.name, sc))
     out = []
     for label, sc in items:
-        res = engine.run(sc, engine.make_instances(sc, mode, fmu_dir))
+        res = simulate(sc, mode, fmu_dir)
         if not res.completed:
             raise ScenarioError(f"{sw.path}: figures.{fig.name}: {sc.name} failed: {res.reason}")
         out.append((label, res.columns, res.data))
@@ -63,13 +63,10 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
     out.print(f"[bold]{sw.name}[/]: {len(sw.cells)} cells x {sw.seeds} seeds = {len(sw.runs)} "
               f"runs, {mode} mode, "
               + (f"scheduler {scheduler}" if scheduler else f"{n_workers} local worker(s)"))
-    if mode == "fmu":
-        kinds = {c.kind for r in sw.runs[:: max(1, sw.seeds)]
-                 for c in S.from_dict(r.raw, Path(r.path)).components if c.kind}
-        stale = [k for k in fmu_build.SOURCES if k in kinds and not fmu_build.is_fresh(k, fmu_dir)]
-        if stale:
-            out.print(f"building {len(stale)} FMU(s) into {fmu_dir}: {', '.join(stale)} ...")
-            fmu_build.build_all(fmu_dir, stale)
+    if mode == "fmu":                  # once, before the workers start
+        prebuild(sw.scenarios.values() if sw.scenarios else
+                 [S.from_dict(r.raw, Path(r.path)) for r in sw.runs[:: max(1, sw.seeds)]],
+                 fmu_dir, lambda text: out.print(text, markup=False))
     t0 = time.perf_counter()
     with Progress(TextColumn("runs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=out, transient=False) as bar:

@@ -1,0 +1,98 @@
+"""The Python API (master.api): the example script runs, a run gives what the CLI gives, bit
+for bit, overrides and dicts work, columns are read by name, and errors are the CLI's."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from master import api, results
+
+from conftest import REPO, SCENARIOS, run_cli
+
+SQUARE = SCENARIOS / "square.yaml"
+
+
+def test_the_example_script_runs_and_prints_its_figures():
+    proc = subprocess.run([sys.executable, str(REPO / "docs" / "api_example.py")],
+                          capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0].startswith("square, 10 um camera: static 71.3 um"), lines
+    assert "100 um camera" in lines[1] and "largest X error" in lines[2]
+    assert "improved law" in lines[3] and lines[4].startswith("DataFrame:")
+
+
+def test_a_run_equals_the_cli_run_bit_for_bit(tmp_path, fmu_dir):
+    mine = api.run(SQUARE, out=tmp_path / "api")
+    proc = run_cli("run", str(SQUARE), "--out", str(tmp_path / "cli"))
+    assert proc.returncode == 0, proc.stderr
+    cols, data = results.read_csv(tmp_path / "cli" / "results.csv")
+    assert mine.columns == cols and np.array_equal(mine.result.data, data)
+    api_summary = json.loads((tmp_path / "api" / "summary.json").read_text())
+    cli_summary = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    for key in results.METRICS:
+        assert api_summary[key] == cli_summary[key] == mine.summary[key], key
+    assert mine.summary["status"] == "completed"
+
+
+def test_overrides_dicts_and_named_columns(fmu_dir):
+    noisy = api.run(SQUARE, {"components.camera.parameters.sigma": 100e-6}, mode="in-process")
+    assert noisy.scenario.component("camera").parameters["sigma"] == 100e-6
+    raw = api.read(SQUARE)
+    raw["components"]["camera"]["parameters"]["sigma"] = 100e-6
+    same = api.run(raw, mode="in-process", where=SQUARE)
+    assert np.array_equal(same.result.data, noisy.result.data)
+    assert np.array_equal(noisy["plant.x"], noisy.result.data[:, 1 + noisy.columns.index(
+        "plant.x")])
+    assert noisy.time[0] == 0.0 and noisy.time[-1] == 1.75 and "camera.x_m" in noisy
+    with pytest.raises(KeyError, match="'plant.w' is not recorded"):
+        noisy["plant.w"]
+
+
+def test_errors_are_the_clis(tmp_path):
+    with pytest.raises(api.ScenarioError) as err:
+        api.run(SQUARE, {"components.camera.parameters.sigma": -1.0})
+    assert "components.camera.parameters.sigma" in str(err.value)
+    assert "below its minimum" in str(err.value)
+    push_out = {"name": "push_out", "stop_time": 1.0,       # no controller, gravity along +X
+                "components": {"plant": {"fmu": "plant", "parameters": {"gx": 30.0,
+                                                                        "gz": 0.0}}}}
+    failed = api.run(push_out, mode="in-process", where=tmp_path / "push_out.yaml")
+    assert failed.completed is False and "outside the workspace" in failed.reason
+    assert 1 < len(failed.time) < 401 and failed.summary["status"] == "failed"
+
+
+def test_a_sweep_returns_its_table(tmp_path):
+    sweep = tmp_path / "small.yaml"
+    sweep.write_text(f"""name: small
+seeds: 1
+scenario: {SQUARE}
+grid:
+  sensor:
+    fine: {{components.camera.parameters.sigma: 10.0e-6}}
+    coarse: {{components.camera.parameters.sigma: 100.0e-6}}
+mode: in-process
+""")
+    table = api.sweep(sweep, workers=1)
+    assert [r["sensor_accuracy_um"] for r in table] == [10.0, 100.0]
+    # sweep seed 0 (the square file's own seed is 1): the run of that seed, exactly
+    seed0 = api.run(SQUARE, {"seed": 0}, mode="in-process")
+    assert table[0]["static_um"] == seed0.summary["static_error_um"]
+    assert table[1]["static_um"] > table[0]["static_um"]
+
+
+def test_the_pipeline_is_the_only_way_runs_are_made():
+    """Every command and the API run scenarios through master.pipeline.simulate: no other
+    module calls engine.run or engine.make_instances."""
+    offenders = []
+    for path in (REPO / "master").glob("*.py"):
+        if path.name in ("pipeline.py", "engine.py"):
+            continue
+        text = path.read_text()
+        if "engine.run(" in text or "make_instances(" in text:
+            offenders.append(path.name)
+    assert offenders == [], offenders
