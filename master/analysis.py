@@ -417,7 +417,7 @@ def cosim_step(raw: dict, path, mode: str = "fmu", fmu_dir=None) -> dict:
         from .errors import RunError
         raise RunError(plant, res.reason or "the step run failed", res.steps * sc.step)
     t = res.data[:, 0]
-    x = res.data[:, 1 + res.columns.index(f"{plant}.x")]
+    x = res.column(f"{plant}.x")
     keep = t >= STEP_AT - 1e-12
     x0 = x[np.flatnonzero(keep)[0]]
     m = step_metrics(t[keep] - STEP_AT, x[keep] - x0, STEP_SIZE)

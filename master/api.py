@@ -87,15 +87,11 @@ class Run:
 
     @property
     def time(self) -> np.ndarray:
-        return self.result.data[:, 0]
+        return self.result.time
 
     def __getitem__(self, name: str) -> np.ndarray:
         """One recorded column by its name (``run["plant.x"]``)."""
-        try:
-            return self.result.data[:, 1 + self.result.columns.index(name)]
-        except ValueError:
-            raise KeyError(f"{name!r} is not recorded; the columns are "
-                           f"{', '.join(self.result.columns)}") from None
+        return self.result.column(name)
 
     def __contains__(self, name: str) -> bool:
         return name in self.result.columns

@@ -1,6 +1,8 @@
-"""Command line: ``python -m master run | build | bench``.
+"""Command line: ``python -m master run | import | export | inspect | sweep | analyze |
+plot | build | bench`` (``--help`` on each).
 
-A user mistake (bad scenario, missing file) prints one line per problem on stderr and
+Commands parse their arguments, call the pipeline or the study functions, and render what
+comes back. A user mistake (bad scenario, missing file) prints one line per problem on stderr and
 exits 2; a component failing during a run writes the results so far, says why and exits
 1. No traceback is shown for either.
 """
@@ -15,6 +17,7 @@ from rich.table import Table
 
 from . import build as fmu_build
 from .errors import MasterError, ScenarioError
+from .scenario import ALGORITHMS
 
 out = Console(highlight=False)
 #: where our FMUs are built and cached (the same option on every command that runs FMUs)
@@ -94,7 +97,7 @@ def main() -> None:
               help="Folder for results.csv and summary.json [default: results/<scenario name>].")
 @click.option("--mode", type=click.Choice(["fmu", "in-process"]), default="fmu",
               show_default=True, help="Run the FMUs through FMI, or the same model code directly.")
-@click.option("--algorithm", type=click.Choice(["gauss-seidel", "jacobi"]), default=None,
+@click.option("--algorithm", type=click.Choice(list(ALGORITHMS)), default=None,
               help="Override the scenario's stepping algorithm.")
 @fmu_dir_option
 @click.option("--plot", "plot_it", is_flag=True, help="Also draw path_error.png.")
@@ -312,7 +315,7 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
 @click.option("--step", type=float, default=None, help="Base step, s [default: the package's "
               "fixed-step annotation].")
 @click.option("--stop-time", type=float, default=None, help="s [default: the package's].")
-@click.option("--algorithm", type=click.Choice(["gauss-seidel", "jacobi"]), default="jacobi",
+@click.option("--algorithm", type=click.Choice(list(ALGORITHMS)), default="jacobi",
               show_default=True)
 def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
     """Run an SSP system (SYSTEM.ssp, or its unpacked folder) made by another tool."""

@@ -74,6 +74,18 @@ class RunResult:
     fmu_output: str = ""           # what the FMUs wrote on standard output (master.capture)
     interrupted: int | None = None  # the signal that stopped the run, if one did
 
+    @property
+    def time(self) -> np.ndarray:
+        return self.data[:, 0]
+
+    def column(self, name: str) -> np.ndarray:
+        """One recorded column by name (``component.variable``); KeyError if not recorded."""
+        try:
+            return self.data[:, 1 + self.columns.index(name)]
+        except ValueError:
+            raise KeyError(f"{name!r} is not recorded; the columns are "
+                           f"{', '.join(self.columns)}") from None
+
 
 class _Slot:
     """One component in the loop: its instance, its inputs' sources and its output range."""

@@ -28,10 +28,9 @@ def error_signal(res: RunResult, full: bool = False):
     """Times (s) and position errors (m) over the metrics window (and, with ``full``, the
     reference and actual poses there)."""
     sc = res.scenario
-    col = {c: i + 1 for i, c in enumerate(res.columns)}
     data = res.data
-    ref = np.column_stack([data[:, col[f"{a}.{b}"]] for a, b in sc.reference])
-    act = np.column_stack([data[:, col[f"{a}.{b}"]] for a, b in sc.actual])
+    ref = np.column_stack([res.column(f"{a}.{b}") for a, b in sc.reference])
+    act = np.column_stack([res.column(f"{a}.{b}") for a, b in sc.actual])
     t = data[:, 0]
     lo, hi = sc.window
     keep = (t >= lo - 1e-12) & (t <= hi + 1e-12)
