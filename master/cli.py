@@ -434,7 +434,8 @@ def build_cmd(out_dir, force) -> None:
               help="Runs per mode; the fastest is reported.")
 @fmu_dir_option
 def bench(scenario, repeat, fmu_dir) -> None:
-    """Measure the real-time factor in FMU and in-process modes, and each step's cost."""
+    """Measure the real-time factor in FMU, in-process and isolated modes, and each step's
+    cost."""
     from .bench import bench as run_bench
 
     try:
