@@ -96,3 +96,28 @@ def test_the_pipeline_is_the_only_way_runs_are_made():
         if "engine.run(" in text or "make_instances(" in text:
             offenders.append(path.name)
     assert offenders == [], offenders
+
+
+def test_fingerprint_check_reports_what_differs(tmp_path, monkeypatch, capsys):
+    from master import fingerprint
+
+    prints = {"square fmu": "aa", "square in-process": "aa"}
+    monkeypatch.setattr(fingerprint, "fingerprints", lambda seeds=0: dict(prints))
+    kept = tmp_path / "before.json"
+    assert fingerprint.main(["--write", str(kept)]) == 0
+    assert fingerprint.main(["--check", str(kept)]) == 0
+    prints["square fmu"] = "bb"
+    assert fingerprint.main(["--check", str(kept)]) == 1
+    out = capsys.readouterr().out
+    assert "DIFFERS square fmu: aa -> bb" in out and "1 of 2 fingerprints identical" in out
+
+
+def test_fingerprints_of_a_scenario_are_those_of_its_run(fmu_dir):
+    from master import fingerprint
+
+    res = api.run(SQUARE, mode="in-process").result
+    assert fingerprint._digest(res.columns, res.data) == \
+        fingerprint._digest(list(res.columns), res.data.copy())
+    other = api.run(SQUARE, {"seed": 5}, mode="in-process").result
+    assert fingerprint._digest(res.columns, res.data) != \
+        fingerprint._digest(other.columns, other.data)
