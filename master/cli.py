@@ -395,11 +395,13 @@ def inspect(fmu, as_json) -> None:
     if trouble:
         out.print(f"this master cannot run it: {trouble}", markup=False)
     table = Table(header_style="bold")
-    for c in ("name", "causality", "variability", "type", "unit", "start", "description"):
+    for c in ("name", "causality", "variability", "type", "unit", "start", "range",
+              "description"):
         table.add_column(c, overflow="fold")
     for v in info["variables"]:
         table.add_row(v["name"], v["causality"], v["variability"], v["type"], v["unit"],
-                      "" if v["start"] is None else str(v["start"]), v["description"])
+                      "" if v["start"] is None else str(v["start"]), v["range"],
+                      v["description"])
     out.print(table)
 
 

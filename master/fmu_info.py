@@ -149,18 +149,28 @@ def describe(path: Path) -> dict:
                        "type": v.type, "unit": v.unit or (v.declaredType.unit if v.declaredType
                                                          is not None else None) or "",
                        "start": v.start,
+                       "range": _range(v),
                        "description": v.description or ""} for v in md.modelVariables],
     }
+
+
+def _range(v) -> str:
+    """A variable's declared [min, max] as text ('' if it declares neither)."""
+    lo, hi = getattr(v, "min", None), getattr(v, "max", None)
+    if lo is None and hi is None:
+        return ""
+    return f"[{'' if lo is None else lo}, {'' if hi is None else hi}]"
 
 
 def variables_md(info: dict, title: str | None = None) -> str:
     """A markdown table of one FMU's variables."""
     lines = [f"### {title or info['model_name']}", "",
              (info["description"] or "").strip(), "",
-             "| name | causality | variability | type | unit | start | description |",
-             "|---|---|---|---|---|---|---|"]
+             "| name | causality | variability | type | unit | start | range | description |",
+             "|---|---|---|---|---|---|---|---|"]
     for v in info["variables"]:
         start = "" if v["start"] is None else str(v["start"])
         lines.append(f"| `{v['name']}` | {v['causality']} | {v['variability']} | {v['type']} | "
-                     f"{v['unit']} | {start} | {v['description'].replace('|', '/')} |")
+                     f"{v['unit']} | {start} | {v['range']} | "
+                     f"{v['description'].replace('|', '/')} |")
     return "\n".join(lines) + "\n"
