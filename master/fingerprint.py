@@ -59,11 +59,13 @@ def main(argv=None) -> int:
     ap.add_argument("--sweep", type=int, default=0, metavar="SEEDS",
                     help="also the paper's sweep with this many seeds")
     a = ap.parse_args(argv)
-    now = fingerprints(a.sweep)
+    before = json.loads(a.check.read_text()) if a.check else {}
+    seeds = a.sweep or next((int(k.rsplit("x", 1)[1]) for k in before
+                             if k.startswith("paper_tables x")), 0)   # as the baseline did
+    now = fingerprints(seeds)
     if a.write:
         a.write.write_text(json.dumps(now, indent=2) + "\n")
     if a.check:
-        before = json.loads(a.check.read_text())
         differ = [k for k in before if now.get(k) != before[k]]
         for k in differ:
             print(f"DIFFERS {k}: {before[k]} -> {now.get(k)}")

@@ -197,15 +197,18 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
 
 
 def sensor_accuracy_um(sc: S.Scenario) -> float | None:
-    """Accuracy (um) of the sensor that feeds the controller: the camera's noise sigma or
-    the encoders' resolution."""
+    """Accuracy (um) of the sensor that feeds the controller: the parameter its component
+    class names as its accuracy (``ACCURACY``: the camera's noise sigma, the encoders'
+    resolution)."""
+    from orthoglide.components import KINDS
+
     if sc.controller is None:
         return None
     feeders = {c.src for c in sc.connections if c.dst == sc.controller}
-    for kind, param in (("camera", "sigma"), ("encoders", "resolution")):
-        for comp in sc.components:
-            if comp.name in feeders and comp.kind == kind:
-                return float(comp.value(param)) * 1e6
+    for comp in sc.components:
+        param = KINDS[comp.kind].ACCURACY if comp.kind else None
+        if comp.name in feeders and param:
+            return float(comp.value(param)) * 1e6
     return None
 
 

@@ -69,6 +69,9 @@ class Component:
     """Base: variables as attributes initialised to their start values."""
 
     VARIABLES: tuple[Var, ...] = ()
+    #: for a sensor: the parameter that states its accuracy, in m (the sweep tables'
+    #: "sensor accuracy" of the sensor that feeds the controller); None for the others
+    ACCURACY: str | None = None
 
     def __init__(self) -> None:
         for v in self.VARIABLES:
@@ -166,6 +169,7 @@ class Encoders(Component):
     """Joint encoders: joint positions quantised at a resolution."""
 
     DESCRIPTION = "Linear encoders of the three actuated joints, quantised at a resolution"
+    ACCURACY = "resolution"
     VARIABLES = (
         *_joints("q{i}", "input", "m", "true joint position"),
         *_joints("q{i}_m", "output", "m", "measured joint position"),
@@ -211,6 +215,7 @@ class Camera(Component):
     """
 
     DESCRIPTION = "Camera measuring the platform pose: Gaussian noise, frame rate, latency"
+    ACCURACY = "sigma"
     VARIABLES = (
         *_vec("", "input", "m", "true platform position"),
         *_vec("", "output", "m", "measured platform position", suffix="_m"),
