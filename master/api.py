@@ -115,9 +115,9 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
     ``summary.json`` there, as ``python -m master run --out`` does."""
     from .pipeline import simulate
 
-    sc = source if isinstance(source, _scenario.Scenario) else load(source, overrides, where)
     if isinstance(source, _scenario.Scenario) and overrides:
         raise ValueError("overrides apply to a file or a dict, not to a loaded Scenario")
+    sc = source if isinstance(source, _scenario.Scenario) else load(source, overrides, where)
     files = _results.RunFiles(Path(out), sc) if out is not None else None
     try:
         res = simulate(sc, mode, Path(fmu_dir) if fmu_dir else None,
@@ -141,7 +141,7 @@ def sweep(path: str | Path, seeds: int | None = None, *, workers: int | None = N
     sw = _sweep.load(path, seeds)
     fmu = Path(fmu_dir) if fmu_dir else build.DEFAULT_OUT
     if (mode or sw.mode) == "fmu":
-        prebuild(sw.scenarios.values(), fmu)
+        prebuild(sw.kinds, fmu)
     rows = _sweep.execute(sw, fmu, None, workers, None, mode or sw.mode)
     table = _sweep.table(sw, rows)
     if dataframe:

@@ -73,9 +73,9 @@ class _Signals:
 
 
 def _prebuild(sc, fmu_dir: Path) -> None:
-    from .pipeline import prebuild
+    from .pipeline import kinds_of, prebuild
 
-    prebuild([sc], fmu_dir, lambda text: out.print(text, markup=False))
+    prebuild(kinds_of([sc]), fmu_dir, lambda text: out.print(text, markup=False))
 
 
 def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop=None):
@@ -127,10 +127,11 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
     """Run a checked scenario, write its results, print the table; exit 1 if it failed."""
     from . import results
 
-    ctrl = sc.component(sc.controller).label + ", " if sc.controller else ""
-    law = sc.component(sc.controller).value("law") if sc.controller and "law" in \
-        sc.component(sc.controller).variables else None
-    ctrl = ctrl[:-2] + f" ({law} law), " if law else ctrl
+    ctrl = ""
+    if sc.controller:
+        comp = sc.component(sc.controller)
+        law = comp.value("law") if "law" in comp.variables else None
+        ctrl = comp.label + (f" ({law} law)" if law else "") + ", "
     out.print(f"[bold]{sc.name}[/]: {ctrl}{sc.stop_time:g} s at {sc.rate_hz:g} Hz, "
               f"{len(sc.components)} components, {mode} mode, {sc.algorithm}")
     files = results.RunFiles(target, sc)      # checked, and the old run's files gone
@@ -158,10 +159,13 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
         table.add_column("value", justify="right")
         table.add_row("steps", f"{s['steps']} of {sc.n_ticks}")
         # the first output of each component first, then the others, in the record's order
-        firsts = list(dict.fromkeys(c.split(".", 1)[0] for c in s["final_values"]))
-        order = [next(c for c in s["final_values"] if c.split(".", 1)[0] == f) for f in firsts]
-        order += [c for c in s["final_values"] if c not in order]
-        finals = [(c, s["final_values"][c]) for c in order]
+        seen: set[str] = set()
+        firsts, others = [], []
+        for name, value in s["final_values"].items():
+            component = name.split(".", 1)[0]
+            (others if component in seen else firsts).append((name, value))
+            seen.add(component)
+        finals = firsts + others
         for name, value in finals[:_FINALS]:
             table.add_row(f"final {name}", f"{value:.6g}")
         if len(finals) > _FINALS:

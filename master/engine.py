@@ -53,10 +53,10 @@ from pathlib import Path
 import numpy as np
 
 from .errors import Interrupted, RunError
+from .scenario import Scenario
 
 #: rows handed to a run's sink (master.results.RunFiles.rows) at a time
 FLUSH_ROWS = 256
-from .scenario import Scenario
 
 
 @dataclass
@@ -149,16 +149,26 @@ def _check_finite(rows: list, start: int, columns: list[str], rate: float) -> No
     and the component that produced it must be the one named."""
     if start >= len(rows) or not columns:
         return
-    block = np.asarray(rows[start:], dtype=float)
+    found = _first_not_finite(rows[start:], columns)
+    if found is None:
+        return
+    r, component, variable, value = found
+    tick = start + r + 1
+    raise _NotFinite(component, f"its output {variable} is {value} at t = {tick / rate:.6g} s "
+                     "(a non-finite value would poison every component it reaches)",
+                     (tick - 1) / rate, start + r)
+
+
+def _first_not_finite(rows, columns: list[str]):
+    """(row index, component, variable, value) of the first NaN or infinite value in rows
+    (row by row, in the columns' order), or None."""
+    block = np.asarray(rows, dtype=float).reshape(len(rows), len(columns))
     bad = ~np.isfinite(block)
     if not bad.any():
-        return
+        return None
     r, c = (int(i) for i in np.argwhere(bad)[0])
-    tick = start + r + 1
-    name = columns[c]
-    raise _NotFinite(name.split(".", 1)[0], f"its output {name.split('.', 1)[1]} is "
-                     f"{block[r, c]} at t = {tick / rate:.6g} s (a non-finite value would "
-                     "poison every component it reaches)", (tick - 1) / rate, start + r)
+    component, variable = columns[c].split(".", 1)
+    return r, component, variable, block[r, c]
 
 
 def _same(a, b) -> bool:
@@ -255,7 +265,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     columns = [f"{a}.{b}" for a, b in sc.record]
     data = np.full((sc.n_ticks + 1, len(rec_idx) + 1), np.nan)
     cache = list(start)
-    rate = sc.rate_hz or 1.0 / sc.step
+    rate = sc.rate_hz
     n_done = 0
     rows: list = []
     reason = None
@@ -265,11 +275,11 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         _initialise(sc, slots, cache, names)
         data[0, 0] = 0.0
         data[0, 1:] = [cache[i] for i in rec_idx]
-        bad = [c for c, v in zip(columns, data[0, 1:]) if not np.isfinite(v)]
-        if bad:
-            raise RunError(bad[0].split(".", 1)[0], f"its output {bad[0].split('.', 1)[1]} is "
-                           f"{data[0, 1 + columns.index(bad[0])]} after initialisation",
-                           0.0, during="initialisation")
+        found = _first_not_finite([data[0, 1:]], columns) if columns else None
+        if found is not None:
+            _, component, variable, value = found
+            raise RunError(component, f"its output {variable} is {value} after "
+                           "initialisation", 0.0, during="initialisation")
         setup_time_s += time.perf_counter() - t0
         halt = stop if stop is not None else [0]
         if sink is not None:

@@ -31,12 +31,12 @@ def platform_dir() -> str:
     return system + bits
 
 
-def _version(path: Path) -> str | None:
+def _version(z: zipfile.ZipFile) -> str | None:
     """The fmiVersion attribute of an FMU's model description, read without parsing it
     (an FMI 1.0 description is not one fmpy's FMI 2.0/3.0 reader can report on)."""
     import re
 
-    with zipfile.ZipFile(path) as z, z.open("modelDescription.xml") as f:
+    with z.open("modelDescription.xml") as f:
         head = f.read(4096).decode("utf-8", "replace")
     m = re.search(r"""fmiVersion\s*=\s*["']([^"']*)["']""", head)
     return m.group(1) if m else None
@@ -50,13 +50,14 @@ def problem(path: Path) -> str | None:
         with zipfile.ZipFile(path) as z:
             names = set(z.namelist())
             unsafe = archive_problem(z)
+            version = _version(z) if "modelDescription.xml" in names and not unsafe \
+                else None
     except (zipfile.BadZipFile, OSError) as exc:
         return f"not an FMU (not a zip archive: {exc})"
     if unsafe:
         return f"refused before unpacking: {unsafe}"
     if "modelDescription.xml" not in names:
         return "not an FMU (no modelDescription.xml in the archive)"
-    version = _version(path)
     if version is not None and version not in ("2.0", "3.0"):
         return f"FMI {version} is not supported (this master runs FMI 2.0 and 3.0)"
     try:

@@ -14,7 +14,6 @@ import operator
 import shutil
 import tempfile
 from pathlib import Path
-
 from typing import TYPE_CHECKING
 
 from .errors import RunError
@@ -123,6 +122,10 @@ class _FmuBase:
 
     def _may_free(self) -> bool:
         return True
+
+    def get_initial_outputs(self):
+        """The outputs in initialisation mode: what the FMU reports there."""
+        return self.get_outputs()
 
     def check_parameters(self, params: dict, after: str | None = None) -> None:
         """Read every parameter set back: one that does not hold its value is an error
@@ -270,9 +273,6 @@ class FmuInstance(_FmuBase):
         self.state = "initialising"
         self._last_call = "fmi2EnterInitializationMode"
 
-    def get_initial_outputs(self):
-        return self.get_outputs()
-
     def exit_initialization(self) -> None:
         self._call("fmi2ExitInitializationMode", self.slave.exitInitializationMode)
         self.state = "ready"
@@ -403,13 +403,17 @@ class FmuInstance3(_FmuBase):
             raise RunError(self.name, f"FMI 3.0 type {fmi_type} is not supported", self._t)
         return getattr(self.slave, prefix + name)
 
+    @staticmethod
+    def _convert(fmi_type: str):
+        """The Python type a value of this FMI 3.0 type is passed as."""
+        return {"Boolean": bool, "String": str}.get(
+            fmi_type, float if fmi_type.startswith("Float") else int)
+
     def set_parameters(self, params: dict) -> None:
         for name, value in params.items():
             v = self.vars[name]
-            conv = {"Boolean": bool, "String": str}.get(v.type, float if v.type.startswith(
-                "Float") else int)
             self._call(f"setting {name}", self._accessor("set", v.type), [v.valueReference],
-                       [conv(value)])
+                       [self._convert(v.type)(value)])
 
     def setup(self, start: float, stop: float) -> None:
         self._experiment = (start, stop)      # FMI 3.0 passes them on entering initialisation
@@ -417,10 +421,8 @@ class FmuInstance3(_FmuBase):
 
     def _read_back(self, name: str, value):
         v = self.vars[name]
-        conv = {"Boolean": bool, "String": str}.get(v.type, float if v.type.startswith(
-            "Float") else int)
-        return conv(value), self._call(f"reading {name} back", self._accessor("get", v.type),
-                                       [v.valueReference])[0]
+        return self._convert(v.type)(value), self._call(
+            f"reading {name} back", self._accessor("get", v.type), [v.valueReference])[0]
 
     def enter_initialization(self) -> None:
         start, stop = self._experiment
@@ -428,9 +430,6 @@ class FmuInstance3(_FmuBase):
                    startTime=start, stopTime=stop)
         self.state = "initialising"
         self._last_call = "fmi3EnterInitializationMode"
-
-    def get_initial_outputs(self):
-        return self.get_outputs()
 
     def exit_initialization(self) -> None:
         self._call("fmi3ExitInitializationMode", self.slave.exitInitializationMode)

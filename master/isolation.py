@@ -50,8 +50,8 @@ def _serve(conn, name: str, path: str, fmi3: bool, unpack_root: str | None) -> N
     except RunError as exc:
         conn.send(("error", (exc.component, exc.message, exc.time, "loading")))
         return
-    conn.send(("ok", inst.md.generationTool))
-    inst_has_outputs = [False]
+    conn.send(("ok", None))                  # loaded
+    has_outputs = False
     while True:
         try:
             request, args = conn.recv()
@@ -64,10 +64,10 @@ def _serve(conn, name: str, path: str, fmi3: bool, unpack_root: str | None) -> N
                 if values is not None:
                     inst.set_inputs(values)
                 inst.do_step(t, h)
-                reply = inst.get_outputs() if inst_has_outputs[0] else ()
+                reply = inst.get_outputs() if has_outputs else ()
             elif request == "bind":
                 inst.bind(*args)
-                inst_has_outputs = [bool(args[1])]
+                has_outputs = bool(args[1])
                 reply = None
             elif request == "terminate":
                 inst.terminate()

@@ -16,15 +16,15 @@ from . import build as fmu_build
 from .scenario import Scenario
 
 
-def stale_kinds(scenarios, fmu_dir: Path) -> list[str]:
-    """Our component kinds these scenarios use whose FMU is missing or out of date."""
-    kinds = {c.kind for sc in scenarios for c in sc.components if c.kind}
-    return [k for k in fmu_build.SOURCES if k in kinds and not fmu_build.is_fresh(k, fmu_dir)]
+def kinds_of(scenarios) -> set[str]:
+    """Our component kinds these scenarios use."""
+    return {c.kind for sc in scenarios for c in sc.components if c.kind}
 
 
-def prebuild(scenarios, fmu_dir: Path, report=None) -> None:
-    """Build the stale FMUs of these scenarios; ``report(text)`` is told what is built."""
-    stale = stale_kinds(scenarios, fmu_dir)
+def prebuild(kinds, fmu_dir: Path, report=None) -> None:
+    """Build the FMUs of these component kinds that are missing or out of date;
+    ``report(text)`` is told what is built."""
+    stale = [k for k in fmu_build.SOURCES if k in kinds and not fmu_build.is_fresh(k, fmu_dir)]
     if stale:
         if report:
             report(f"building {len(stale)} FMU(s) into {fmu_dir}: {', '.join(stale)} ...")
@@ -49,7 +49,7 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     fmu_dir = Path(fmu_dir) if fmu_dir else fmu_build.DEFAULT_OUT
     t0 = time.perf_counter()
     if mode == "fmu":
-        prebuild([sc], fmu_dir, report)
+        prebuild(kinds_of([sc]), fmu_dir, report)
     kernels.warm_up()                    # compile or load the kernels before the clock starts
     with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
         instances = engine.make_instances(sc, mode, fmu_dir)

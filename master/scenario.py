@@ -176,7 +176,8 @@ class Scenario:
     path: Path
     name: str
     stop_time: float
-    step: float                 # base tick, s (1 / rate_hz; times are n / rate_hz exactly)
+    rate_hz: float              # the base tick's rate; tick n is at n / rate_hz exactly
+    step: float                 # base tick, s (1 / rate_hz)
     n_ticks: int
     seed: int
     algorithm: str
@@ -190,12 +191,11 @@ class Scenario:
     inputs: tuple[InputValue, ...] = ()
     description: str | None = None
     spec: dict = field(default_factory=dict, compare=False, repr=False)
-    rate_hz: float = 0.0        # the base rate; 0: 1 / step
 
     def time(self, n):
         """Communication point of tick ``n`` (an int or an integer array): ``n / rate_hz``,
         the correctly rounded value of the exact instant, never an accumulated sum."""
-        return n / (self.rate_hz or 1.0 / self.step)
+        return n / self.rate_hz
 
     def component(self, name: str) -> Component:
         return next(c for c in self.components if c.name == name)
@@ -574,16 +574,11 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         comp = Component(name, kind, fmu_path, every, params, variables, isolation,
                          cs.timeout_s)
         comps[name] = comp
-        if kind == "camera" and isinstance(comp.value("latency"), (int, float)) \
-                and not isinstance(comp.value("latency"), bool) \
-                and comp.value("latency") >= spec.stop_time:
-            problems.append(f"{where}: {key}.parameters.latency: {comp.value('latency'):g} s is "
-                            f"not shorter than the run ({spec.stop_time:g} s): no frame would "
-                            "ever arrive")
         if kind is not None and not any(p.startswith(f"{where}: {key}.") for p in problems):
             values = {v: comp.value(v) for v, var in variables.items()
                       if var.causality == "parameter"}
-            for pname, text in KINDS[kind].problems(values, spec.rate_hz / every):
+            for pname, text in KINDS[kind].problems(values, spec.rate_hz / every,
+                                                    spec.stop_time):
                 problems.append(f"{where}: {key}.parameters.{pname}: {text}")
 
     # an FMU that may be instantiated only once per process -------------------------------
@@ -811,13 +806,14 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
 
     return Scenario(
         path=path, name=spec.name or path.stem, stop_time=spec.stop_time,
-        step=1.0 / spec.rate_hz, n_ticks=int(round(n_ticks)), seed=spec.seed,
+        rate_hz=spec.rate_hz, step=1.0 / spec.rate_hz, n_ticks=int(round(n_ticks)),
+        seed=spec.seed,
         algorithm=spec.algorithm,
         controller=spec.controller if spec.controller in comps else None,
         components=tuple(comps.values()), connections=tuple(conns), record=record,
         reference=reference, actual=actual, window=(lo, hi), inputs=tuple(given),
         description=spec.description,
-        spec=spec.model_dump(), rate_hz=spec.rate_hz)
+        spec=spec.model_dump())
 
 
 def _out_of_range(var: Variable, value) -> str:

@@ -78,6 +78,8 @@ class Sweep:
     seeds: int
     #: each base scenario file's first cell, resolved (what its runs assume)
     scenarios: dict[str, S.Scenario] = field(default_factory=dict)
+    #: our component kinds any cell uses (the FMUs to build before the runs)
+    kinds: frozenset = frozenset()
 
 
 def _set_path(raw: dict, dotted: str, value) -> None:
@@ -154,6 +156,7 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
     matched: set[str] = set()
     bases: dict[Path, dict] = {}
     first_cells: dict[str, S.Scenario] = {}
+    kinds: set[str] = set()
     for cell in cells:
         label = ", ".join(f"{a}={v}" for a, v in cell)
         base_path = (path.parent / spec.scenario.format(**dict(cell))).resolve()
@@ -182,6 +185,7 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
             continue
         sensor_um[cell] = sensor_accuracy_um(sc)
         first_cells.setdefault(str(base_path), sc)
+        kinds.update(c.kind for c in sc.components if c.kind)
         for seed in range(n_seeds):
             r = copy.deepcopy(cell_raw)
             r["seed"] = seed
@@ -193,7 +197,7 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
     if problems:
         raise ScenarioError(problems)
     return Sweep(path, spec.name or path.stem, axes, runs, cells, sensor_um, spec.mode,
-                 list(spec.figures), n_seeds, first_cells)
+                 list(spec.figures), n_seeds, first_cells, frozenset(kinds))
 
 
 def sensor_accuracy_um(sc: S.Scenario) -> float | None:

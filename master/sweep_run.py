@@ -64,9 +64,7 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
               f"runs, {mode} mode, "
               + (f"scheduler {scheduler}" if scheduler else f"{n_workers} local worker(s)"))
     if mode == "fmu":                  # once, before the workers start
-        prebuild(sw.scenarios.values() if sw.scenarios else
-                 [S.from_dict(r.raw, Path(r.path)) for r in sw.runs[:: max(1, sw.seeds)]],
-                 fmu_dir, lambda text: out.print(text, markup=False))
+        prebuild(sw.kinds, fmu_dir, lambda text: out.print(text, markup=False))
     t0 = time.perf_counter()
     with Progress(TextColumn("runs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                   console=out, transient=False) as bar:

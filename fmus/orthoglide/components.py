@@ -82,11 +82,13 @@ class Component:
         return tuple(v for v in cls.VARIABLES if v.causality == causality)
 
     @classmethod
-    def problems(cls, values: dict, step_hz: float) -> list[tuple[str, str]]:
+    def problems(cls, values: dict, step_hz: float,
+                 stop_time: float = 0.0) -> list[tuple[str, str]]:
         """What is wrong with these parameter values (name -> value, every parameter) for a
-        component stepped at ``step_hz`` (0: not known): (parameter, sentence) pairs. The
-        master calls it before anything runs; ``initialize`` repeats the checks (see
-        :meth:`_check_parameters`) for other masters."""
+        component stepped at ``step_hz`` in a run of ``stop_time`` s (0: not known):
+        (parameter, sentence) pairs. The master calls it before anything runs;
+        ``initialize`` repeats the checks it can (see :meth:`_check_parameters`) for other
+        masters."""
         return []
 
     def _check_parameters(self, step_hz: float = 0.0) -> None:
@@ -231,11 +233,17 @@ class Camera(Component):
     _BATCH = 1024
 
     @classmethod
-    def problems(cls, values: dict, step_hz: float) -> list[tuple[str, str]]:
+    def problems(cls, values: dict, step_hz: float,
+                 stop_time: float = 0.0) -> list[tuple[str, str]]:
         out = []
+        latency = float(values["latency"])
+        if stop_time > 0.0 and latency >= stop_time:
+            out.append(("latency", f"{latency:g} s is not shorter than the run "
+                                   f"({stop_time:g} s): no frame would ever arrive"))
         rate = float(values["frame_rate"])
         if not rate > 0.0:
-            return [("frame_rate", f"expected a value > 0 Hz instead of {values['frame_rate']}")]
+            return out + [("frame_rate", f"expected a value > 0 Hz instead of "
+                                         f"{values['frame_rate']}")]
         if float(values["latency"]) < 0.0:
             out.append(("latency", f"expected a value >= 0 s instead of {values['latency']}"))
         if float(values["sigma"]) < 0.0:
@@ -314,7 +322,8 @@ class TrajectorySource(Component):
     )
 
     @classmethod
-    def problems(cls, values: dict, step_hz: float) -> list[tuple[str, str]]:
+    def problems(cls, values: dict, step_hz: float,
+                 stop_time: float = 0.0) -> list[tuple[str, str]]:
         out = []
         if str(values["shape"]) not in traj.SHAPES:
             out.append(("shape", f"expected one of {', '.join(traj.SHAPES)} instead of "
@@ -403,7 +412,8 @@ class _Controller(Component):
     """
 
     @classmethod
-    def problems(cls, values: dict, step_hz: float) -> list[tuple[str, str]]:
+    def problems(cls, values: dict, step_hz: float,
+                 stop_time: float = 0.0) -> list[tuple[str, str]]:
         out = []
         if not float(values["bandwidth_hz"]) > 0.0:
             out.append(("bandwidth_hz", f"expected a value > 0 Hz instead of "
