@@ -13,8 +13,8 @@
 
 A scenario is a file or a dict (the YAML's content); ``overrides`` lay dotted keys over
 it as a sweep's grid does. Every run goes through the same pipeline as the CLI
-(:func:`master.pipeline.simulate`), so a run here gives the numbers ``python -m master
-run`` gives. A scenario that is wrong raises :class:`master.errors.ScenarioError` (its
+(:func:`master.cosim.pipeline.simulate`), so a run here gives the numbers ``python -m master
+run`` gives. A scenario that is wrong raises :class:`master.cosim.errors.ScenarioError` (its
 ``problems`` name the file and the key); a component that fails does not raise: the run
 says so (``completed``, ``reason``) and keeps the rows up to the failure.
 """
@@ -26,12 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import results as _results
-from . import scenario as _scenario
-from .engine import RunResult
-from .errors import MasterError, RunError, ScenarioError
+from master.cosim import results as _results
+from master.cosim import scenario as _scenario
+from master.cosim.engine import RunResult
+from master.cosim.errors import InputError, MasterError, ResultsError, RunError, ScenarioError
 
-__all__ = ["read", "load", "run", "sweep", "Run", "MasterError", "RunError", "ScenarioError"]
+__all__ = ["read", "load", "run", "sweep", "Run", "MasterError", "InputError", "ResultsError",
+           "RunError", "ScenarioError"]
 
 
 def read(path: str | Path) -> dict:
@@ -41,7 +42,7 @@ def read(path: str | Path) -> dict:
 
 
 def _overlay(raw: dict, overrides: dict | None) -> dict:
-    from .sweep import _set_path
+    from master.study.sweep import _set_path
 
     raw = copy.deepcopy(raw)
     for dotted, value in (overrides or {}).items():
@@ -113,12 +114,15 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
 
     ``mode``: ``fmu`` or ``in-process``; ``out``: also write ``results.csv`` and
     ``summary.json`` there, as ``python -m master run --out`` does."""
-    from .pipeline import simulate
+    from master.cosim.pipeline import simulate
 
     if isinstance(source, _scenario.Scenario) and overrides:
         raise ValueError("overrides apply to a file or a dict, not to a loaded Scenario")
     sc = source if isinstance(source, _scenario.Scenario) else load(source, overrides, where)
-    files = _results.RunFiles(Path(out), sc) if out is not None else None
+    from master.study import metrics
+
+    files = (_results.RunFiles(Path(out), sc, measure=metrics.accuracy) if out is not None
+             else None)
     try:
         res = simulate(sc, mode, Path(fmu_dir) if fmu_dir else None,
                        sink=files.rows if files else None)
@@ -126,7 +130,7 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
         if files:
             files.finish(None, str(exc))
         raise
-    summary = files.finish(res) if files else _results.summary(res)
+    summary = files.finish(res) if files else metrics.summary(res)
     return Run(res, summary)
 
 
@@ -135,8 +139,9 @@ def sweep(path: str | Path, seeds: int | None = None, *, workers: int | None = N
           dataframe: bool = False):
     """Run a sweep file's cells and return its table (one dict per cell, the rows of
     ``table.csv``), or a pandas DataFrame with ``dataframe=True``."""
-    from . import build, sweep as _sweep
-    from .pipeline import prebuild
+    from master.library import build
+    from master.study import sweep as _sweep
+    from master.cosim.pipeline import prebuild
 
     sw = _sweep.load(path, seeds)
     fmu = Path(fmu_dir) if fmu_dir else build.DEFAULT_OUT

@@ -15,9 +15,9 @@ import click
 from rich.console import Console
 from rich.table import Table
 
-from . import build as fmu_build
-from .errors import MasterError, ScenarioError
-from .scenario import ALGORITHMS
+from master.library import build as fmu_build
+from master.cosim.errors import InputError, MasterError, ScenarioError
+from master.cosim.scenario import ALGORITHMS
 
 out = Console(highlight=False)
 #: where our FMUs are built and cached (the same option on every command that runs FMUs)
@@ -32,7 +32,7 @@ _BREAKS = {c: repr(c)[1:-1] for c in "\r\x0b\x0c\x1c\x1d\x1e\x85\u2028\u2029"}
 
 
 def _fail(exc: MasterError) -> None:
-    lines = exc.problems if isinstance(exc, ScenarioError) else str(exc).split("\n")
+    lines = exc.problems if isinstance(exc, InputError) else str(exc).split("\n")
     for line in lines:
         line = "".join(_BREAKS.get(c, c) for c in str(line)).replace("\n", " ")
         err.print(f"error: {line}", markup=False, soft_wrap=True)
@@ -44,7 +44,7 @@ def _um(v) -> str:
 
 
 def _load(scenario: str):
-    from . import scenario as sc_mod
+    from master.cosim import scenario as sc_mod
 
     return sc_mod.load(scenario)
 
@@ -73,14 +73,14 @@ class _Signals:
 
 
 def _prebuild(sc, fmu_dir: Path) -> None:
-    from .pipeline import kinds_of, prebuild
+    from master.cosim.pipeline import kinds_of, prebuild
 
     prebuild(kinds_of([sc]), fmu_dir, lambda text: out.print(text, markup=False))
 
 
 def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop=None):
-    """Run through the one pipeline (master.pipeline.simulate), telling the user of builds."""
-    from .pipeline import simulate
+    """Run through the one pipeline (master.cosim.pipeline.simulate), telling the user of builds."""
+    from master.cosim.pipeline import simulate
 
     return simulate(sc, mode, fmu_dir, profile=profile, sink=sink, stop=stop,
                     report=lambda text: out.print(text, markup=False))
@@ -125,7 +125,8 @@ _FINALS = 8
 
 def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -> None:
     """Run a checked scenario, write its results, print the table; exit 1 if it failed."""
-    from . import results
+    from master.cosim import results
+    from master.study import metrics
 
     ctrl = ""
     if sc.controller:
@@ -134,7 +135,7 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
         ctrl = comp.label + (f" ({law} law)" if law else "") + ", "
     out.print(f"[bold]{sc.name}[/]: {ctrl}{sc.stop_time:g} s at {sc.rate_hz:g} Hz, "
               f"{len(sc.components)} components, {mode} mode, {sc.algorithm}")
-    files = results.RunFiles(target, sc)      # checked, and the old run's files gone
+    files = results.RunFiles(target, sc, measure=metrics.accuracy)  # checked; old files gone
     with _Signals() as signals:
         try:
             res = execute(sc, mode, fmu_dir, sink=files.rows, stop=signals.stop)
@@ -179,7 +180,7 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
         out.print(f"the FMUs printed {lines} line(s) on standard output: "
                   f"{target / 'fmu_output.log'}")
     if plot_it and s["completed"] and s["static_error_um"] is not None:
-        from .plot import path_and_error
+        from master.study.plot import path_and_error
 
         out.print(f"figure: {path_and_error(target)}")
     if not s["completed"]:
@@ -193,7 +194,7 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
               help="PNG file [default: RESULTS_DIR/path_error.png].")
 def plot(results_dir, out_file) -> None:
     """Plot a run's XY path against the reference, and its error over time."""
-    from .plot import path_and_error
+    from master.study.plot import path_and_error
 
     try:
         path = path_and_error(Path(results_dir), Path(out_file) if out_file else None)
@@ -219,7 +220,7 @@ def plot(results_dir, out_file) -> None:
 @fmu_dir_option
 def sweep_cmd(sweep_file, out_dir, seeds, scheduler, workers, mode, fmu_dir) -> None:
     """Run a grid of scenario variations (SWEEP_FILE) on Dask and tabulate it."""
-    from .sweep_run import run_sweep
+    from master.study.sweep_run import run_sweep
 
     try:
         failed = run_sweep(Path(sweep_file), out_dir, seeds, scheduler, workers, mode,
@@ -247,12 +248,12 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
     co-simulated step of the same loop."""
     import warnings
 
-    from . import analyze_cmd
+    from master.study import analyze as analyze_cmd
 
     warnings.filterwarnings("ignore", module="control")
     try:
         sc = _load(scenario)
-        from . import analysis
+        from master.study import analysis
         analysis.loops(sc, scenario)            # a bad loop fails here, before any build
         target = Path(out_dir) if out_dir else Path("results") / sc.name / "analysis"
         _prebuild(sc, Path(fmu_dir))
@@ -323,8 +324,8 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
               show_default=True)
 def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
     """Run an SSP system (SYSTEM.ssp, or its unpacked folder) made by another tool."""
-    from . import scenario as sc_mod
-    from . import ssp_import
+    from master.cosim import scenario as sc_mod
+    from master.interop import ssp_import
 
     import tempfile
 
@@ -352,7 +353,7 @@ def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
 def export(scenario, out_dir, ssv, fmu_dir) -> None:
     """Export SCENARIO's system as an SSP package (SystemStructure.ssd and the FMUs) that
     libcosim and ecos run."""
-    from . import ssp
+    from master.interop import ssp
 
     try:
         sc = _load(scenario)
@@ -373,17 +374,17 @@ def inspect(fmu, as_json) -> None:
     """Print an FMU's identity, capabilities and variables."""
     import json as _json
 
-    from .fmu_info import describe, problem
+    from master.cosim.fmu_info import describe, problem
 
     path = Path(fmu)
     if not path.is_file():
-        _fail(ScenarioError(f"{fmu}: no such FMU file"))
+        _fail(InputError(f"{fmu}: no such FMU file"))
         return
     trouble = problem(path)
     try:
         info = describe(path)
     except Exception as exc:      # no description to show: say why this master refuses it
-        _fail(ScenarioError(f"{fmu}: {trouble or str(exc).splitlines()[0]}"))
+        _fail(InputError(f"{fmu}: {trouble or str(exc).splitlines()[0]}"))
         return
     if as_json:
         out.print_json(_json.dumps(info, default=str))
@@ -417,7 +418,7 @@ def build_cmd(out_dir, force) -> None:
     """Build every component FMU (only those whose sources changed) and write VARIABLES.md,
     the table of their variables."""
     rows = fmu_build.build_all(Path(out_dir), force=force)
-    from .fmu_info import describe, variables_md
+    from master.cosim.fmu_info import describe, variables_md
 
     doc = ["# The component FMUs and their variables", "",
            "Generated by `python -m master build` from the FMUs' model descriptions.", ""]
@@ -442,7 +443,7 @@ def build_cmd(out_dir, force) -> None:
 def bench(scenario, repeat, fmu_dir) -> None:
     """Measure the real-time factor in FMU, in-process and isolated modes, and each step's
     cost."""
-    from .bench import bench as run_bench
+    from master.study.bench import bench as run_bench
 
     try:
         sc = _load(scenario)

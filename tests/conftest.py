@@ -17,7 +17,7 @@ SCENARIOS = REPO / "scenarios"
 @pytest.fixture(scope="session")
 def fmu_dir() -> Path:
     """Our FMUs, built (or found up to date) in the project's build folder."""
-    from master import build
+    from master.library import build
 
     build.build_all(build.DEFAULT_OUT)
     return build.DEFAULT_OUT

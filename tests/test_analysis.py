@@ -10,9 +10,10 @@ import numpy as np
 import pytest
 import yaml
 
-from master import analysis as A
-from master import engine, results
-from master import scenario as S
+from master.study import analysis as A
+from master.study import metrics
+from master.cosim import engine
+from master.cosim import scenario as S
 
 from conftest import SCENARIOS, run_cli
 
@@ -77,7 +78,7 @@ def test_latency_limit_matches_the_cosimulation():
         raw = S.read_raw(SQUARE)
         raw["components"]["camera"]["parameters"]["latency"] = frames / 400.0
         sc = S.from_dict(raw, SQUARE)
-        return results.summary(engine.run(sc, engine.make_instances(sc, "in-process")))[
+        return metrics.summary(engine.run(sc, engine.make_instances(sc, "in-process")))[
             "max_error_um"]
 
     assert square_error(frames) < 300.0

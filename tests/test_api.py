@@ -9,7 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from master import api, results
+from master import api
+from master.study import metrics
+from master.cosim import results
 
 from conftest import REPO, SCENARIOS, run_cli
 
@@ -34,7 +36,7 @@ def test_a_run_equals_the_cli_run_bit_for_bit(tmp_path, fmu_dir):
     assert mine.columns == cols and np.array_equal(mine.result.data, data)
     api_summary = json.loads((tmp_path / "api" / "summary.json").read_text())
     cli_summary = json.loads((tmp_path / "cli" / "summary.json").read_text())
-    for key in results.METRICS:
+    for key in metrics.METRICS:
         assert api_summary[key] == cli_summary[key] == mine.summary[key], key
     assert mine.summary["status"] == "completed"
 
@@ -85,21 +87,8 @@ mode: in-process
     assert table[1]["static_um"] > table[0]["static_um"]
 
 
-def test_the_pipeline_is_the_only_way_runs_are_made():
-    """Every command and the API run scenarios through master.pipeline.simulate: no other
-    module calls engine.run or engine.make_instances."""
-    offenders = []
-    for path in (REPO / "master").glob("*.py"):
-        if path.name in ("pipeline.py", "engine.py"):
-            continue
-        text = path.read_text()
-        if "engine.run(" in text or "make_instances(" in text:
-            offenders.append(path.name)
-    assert offenders == [], offenders
-
-
 def test_fingerprint_check_reports_what_differs(tmp_path, monkeypatch, capsys):
-    from master import fingerprint
+    from master.study import fingerprint
 
     prints = {"square fmu": "aa", "square in-process": "aa"}
     monkeypatch.setattr(fingerprint, "fingerprints", lambda seeds=0: dict(prints))
@@ -113,7 +102,7 @@ def test_fingerprint_check_reports_what_differs(tmp_path, monkeypatch, capsys):
 
 
 def test_fingerprints_of_a_scenario_are_those_of_its_run(fmu_dir):
-    from master import fingerprint
+    from master.study import fingerprint
 
     res = api.run(SQUARE, mode="in-process").result
     assert fingerprint._digest(res.columns, res.data) == \

@@ -8,8 +8,10 @@ import numpy as np
 import pytest
 import yaml
 
-from master import engine, results
-from master import scenario as S
+from master.cosim import engine
+from master.study import metrics
+from master.cosim import results
+from master.cosim import scenario as S
 
 from conftest import SCENARIOS, run_cli
 
@@ -53,7 +55,7 @@ def test_square_is_tracked(square_runs):
     """The vision-based controller follows the 50 mm square: error well under 1 mm, and
     the platform visits all four corners."""
     res = square_runs[0]
-    s = results.summary(res)
+    s = metrics.summary(res)
     assert s["completed"] and s["steps"] == 700
     assert 5.0 < s["static_error_um"] < 500.0
     assert s["max_error_um"] < 1000.0
@@ -100,7 +102,7 @@ def test_camera_noise_degrades_vision_ctc_accuracy():
     for sigma in (0.0, 10e-6, 100e-6):
         raw = square_raw()
         raw["components"]["camera"]["parameters"]["sigma"] = sigma
-        errs.append(results.summary(run(raw))["static_error_um"])
+        errs.append(metrics.summary(run(raw))["static_error_um"])
     assert errs[0] < errs[1] < errs[2], errs
 
 
@@ -108,9 +110,9 @@ def test_delay_compensation_helps_with_latency():
     """With a frame of latency, comparing each frame with the reference of its capture time
     tracks better than comparing it with the current reference."""
     raw = S.read_raw(SCENARIOS / "square_latency.yaml")
-    on = results.summary(run(raw))["static_error_um"]
+    on = metrics.summary(run(raw))["static_error_um"]
     raw["components"]["controller"]["parameters"]["delay_compensation"] = 0
-    off = results.summary(run(raw))["static_error_um"]
+    off = metrics.summary(run(raw))["static_error_um"]
     assert on < 0.5 * off, (on, off)
 
 
@@ -172,8 +174,8 @@ def test_multi_rate_camera():
         assert np.all(np.diff(np.flatnonzero(np.diff(frame))) == every)
         t_frame = column(res, "camera.t_frame")
         assert np.allclose(np.diff(np.unique(t_frame)), 1.0 / rate, atol=1e-12)
-        errs[rate] = results.summary(res)["static_error_um"]
-    errs[400.0] = results.summary(run(square_raw()))["static_error_um"]
+        errs[rate] = metrics.summary(res)["static_error_um"]
+    errs[400.0] = metrics.summary(run(square_raw()))["static_error_um"]
     assert errs[400.0] < errs[200.0] < errs[100.0], errs
 
 

@@ -9,7 +9,7 @@ import zipfile
 import numpy as np
 import pytest
 
-from master import results
+from master.cosim import results
 
 from conftest import SCENARIOS, run_cli
 
@@ -53,7 +53,7 @@ def test_ssp_package_content(exported):
 def test_other_master_gives_our_trajectory(each_controller, tmp_path, tool):
     ssp, (cols, ours) = each_controller
     out = tmp_path / f"{tool}.csv"
-    proc = subprocess.run([sys.executable, "-m", "master.external", tool, str(ssp), str(out),
+    proc = subprocess.run([sys.executable, "-m", "master.interop.external", tool, str(ssp), str(out),
                            "--step", "0.0025", "--steps", "700"], capture_output=True,
                           text=True, timeout=300)
     assert proc.returncode == 0, (proc.returncode, proc.stdout[-2000:], proc.stderr[-2000:])
@@ -111,7 +111,7 @@ def test_libcosim_multi_rate_gives_our_trajectory(tmp_path, fmu_dir):
     long step starts, and agree. (ecos' SSP loader ignores the hints.)"""
     import yaml
 
-    from master import scenario as S
+    from master.cosim import scenario as S
 
     raw = S.read_raw(SCENARIOS / "square.yaml")
     raw["name"] = "square_200"
@@ -122,7 +122,7 @@ def test_libcosim_multi_rate_gives_our_trajectory(tmp_path, fmu_dir):
     path.write_text(yaml.safe_dump(raw))
     ssp, (cols, ours) = export_and_run_file(tmp_path, path)
     out = tmp_path / "libcosim.csv"
-    proc = subprocess.run([sys.executable, "-m", "master.external", "libcosim", str(ssp),
+    proc = subprocess.run([sys.executable, "-m", "master.interop.external", "libcosim", str(ssp),
                            str(out), "--step", "0.0025", "--steps", "700"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]

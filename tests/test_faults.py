@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 import yaml
 
-from master import results
+from master.cosim import results
 
 from c_fmus import build_probe
 from conftest import REPO, run_cli
@@ -83,7 +83,7 @@ def test_a_signal_stops_the_run_at_a_tick_and_everything_is_written(probe, tmp_p
 def test_ctrl_c_in_a_run_of_pythonfmu_fmus_is_an_interruption(tmp_path):
     """Our FMUs run Python inside the master's interpreter: a SIGINT must stop the run, not
     surface inside an FMU's code as that component's error."""
-    raw = __import__("master.scenario", fromlist=["read_raw"]).read_raw(
+    raw = __import__("master.cosim.scenario", fromlist=["read_raw"]).read_raw(
         REPO / "scenarios" / "square.yaml")
     raw["stop_time"] = 120.0
     path = tmp_path / "square_long.yaml"

@@ -7,8 +7,9 @@ import yaml
 from fmpy import read_model_description
 from fmpy.validation import validate_fmu
 
-from master import build, engine
-from master import scenario as S
+from master.library import build
+from master.cosim import engine
+from master.cosim import scenario as S
 
 from conftest import SCENARIOS, run_cli
 

@@ -8,8 +8,8 @@ import pytest
 import yaml
 from fmpy import simulate_fmu
 
-from master import build
-from master import scenario as S
+from master.library import build
+from master.cosim import scenario as S
 
 from conftest import SCENARIOS, run_cli
 

@@ -9,7 +9,7 @@ from fmpy import extract, read_model_description
 from fmpy.fmi2 import FMU2Slave
 from fmpy.validation import validate_fmu
 
-from master import build
+from master.library import build
 from orthoglide import components as C
 from orthoglide import kernels as k
 from orthoglide import trajectory as traj

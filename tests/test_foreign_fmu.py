@@ -21,9 +21,12 @@ import numpy as np
 import pytest
 import yaml
 
-from master import build, engine, results
-from master import scenario as S
-from master.instances import FmuInstance
+from master.library import build
+from master.study import metrics
+from master.cosim import engine
+from master.cosim import results
+from master.cosim import scenario as S
+from master.cosim.instances import FmuInstance
 
 from c_fmus import C_DIR, compile_c_fmu
 from conftest import SCENARIOS, rewrite_zip, run_cli
@@ -210,7 +213,7 @@ def test_same_encoder_outputs_and_same_plant_trajectory(runs):
             diff = np.max(np.abs(column(ours, name) - column(theirs, name)))
             assert diff <= 1e-12, (name, diff)
     assert np.allclose(theirs.data, ours.data, rtol=0.0, atol=1e-12)
-    s_ours, s_theirs = results.summary(ours), results.summary(theirs)
+    s_ours, s_theirs = metrics.summary(ours), metrics.summary(theirs)
     assert s_theirs["static_error_um"] == pytest.approx(s_ours["static_error_um"], abs=1e-6)
 
 

@@ -20,7 +20,7 @@ from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from master import scenario as S
+from master.cosim import scenario as S
 from master.cli import main
 
 from conftest import SCENARIOS, run_cli

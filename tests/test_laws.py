@@ -9,8 +9,9 @@ import pytest
 import yaml
 from numpy.testing import assert_allclose
 
-from master import engine, results
-from master import scenario as S
+from master.cosim import engine
+from master.study import metrics
+from master.cosim import scenario as S
 from orthoglide import components as C
 from orthoglide import kernels as k
 from orthoglide import model as m
@@ -161,8 +162,8 @@ def test_settled_start_holds_the_pose_before_the_square():
     cold["components"]["trajectory"]["parameters"]["t_start"] = 0.0
     cold["stop_time"] = 1.25
     _, res0 = _run(cold)
-    settled = results.summary(res)["static_error_um"]
-    unsettled = results.summary(res0)["static_error_um"]
+    settled = metrics.summary(res)["static_error_um"]
+    unsettled = metrics.summary(res0)["static_error_um"]
     assert unsettled > settled + 20.0, (unsettled, settled)
 
 
@@ -179,7 +180,7 @@ def test_bias_and_tracking_split_the_error(tmp_path):
 
     def summary(act):
         data = np.column_stack([t, ref, act])
-        return results.summary(engine.RunResult(sc, "in-process", cols, data, True, None,
+        return metrics.summary(engine.RunResult(sc, "in-process", cols, data, True, None,
                                                 n - 1, 1.0, 0.0))
 
     s = summary(ref + offset)

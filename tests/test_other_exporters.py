@@ -19,8 +19,10 @@ import numpy as np
 import pytest
 import yaml
 
-from master import engine, results, ssp
-from master import scenario as S
+from master.cosim import engine
+from master.cosim import results
+from master.interop import ssp
+from master.cosim import scenario as S
 
 from c_fmus import build_probe
 from conftest import rewrite_zip, run_cli
@@ -65,11 +67,11 @@ def ours(raw: dict, tmp: Path) -> tuple[list[str], np.ndarray]:
 
 
 def libcosim(raw: dict, tmp: Path) -> tuple[list[str], np.ndarray]:
-    """The same system exported as SSP and run by libcosim (master.external)."""
+    """The same system exported as SSP and run by libcosim (master.interop.external)."""
     sc = S.from_dict(raw, tmp / "probes.yaml")
     pkg = ssp.export(sc, tmp / "probes.ssp")
     out = tmp / "libcosim.csv"
-    proc = subprocess.run([sys.executable, "-m", "master.external", "libcosim", str(pkg),
+    proc = subprocess.run([sys.executable, "-m", "master.interop.external", "libcosim", str(pkg),
                            str(out), "--step", repr(sc.step), "--steps", str(sc.n_ticks)],
                           capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr[-2000:]
@@ -285,7 +287,7 @@ def test_input_values_round_trip_through_ssp(probes, tmp_path):
     raw["components"]["a"]["inputs"] = {"u": 0.5}
     sc = S.from_dict(raw, tmp_path / "probes.yaml")
     pkg = ssp.export(sc, tmp_path / "chain.ssp")
-    imported, _ = __import__("master.ssp_import", fromlist=["read"]).read(pkg, tmp_path / "x")
+    imported, _ = __import__("master.interop.ssp_import", fromlist=["read"]).read(pkg, tmp_path / "x")
     assert imported["components"]["a"]["inputs"] == {"u": 0.5}
     assert "u" not in imported["components"]["a"].get("parameters", {})
     assert imported["components"]["a"]["parameters"] == {"gain": 2.0, "bias": 1.0}
@@ -368,7 +370,7 @@ def test_multi_rate_round_trips_through_ssp(probes, tmp_path):
     raw = system(probes, {"p": ("plain", {"rate_hz": 5.0, "inputs": {"u": 1.0}})})
     sc = S.from_dict(raw, tmp_path / "probes.yaml")
     pkg = ssp.export(sc, tmp_path / "mr.ssp")
-    imported, _ = __import__("master.ssp_import", fromlist=["read"]).read(pkg, tmp_path / "x")
+    imported, _ = __import__("master.interop.ssp_import", fromlist=["read"]).read(pkg, tmp_path / "x")
     assert imported["components"]["p"]["rate_hz"] == pytest.approx(5.0, rel=1e-15)
 
 

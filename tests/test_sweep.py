@@ -7,7 +7,8 @@ import json
 import pytest
 import yaml
 
-from master import findings, sweep
+from master.study import findings
+from master.study import sweep
 
 from conftest import SCENARIOS, run_cli
 

@@ -65,13 +65,16 @@ def _model_params(role: str) -> tuple[Var, ...]:
                      getattr(true, n), min=META[n]["min"], max=META[n]["max"]) for n in FIELDS)
 
 
-class Component:
+class ComponentModel:
     """Base: variables as attributes initialised to their start values."""
 
     VARIABLES: tuple[Var, ...] = ()
     #: for a sensor: the parameter that states its accuracy, in m (the sweep tables'
     #: "sensor accuracy" of the sensor that feeds the controller); None for the others
     ACCURACY: str | None = None
+    #: what the component is, for studies that pick components by role: "plant",
+    #: "sensor", "trajectory" or "controller"
+    ROLE: str | None = None
 
     def __init__(self) -> None:
         for v in self.VARIABLES:
@@ -113,8 +116,10 @@ class Component:
 _ISO = Params().isotropic_pose
 
 
-class Plant(Component):
+class Plant(ComponentModel):
     """The Orthoglide: actuator forces in, true pose and joint state out."""
+
+    ROLE = "plant"
 
     DESCRIPTION = ("Orthoglide 3-axis translational parallel robot: full rigid-body dynamics "
                    "(eq. 9), fixed-step RK4 integration")
@@ -167,8 +172,10 @@ class Plant(Component):
                                  f"{self._ws.problem(self._state[:3], self._p)}")
 
 
-class Encoders(Component):
+class Encoders(ComponentModel):
     """Joint encoders: joint positions quantised at a resolution."""
+
+    ROLE = "sensor"
 
     DESCRIPTION = "Linear encoders of the three actuated joints, quantised at a resolution"
     ACCURACY = "resolution"
@@ -206,7 +213,7 @@ def frame_timing_problems(frame_rate: float, step_hz: float) -> list[tuple[str, 
              f"... Hz), or step the camera at a whole multiple of {frame_rate:g} Hz")]
 
 
-class Camera(Component):
+class Camera(ComponentModel):
     """High-speed camera: pose with Gaussian noise, at a frame rate, after a latency.
 
     Frames are taken at t = k / frame_rate (k = 0, 1, ...) from the pose at that instant,
@@ -215,6 +222,8 @@ class Camera(Component):
     next one arrives. The robot is taken at rest before t = 0, so the output at start is a
     frame of the initial pose, dated one frame period earlier.
     """
+
+    ROLE = "sensor"
 
     DESCRIPTION = "Camera measuring the platform pose: Gaussian noise, frame rate, latency"
     ACCURACY = "sigma"
@@ -301,8 +310,10 @@ class Camera(Component):
             self.frame += 1
 
 
-class TrajectorySource(Component):
+class TrajectorySource(ComponentModel):
     """Reference trajectory: pose, velocity and acceleration of rest-to-rest quintics."""
+
+    ROLE = "trajectory"
 
     DESCRIPTION = "Reference trajectory: rest-to-rest fifth-order polynomial segments"
     VARIABLES = (
@@ -385,7 +396,7 @@ _CONTROLLER_COMMON = (
 )
 
 
-class _Controller(Component):
+class _Controller(ComponentModel):
     """What the four controllers share: gains, saturation, velocity estimation, the law's
     options (:func:`orthoglide.control.control_options`) and the reference history that
     aligns each measurement with the reference of its instant.
@@ -410,6 +421,8 @@ class _Controller(Component):
     Subclasses define the measurement (:meth:`_measure`), the space of the errors
     (:meth:`_references`) and the law (:meth:`_law`).
     """
+
+    ROLE = "controller"
 
     @classmethod
     def problems(cls, values: dict, step_hz: float,
@@ -641,7 +654,7 @@ class SingleAxisPID(_Controller):
 
 
 #: every component kind, by the name scenarios and FMUs use
-KINDS: dict[str, type[Component]] = {
+KINDS: dict[str, type[ComponentModel]] = {
     "plant": Plant,
     "encoders": Encoders,
     "encoders_fmi3": Encoders,          # the same encoders, as an FMI 3.0 FMU (pythonfmu3)
@@ -653,5 +666,5 @@ KINDS: dict[str, type[Component]] = {
     "vision_ctc": VisionCTC,
 }
 
-#: the controller kinds
-CONTROLLERS = ("single_axis", "joint_ctc", "cartesian_ctc", "vision_ctc")
+#: the controller kinds (their ROLE)
+CONTROLLERS = tuple(name for name, cls in KINDS.items() if cls.ROLE == "controller")

@@ -15,7 +15,7 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
-from .components import Component, ComponentError, Var
+from .components import ComponentModel, ComponentError, Var
 
 from .fmi_common import (UNITS, ComponentSlaveMixin, declare_ranges, guarded_step,
                           used_units)
@@ -44,9 +44,9 @@ def _variable(v: Var, **common):
 
 
 class ComponentSlave(ComponentSlaveMixin, Fmi2Slave):
-    """An FMU slave that exposes one :class:`orthoglide.components.Component`."""
+    """An FMU slave that exposes one :class:`orthoglide.components.ComponentModel`."""
 
-    component: type[Component] = Component
+    component: type[ComponentModel] = ComponentModel
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -11,7 +11,7 @@ from pythonfmu3 import Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32
 from pythonfmu3.enums import Fmi3Status
 from pythonfmu3.unit import Unit
 
-from .components import Component, ComponentError, Var
+from .components import ComponentModel, ComponentError, Var
 from .fmi_common import (UNITS, ComponentSlaveMixin, declare_ranges, guarded_step,
                           used_units)
 
@@ -25,9 +25,9 @@ def _variable(v: Var, **common):
 
 
 class ComponentSlave3(ComponentSlaveMixin, Fmi3Slave):
-    """An FMI 3.0 slave that exposes one :class:`orthoglide.components.Component`."""
+    """An FMI 3.0 slave that exposes one :class:`orthoglide.components.ComponentModel`."""
 
-    component: type[Component] = Component
+    component: type[ComponentModel] = ComponentModel
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -1,8 +1,8 @@
 """Fingerprints of the shipped scenarios' results, to show a change leaves them bit for bit.
 
-    python -m master.fingerprint                      # print them
-    python -m master.fingerprint --write before.json  # keep them
-    python -m master.fingerprint --check before.json  # compare: exit 1 on any difference
+    python -m master.study.fingerprint                      # print them
+    python -m master.study.fingerprint --write before.json  # keep them
+    python -m master.study.fingerprint --check before.json  # compare: exit 1 on any difference
 
 Each scenario of ``scenarios/`` (the sweep file aside) runs in FMU and in-process modes
 through the pipeline; its fingerprint is the SHA-256 of the recorded columns' names and of
@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from . import scenario as S
-from .pipeline import simulate
+from master.cosim import scenario
+from master.cosim.pipeline import simulate
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 
 
 def _digest(columns, data) -> str:
@@ -37,13 +37,13 @@ def fingerprints(sweep_seeds: int = 0) -> dict[str, str]:
     for path in sorted(SCENARIOS.glob("*.yaml")):
         if path.name == "paper_tables.yaml":
             continue
-        sc = S.load(path)
+        sc = scenario.load(path)
         for mode in ("fmu", "in-process"):
             res = simulate(sc, mode)
             out[f"{path.stem} {mode}"] = _digest(res.columns, res.data) + \
                 ("" if res.completed else " (failed)")
     if sweep_seeds:
-        from . import api
+        from master import api
 
         table = api.sweep(SCENARIOS / "paper_tables.yaml", seeds=sweep_seeds)
         keys = [k for k in table[0] if k.endswith("_um") or k.endswith("_ci95")]
@@ -53,7 +53,7 @@ def fingerprints(sweep_seeds: int = 0) -> dict[str, str]:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m master.fingerprint")
+    ap = argparse.ArgumentParser(prog="python -m master.study.fingerprint")
     ap.add_argument("--write", type=Path, help="write the fingerprints to this JSON file")
     ap.add_argument("--check", type=Path, help="compare with the fingerprints in this file")
     ap.add_argument("--sweep", type=int, default=0, metavar="SEEDS",

@@ -55,7 +55,7 @@ import numpy as np
 from .errors import Interrupted, RunError
 from .scenario import Scenario
 
-#: rows handed to a run's sink (master.results.RunFiles.rows) at a time
+#: rows handed to a run's sink (master.cosim.results.RunFiles.rows) at a time
 FLUSH_ROWS = 256
 
 
@@ -71,7 +71,7 @@ class RunResult:
     wall_time_s: float             # stepping loop only
     setup_time_s: float            # build, load, instantiate, initialise
     step_cost_us: dict[str, float] = field(default_factory=dict)
-    fmu_output: str = ""           # what the FMUs wrote on standard output (master.capture)
+    fmu_output: str = ""           # what the FMUs wrote on standard output (master.cosim.capture)
     interrupted: int | None = None  # the signal that stopped the run, if one did
 
     @property
@@ -382,8 +382,9 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
 
 def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,
                    unpack_root: Path | None = None) -> dict:
-    """Instantiate every component: ``fmu`` (building our FMUs if needed) or ``in-process``."""
-    from . import build
+    """Instantiate every component: ``fmu`` (a library's kind built into its FMU if
+    needed) or ``in-process`` (a library's kind, its model driven directly)."""
+    from . import kinds
     from .fmu_info import model_description
     from .instances import FmuInstance, FmuInstance3, PyInstance
 
@@ -392,15 +393,19 @@ def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,
         for c in sc.components:
             if mode == "in-process":
                 out[c.name] = PyInstance(c)
+                continue
+            if c.fmu_path is not None:
+                path = c.fmu_path
             else:
-                path = c.fmu_path or build.build(c.kind, fmu_dir or build.DEFAULT_OUT)[0]
-                fmi3 = model_description(path).fmiVersion == "3.0"
-                if c.isolation == "process":
-                    from .isolation import IsolatedInstance
+                lib = kinds.library_of(c.kind)
+                path = lib.fmu(c.kind, Path(fmu_dir) if fmu_dir else lib.default_fmu_dir)
+            fmi3 = model_description(path).fmiVersion == "3.0"
+            if c.isolation == "process":
+                from .isolation import IsolatedInstance
 
-                    out[c.name] = IsolatedInstance(c, path, fmi3, unpack_root, c.timeout_s)
-                else:
-                    out[c.name] = (FmuInstance3 if fmi3 else FmuInstance)(c, path, unpack_root)
+                out[c.name] = IsolatedInstance(c, path, fmi3, unpack_root, c.timeout_s)
+            else:
+                out[c.name] = (FmuInstance3 if fmi3 else FmuInstance)(c, path, unpack_root)
     except BaseException:
         for inst in out.values():
             inst.terminate()

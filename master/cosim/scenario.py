@@ -4,13 +4,12 @@ A scenario lists components (each an FMU: one of ours by kind, or an ``.fmu`` fi
 connections between their variables, the rates, the stop time, the seed and what to
 record. :func:`load` returns an immutable :class:`Scenario` whose every connection has
 been resolved against the components' declared variables, or raises
-:class:`~master.errors.ScenarioError` listing every problem found, each naming the file
+:class:`~master.cosim.errors.ScenarioError` listing every problem found, each naming the file
 and the key (with a close match where there is one).
 """
 from __future__ import annotations
 
 import csv
-import dataclasses
 import difflib
 import math
 import re
@@ -23,9 +22,7 @@ import numpy as np
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from orthoglide.components import KINDS
-from orthoglide.params import FIELDS, IDENTIFICATION_LEVELS, Params, perturbed
-
+from . import kinds
 from .errors import ScenarioError
 from .fmu_info import model_description
 
@@ -38,13 +35,6 @@ class _Strict(BaseModel):
 
 Seed = Annotated[int, Field(ge=0, le=2 ** 31 - 1)]
 Finite = Annotated[float, Field(allow_inf_nan=False)]
-
-
-class IdentificationSpec(_Strict):
-    level: Literal["exact", "accurate", "classical"] = "accurate"
-    of: str = "plant"
-    distribution: Literal["normal", "uniform", "sign"] = "normal"
-    seed: Seed | None = None
 
 
 class SeriesSpec(_Strict):
@@ -74,14 +64,16 @@ class ComponentSpec(_Strict):
     rate_hz: float | None = Field(default=None, gt=0, allow_inf_nan=False)
     parameters: dict[str, float | int | str | bool] = Field(default_factory=dict)
     inputs: dict[str, bool | int | Finite | SeriesSpec] = Field(default_factory=dict)
-    identification: IdentificationSpec | None = None
     isolation: Literal["none", "process"] | None = None
     timeout_s: float | None = Field(default=None, gt=0, allow_inf_nan=False)
 
 
 class MetricsSpec(_Strict):
-    reference: str = "trajectory.{x,y,z}"
-    actual: str = "plant.{x,y,z}"
+    """The error between two groups of signals over a window (a library may supply a
+    default for its systems: :func:`master.library.default_metrics`)."""
+
+    reference: str
+    actual: str
     window: tuple[Finite | str, Finite | str | None] = (0.0, None)
 
 
@@ -117,7 +109,7 @@ class Variable:
 @dataclass(frozen=True)
 class Component:
     name: str
-    kind: str | None            # one of orthoglide.components.KINDS, or None for a foreign FMU
+    kind: str | None            # a library's component kind (master.cosim.kinds), or None
     fmu_path: Path | None       # None: built from our sources on demand
     every: int                  # steps every `every` base ticks
     parameters: dict[str, Any]
@@ -132,10 +124,6 @@ class Component:
     def value(self, name: str):
         """A parameter's value: the scenario's, else the variable's start value."""
         return self.parameters.get(name, self.variables[name].start)
-
-    def model_params(self) -> Params:
-        """The component's model parameters (for a plant or a controller)."""
-        return Params(**{f: float(self.value(f)) for f in FIELDS})
 
 
 @dataclass(frozen=True)
@@ -190,6 +178,7 @@ class Scenario:
     window: tuple[float, float]
     inputs: tuple[InputValue, ...] = ()
     description: str | None = None
+    #: the dict the scenario was given as (before any transform)
     spec: dict = field(default_factory=dict, compare=False, repr=False)
 
     def time(self, n):
@@ -217,16 +206,6 @@ def expand(text: str) -> list[str]:
 def _close(word: str, choices) -> str:
     match = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
     return f" (did you mean {match[0]!r}?)" if match else ""
-
-
-def _builtin_variables(kind: str) -> dict[str, Variable]:
-    out = {}
-    for v in KINDS[kind].VARIABLES:
-        variability = ("fixed" if v.causality == "parameter"
-                       else "continuous" if v.type == "Real" else "discrete")
-        out[v.name] = Variable(v.name, v.causality, v.type, v.unit, variability, v.start,
-                               v.min, v.max)
-    return out
 
 
 def normal_type(t: str) -> str:
@@ -408,22 +387,34 @@ def from_dict(raw: dict, path: Path) -> Scenario:
     if "grid" in raw and "components" not in raw:
         raise ScenarioError(f"{where}: this is a sweep file (it has a grid, no components); "
                             f"run it with: python -m master sweep {where}")
+    source, problems = raw, []
+    for transform in kinds.transforms():      # e.g. the study's identification
+        raw, found = transform(raw, path)
+        problems += found
     try:
         spec = ScenarioSpec.model_validate(raw)
     except ValidationError as exc:
-        problems = []
-        for err in _merge_unions(exc.errors()):
-            loc = _loc(err["loc"])
-            if err["type"] == "extra_forbidden":
-                parent_fields = _fields_at(err["loc"][:-1])
-                key = str(err["loc"][-1])
-                problems.append(f"{where}: {loc}: unknown key{_close(key, parent_fields)}")
-            elif err["type"] == "missing":
-                problems.append(f"{where}: {loc}: required key is missing")
-            else:
-                problems.append(f"{where}: {loc}: {err['msg']} (got {err.get('input')!r})")
-        raise ScenarioError(problems) from None
-    return _resolve(spec, path, raw)
+        raise ScenarioError(problems + validation_problems(exc, where)) from None
+    return _resolve(spec, path, raw, source, problems)
+
+
+def validation_problems(exc: ValidationError, where: str, at: tuple = (),
+                        model: type[BaseModel] | None = None) -> list[str]:
+    """One sentence per problem pydantic found, each naming the file and the key (``at``:
+    where in the file the model that was validated sits)."""
+    problems = []
+    for err in _merge_unions(exc.errors()):
+        loc = _loc((*at, *err["loc"]))
+        if err["type"] == "extra_forbidden":
+            parent_fields = (_fields_at(err["loc"][:-1]) if model is None
+                             else list(model.model_fields))
+            key = str(err["loc"][-1])
+            problems.append(f"{where}: {loc}: unknown key{_close(key, parent_fields)}")
+        elif err["type"] == "missing":
+            problems.append(f"{where}: {loc}: required key is missing")
+        else:
+            problems.append(f"{where}: {loc}: {err['msg']} (got {err.get('input')!r})")
+    return problems
 
 
 #: pydantic's names of the members of a union in an error's location, and what they mean
@@ -486,9 +477,9 @@ def _fields_at(loc) -> list[str]:
     return list(getattr(model, "model_fields", {}) or [])
 
 
-def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
+def _resolve(spec: ScenarioSpec, path: Path, raw: dict, source: dict,
+             problems: list[str]) -> Scenario:
     where = str(path)
-    problems: list[str] = []
     base = Path(path).parent
 
     # components ---------------------------------------------------------------------------
@@ -500,9 +491,9 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
                             "identifiers")
             continue
         kind, fmu_path, variables = None, None, {}
-        if cs.fmu in KINDS:
+        if kinds.get(cs.fmu) is not None:
             kind = cs.fmu
-            variables = _builtin_variables(kind)
+            variables = dict(kinds.get(kind).variables)
         elif cs.fmu.endswith(".fmu"):
             fmu_path = (base / cs.fmu).resolve()
             if not fmu_path.is_file():
@@ -516,8 +507,12 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
                 continue
             variables = fmu_variables(fmu_path)
         else:
-            problems.append(f"{where}: {key}.fmu: expected one of {', '.join(KINDS)} or a path "
-                            f"to an .fmu file instead of {cs.fmu!r}{_close(cs.fmu, KINDS)}")
+            names = kinds.names()
+            problems.append(f"{where}: {key}.fmu: expected one of {', '.join(names)} or a path "
+                            f"to an .fmu file instead of {cs.fmu!r}{_close(cs.fmu, names)}"
+                            if names else
+                            f"{where}: {key}.fmu: expected a path to an .fmu file instead of "
+                            f"{cs.fmu!r} (no component library is installed: pip install -e .)")
             continue
         # rate
         every = 1
@@ -577,8 +572,8 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         if kind is not None and not any(p.startswith(f"{where}: {key}.") for p in problems):
             values = {v: comp.value(v) for v, var in variables.items()
                       if var.causality == "parameter"}
-            for pname, text in KINDS[kind].problems(values, spec.rate_hz / every,
-                                                    spec.stop_time):
+            for pname, text in kinds.get(kind).problems(values, spec.rate_hz / every,
+                                                        spec.stop_time):
                 problems.append(f"{where}: {key}.parameters.{pname}: {text}")
 
     # an FMU that may be instantiated only once per process -------------------------------
@@ -593,36 +588,6 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
             problems.append(f"{where}: components.{names[1]}.fmu: {fmu.name} can be "
                             f"instantiated only once per process, and {names[0]} uses it "
                             "already")
-
-    # identification (needs every component's parameters) ----------------------------------
-    for name, cs in spec.components.items():
-        if cs.identification is None or name not in comps:
-            continue
-        key = f"{where}: components.{name}.identification"
-        ident = cs.identification
-        missing = [f for f in FIELDS if f not in comps[name].variables]
-        if missing:
-            problems.append(f"{key}: {comps[name].label} has no model parameters to perturb")
-            continue
-        if ident.of in spec.components and ident.of not in comps:
-            continue    # that component has a problem of its own, already reported
-        if ident.of not in comps:
-            problems.append(f"{key}.of: no component {ident.of!r}{_close(ident.of, comps)}")
-            continue
-        src = comps[ident.of]
-        if any(f not in src.variables for f in FIELDS):
-            problems.append(f"{key}.of: {ident.of!r} has no model parameters")
-            continue
-        try:
-            true = src.model_params()
-        except (TypeError, ValueError):
-            continue                     # a model parameter's own problem is reported above
-        geo, dyn = IDENTIFICATION_LEVELS[ident.level]
-        seed = ident.seed if ident.seed is not None else component_seed(spec.seed, name, 1)
-        est = perturbed(true, geo, dyn, np.random.default_rng(seed), ident.distribution)
-        params = dict(comps[name].parameters)
-        params.update({f: getattr(est, f) for f in FIELDS})
-        comps[name] = dataclasses.replace(comps[name], parameters=params)
 
     # connections ---------------------------------------------------------------------------
     def ref(text: str, key: str, want: tuple[str, ...]) -> tuple[str, str] | None:
@@ -727,14 +692,9 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
                        if v.causality == "output" and v.type in ("Real", "Integer", "Boolean"))
     else:
         record = refs(spec.record, "record", ("output",))
-    # metrics: given, null (none), or absent: the robot's default when the system has a
-    # trajectory and a plant to compare, else none (a system that is not the robot)
-    if "metrics" in raw:
-        wanted = spec.metrics is not None
-    else:
-        wanted = {"trajectory", "plant"} <= set(spec.components)
-    m = spec.metrics if spec.metrics is not None else MetricsSpec()
-    if not wanted:
+    # metrics: given, or null or absent (none; a library's transform may give a default)
+    m = spec.metrics
+    if m is None:
         reference = actual = ()
         broken = False
     else:
@@ -783,7 +743,7 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         except (TypeError, ValueError):
             return None                  # the parameter's own problem is reported above
 
-    lo, hi = bound(m.window[0], 0), bound(m.window[1], 1)
+    lo, hi = (bound(m.window[0], 0), bound(m.window[1], 1)) if m else (0.0, spec.stop_time)
     if lo is not None and hi is not None and not (0.0 <= lo < hi <= spec.stop_time + 1e-12):
         problems.append(f"{where}: metrics.window: expected 0 <= start < end <= stop_time "
                         f"({spec.stop_time:g} s) instead of [{lo:g}, {hi:g}] s"
@@ -813,7 +773,7 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict) -> Scenario:
         components=tuple(comps.values()), connections=tuple(conns), record=record,
         reference=reference, actual=actual, window=(lo, hi), inputs=tuple(given),
         description=spec.description,
-        spec=spec.model_dump())
+        spec=source)
 
 
 def _out_of_range(var: Variable, value) -> str:

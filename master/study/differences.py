@@ -11,7 +11,7 @@ _SHORT = {"single_axis": "single-axis", "joint_ctc": "joint CTC",
 
 
 class _Table:
-    """The sweep's table, read cell by cell (see :func:`master.findings.cell_value`)."""
+    """The sweep's table, read cell by cell (see :func:`master.study.findings.cell_value`)."""
 
     def __init__(self, rows):
         self.rows = rows

@@ -25,7 +25,7 @@ def bench(sc, repeat: int, fmu_dir: Path, execute) -> dict:
         for name, (scenario, mode) in runs.items():
             res = execute(scenario, mode, fmu_dir)
             if not res.completed:
-                from .errors import RunError
+                from master.cosim.errors import RunError
                 raise RunError(name, res.reason or "run failed", res.steps * sc.step)
             best[name] = min(best.get(name, float("inf")), res.wall_time_s)
     sim = sc.n_ticks * sc.step

@@ -8,8 +8,8 @@ class MasterError(Exception):
     exit_code = 1
 
 
-class ScenarioError(MasterError):
-    """The scenario (or a file it names) is wrong; nothing was loaded or run.
+class InputError(MasterError):
+    """Something the user gave is wrong (a file, a key, an argument); nothing was run.
 
     ``problems`` holds one sentence per problem, each naming the file and the key.
     """
@@ -19,6 +19,14 @@ class ScenarioError(MasterError):
     def __init__(self, problems: list[str] | str):
         self.problems = [problems] if isinstance(problems, str) else list(dict.fromkeys(problems))
         super().__init__("\n".join(self.problems))
+
+
+class ScenarioError(InputError):
+    """A scenario, sweep or SSP file (or a file it names) is wrong; nothing was loaded."""
+
+
+class ResultsError(InputError):
+    """A results folder or file given to a command cannot be read as one of ours."""
 
 
 class RunError(MasterError):

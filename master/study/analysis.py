@@ -42,9 +42,10 @@ from scipy.linalg import expm
 from orthoglide.components import CONTROLLERS
 from orthoglide.control import control_options, triple_pole_gains
 from orthoglide.model import joint_mass_matrix, mass_matrix
+from orthoglide.params import FIELDS, Params
 
-from .errors import ScenarioError
-from .scenario import Scenario
+from master.cosim.errors import ScenarioError
+from master.cosim.scenario import Scenario
 
 AXES = ("x", "y", "z")
 
@@ -72,6 +73,11 @@ class Loop:
         return replace(self, **changes)
 
 
+def model_params(comp) -> Params:
+    """A plant's or a controller's model parameters, as the scenario sets them."""
+    return Params(**{f: float(comp.value(f)) for f in FIELDS})
+
+
 def mean_frame_age(f_ctrl: float, f_cam: float, periods: int = 1000) -> float:
     """Mean age (s) of the newest frame at the controller's samples (no latency)."""
     t = np.arange(periods) / f_ctrl
@@ -90,7 +96,7 @@ def loops(sc: Scenario, where: str) -> list[Loop]:
     plants = [c for c in sc.components if c.kind == "plant"]
     if not plants:
         raise ScenarioError(f"{where}: components: no plant to linearise")
-    true, model = plants[0].model_params(), ctrl.model_params()
+    true, model = model_params(plants[0]), model_params(ctrl)
     iso = true.isotropic_pose
     g = triple_pole_gains(float(ctrl.value("bandwidth_hz")))
     f_ctrl = 1.0 / (sc.step * ctrl.every)
@@ -407,14 +413,14 @@ def cosim_step(raw: dict, path, mode: str = "fmu", fmu_dir=None) -> dict:
     """Rise time and overshoot of the co-simulated step (see :func:`step_scenario`)."""
     from pathlib import Path
 
-    from . import scenario as S
-    from .pipeline import simulate
+    from master.cosim import scenario
+    from master.cosim.pipeline import simulate
 
-    sc = S.from_dict(step_scenario(raw), Path(path))
+    sc = scenario.from_dict(step_scenario(raw), Path(path))
     plant = next(c.name for c in sc.components if c.kind == "plant")
     res = simulate(sc, mode, fmu_dir)
     if not res.completed:
-        from .errors import RunError
+        from master.cosim.errors import RunError
         raise RunError(plant, res.reason or "the step run failed", res.steps * sc.step)
     t = res.data[:, 0]
     x = res.column(f"{plant}.x")

@@ -10,10 +10,14 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 from rich import box
 from rich.table import Table
 
-from . import differences, findings, plot, sweep, tables
-from . import scenario as S
-from .errors import ScenarioError
-from .pipeline import prebuild, simulate
+from . import differences
+from . import findings
+from . import plot
+from . import sweep
+from . import tables
+from master.cosim import scenario
+from master.cosim.errors import ScenarioError
+from master.cosim.pipeline import prebuild, simulate
 
 def _cells_matching(sw: sweep.Sweep, want: dict) -> list:
     def ok(cell):
@@ -33,10 +37,10 @@ def _figure_runs(sw: sweep.Sweep, fig, fmu_dir: Path, mode: str):
         for cell in _cells_matching(sw, fig.cells):
             run = next(r for r in sw.runs if r.cell == cell and r.seed == 0)
             label = dict(cell).get("controller", ", ".join(v for _, v in cell))
-            items.append((label, S.from_dict(run.raw, Path(run.path))))
+            items.append((label, scenario.from_dict(run.raw, Path(run.path))))
     for f in fig.scenarios or []:
         path = (sw.path.parent / f).resolve()
-        sc = S.load(path)
+        sc = scenario.load(path)
         items.append((sc.component(sc.controller).label if sc.controller else sc.name, sc))
     out = []
     for label, sc in items:
@@ -56,7 +60,7 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
     # check the figures' scenario files too, before anything runs
     for fig in sw.figures:
         for f in fig.scenarios or []:
-            S.load((sw.path.parent / f).resolve())
+            scenario.load((sw.path.parent / f).resolve())
         if fig.cells and not _cells_matching(sw, fig.cells):
             raise ScenarioError(f"{path}: figures.{fig.name}.cells: no cell matches "
                                 f"{fig.cells}")

@@ -11,11 +11,11 @@ from pathlib import Path
 
 import numpy as np
 
-from . import analysis as A
-from . import results
-from . import scenario as S
-from .errors import ScenarioError
-from .pipeline import simulate
+from master.cosim import scenario
+from master.cosim.errors import ScenarioError
+
+from . import analysis, metrics
+from master.cosim.pipeline import simulate
 
 
 def _public(d: dict) -> dict:
@@ -30,7 +30,7 @@ def _lcm_rate(a: float, b: float) -> float:
     return float(ia * ib // math.gcd(ia, ib))
 
 
-def plots(out: Path, name: str, loop: A.Loop, res: dict, cosim: dict | None) -> list[Path]:
+def plots(out: Path, name: str, loop: analysis.Loop, res: dict, cosim: dict | None) -> list[Path]:
     import control as ct
     import matplotlib
 
@@ -39,7 +39,7 @@ def plots(out: Path, name: str, loop: A.Loop, res: dict, cosim: dict | None) -> 
 
     files = []
     # Bode of the open loop, margins marked
-    L = A.open_loop(loop)
+    L = analysis.open_loop(loop)
     w = np.logspace(-1, math.log10(0.999 * math.pi / loop.T), 3000)
     fr = ct.frequency_response(L, w)
     g = np.asarray(fr.complex).ravel()
@@ -89,7 +89,7 @@ def plots(out: Path, name: str, loop: A.Loop, res: dict, cosim: dict | None) -> 
     th = np.linspace(0, 2 * math.pi, 400)
     ax.plot(np.cos(th), np.sin(th), "k", lw=0.6)
     poles = np.array([complex(*p) for p in res["closed_loop_poles"]])
-    sys, _ = A.closed_loop(loop)
+    sys, _ = analysis.closed_loop(loop)
     zeros = ct.zeros(ct.minreal(ct.ss2tf(sys), verbose=False))
     zeros = zeros[np.abs(zeros) < 3]
     ax.plot(poles.real, poles.imag, "x", color="C3", ms=8, label="closed-loop poles")
@@ -109,12 +109,12 @@ def plots(out: Path, name: str, loop: A.Loop, res: dict, cosim: dict | None) -> 
 
 def analyse_scenario(path: Path, out: Path, with_cosim: bool = True, mode: str = "fmu",
                      fmu_dir: Path | None = None) -> dict:
-    raw = S.read_raw(path)
-    sc = S.from_dict(raw, path)
-    loops = A.loops(sc, str(path))
-    per_axis = {lp.axis: A.analyse(lp) for lp in loops}
+    raw = scenario.read_raw(path)
+    sc = scenario.from_dict(raw, path)
+    loops = analysis.loops(sc, str(path))
+    per_axis = {lp.axis: analysis.analyse(lp) for lp in loops}
     main = per_axis["x"]
-    cosim = A.cosim_step(raw, path, mode, fmu_dir) if with_cosim else None
+    cosim = analysis.cosim_step(raw, path, mode, fmu_dir) if with_cosim else None
     lp = loops[0]
     report = {
         "scenario": sc.name,
@@ -150,8 +150,8 @@ def _camera(raw):
 
 
 def _variant_margins(raw, path):
-    sc = S.from_dict(raw, path)
-    return A.analyse(A.loops(sc, str(path))[0])
+    sc = scenario.from_dict(raw, path)
+    return analysis.analyse(analysis.loops(sc, str(path))[0])
 
 
 def _accuracy(raw, path, seeds, mode, fmu_dir) -> tuple[float, float, bool]:
@@ -159,9 +159,9 @@ def _accuracy(raw, path, seeds, mode, fmu_dir) -> tuple[float, float, bool]:
     for seed in range(seeds):
         r = copy.deepcopy(raw)
         r["seed"] = seed
-        sc = S.from_dict(r, path)
+        sc = scenario.from_dict(r, path)
         res = simulate(sc, mode, fmu_dir)
-        s = results.summary(res)
+        s = metrics.summary(res)
         ok = ok and res.completed
         if res.completed:
             st.append(s["static_error_um"])
@@ -173,8 +173,8 @@ def _accuracy(raw, path, seeds, mode, fmu_dir) -> tuple[float, float, bool]:
 def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=None,
             progress=None) -> dict:
     """Margins and co-simulated accuracy against latency, camera rate and bandwidth."""
-    base = S.read_raw(path)
-    sc = S.from_dict(base, path)
+    base = scenario.read_raw(path)
+    sc = scenario.from_dict(base, path)
     ctrl = sc.controller
     cam = _camera(base)
     f_ctrl = 1.0 / (sc.step * sc.component(ctrl).every)

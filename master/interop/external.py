@@ -1,7 +1,7 @@
 """Run an SSP package in another master, libcosim (libcosimpy) or ecos (ecospy), and write
 its outputs as our results.csv: ``time``, then ``component.variable``.
 
-    python -m master.external libcosim|ecos SSP OUT.csv --step H --steps N
+    python -m master.interop.external libcosim|ecos SSP OUT.csv --step H --steps N
 
 It runs in its own process on purpose: an FMU error aborts these libraries' host process,
 and pythonfmu FMUs share ``sys.modules``, so a process that has imported our model package
@@ -141,7 +141,7 @@ def run_ecos(ssp: Path, step: float, steps: int) -> tuple[list[str], list[list]]
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(prog="python -m master.external")
+    ap = argparse.ArgumentParser(prog="python -m master.interop.external")
     ap.add_argument("tool", choices=["libcosim", "ecos"])
     ap.add_argument("ssp", type=Path)
     ap.add_argument("out", type=Path)

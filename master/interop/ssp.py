@@ -9,7 +9,7 @@ perturbed model, each component's derived seed) is an inline ``ssv:ParameterSet`
 time-series input has no SSP form: refused). A connection's transformation is written as
 ``ssc:LinearTransformation`` or an Integer/Boolean mapping transformation. The default
 experiment carries the stop time and, as an Open Simulation Platform annotation, the fixed
-base step; a component with its own rate a step-size hint. :mod:`master.ssp_import` reads
+base step; a component with its own rate a step-size hint. :mod:`master.interop.ssp_import` reads
 all of this back.
 
 Measured here (see tests/test_cross_master.py): libcosim (libcosimpy) reads the package
@@ -24,8 +24,9 @@ import zipfile
 from pathlib import Path
 from xml.sax.saxutils import quoteattr
 
-from . import build, scenario
-from .errors import ScenarioError
+from master.library import build
+from master.cosim import scenario
+from master.cosim.errors import ScenarioError
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",

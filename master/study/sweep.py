@@ -27,11 +27,9 @@ from typing import Any
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from orthoglide.components import CONTROLLERS, KINDS
-
-from . import scenario as S
-from .errors import ScenarioError
-from .results import METRICS
+from master.cosim import kinds, scenario
+from master.cosim.errors import ScenarioError
+from master.study.metrics import METRICS
 
 
 class _Strict(BaseModel):
@@ -77,7 +75,7 @@ class Sweep:
     figures: list[FigureSpec]
     seeds: int
     #: each base scenario file's first cell, resolved (what its runs assume)
-    scenarios: dict[str, S.Scenario] = field(default_factory=dict)
+    scenarios: dict[str, scenario.Scenario] = field(default_factory=dict)
     #: our component kinds any cell uses (the FMUs to build before the runs)
     kinds: frozenset = frozenset()
 
@@ -98,7 +96,7 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
     """Read and check a sweep file; every cell's scenario is checked, nothing is run."""
     path = Path(path)
     where = str(path)
-    raw = S.read_yaml(path, "sweep")
+    raw = scenario.read_yaml(path, "sweep")
     try:
         spec = SweepSpec.model_validate(raw)
     except ValidationError as exc:
@@ -108,7 +106,7 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
             if err["type"] == "extra_forbidden":
                 key = str(err["loc"][-1])
                 problems.append(f"{where}: {loc}: unknown key"
-                                f"{S._close(key, SweepSpec.model_fields)}")
+                                f"{scenario._close(key, SweepSpec.model_fields)}")
             elif err["type"] == "missing":
                 problems.append(f"{where}: {loc}: required key is missing")
             else:
@@ -129,23 +127,24 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
             for v, sets in values.items():
                 overrides[(axis, v)] = dict(sets or {})
     if "controller" in axes:
+        controllers = kinds.with_role("controller")      # from the kinds' metadata
         for c in axes["controller"]:
-            if c not in CONTROLLERS:
+            if c not in controllers:
                 problems.append(f"{where}: grid.controller: unknown controller {c!r}"
-                                f"{S._close(c, CONTROLLERS)}; expected one of "
-                                f"{', '.join(CONTROLLERS)}")
-    fields = set(S.ScenarioSpec.model_fields)
+                                f"{scenario._close(c, controllers)}; expected one of "
+                                f"{', '.join(controllers)}")
+    fields = set(scenario.ScenarioSpec.model_fields)
     every_key = [(f"set.{k}", k) for k in spec.set] + \
         [(f"grid.{a}.{v}.{k}", k) for (a, v), d in overrides.items() for k in d]
     for loc, key in every_key:
         head = key.split(".", 1)[0]
         if head not in fields:
             problems.append(f"{where}: {loc}: {head!r} is not a scenario key"
-                            f"{S._close(head, fields)}")
+                            f"{scenario._close(head, fields)}")
     template_names = set(re.findall(r"\{(\w+)\}", spec.scenario))
     for name in template_names - set(axes):
         problems.append(f"{where}: scenario: {{{name}}} is not a grid axis"
-                        f"{S._close(name, axes)}")
+                        f"{scenario._close(name, axes)}")
     if problems:
         raise ScenarioError(problems)
 
@@ -155,14 +154,14 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
     sensor_um: dict[tuple, float | None] = {}
     matched: set[str] = set()
     bases: dict[Path, dict] = {}
-    first_cells: dict[str, S.Scenario] = {}
-    kinds: set[str] = set()
+    first_cells: dict[str, scenario.Scenario] = {}
+    used: set[str] = set()
     for cell in cells:
         label = ", ".join(f"{a}={v}" for a, v in cell)
         base_path = (path.parent / spec.scenario.format(**dict(cell))).resolve()
         try:
             if base_path not in bases:
-                bases[base_path] = S.read_raw(base_path)
+                bases[base_path] = scenario.read_raw(base_path)
         except ScenarioError as exc:
             problems.extend(f"{where}: cell {label}: {p}" for p in exc.problems)
             continue
@@ -179,13 +178,13 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
                 matched.add(key)
             _set_path(cell_raw, key, value)
         try:
-            sc = S.from_dict(cell_raw, base_path)
+            sc = scenario.from_dict(cell_raw, base_path)
         except ScenarioError as exc:
             problems.extend(f"{where}: cell {label}: {p}" for p in exc.problems)
             continue
         sensor_um[cell] = sensor_accuracy_um(sc)
         first_cells.setdefault(str(base_path), sc)
-        kinds.update(c.kind for c in sc.components if c.kind)
+        used.update(c.kind for c in sc.components if c.kind)
         for seed in range(n_seeds):
             r = copy.deepcopy(cell_raw)
             r["seed"] = seed
@@ -197,20 +196,18 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
     if problems:
         raise ScenarioError(problems)
     return Sweep(path, spec.name or path.stem, axes, runs, cells, sensor_um, spec.mode,
-                 list(spec.figures), n_seeds, first_cells, frozenset(kinds))
+                 list(spec.figures), n_seeds, first_cells, frozenset(used))
 
 
-def sensor_accuracy_um(sc: S.Scenario) -> float | None:
+def sensor_accuracy_um(sc: scenario.Scenario) -> float | None:
     """Accuracy (um) of the sensor that feeds the controller: the parameter its component
-    class names as its accuracy (``ACCURACY``: the camera's noise sigma, the encoders'
-    resolution)."""
-    from orthoglide.components import KINDS
-
+    kind names as its accuracy (:attr:`master.cosim.kinds.Kind.accuracy`: the camera's
+    noise sigma, the encoders' resolution)."""
     if sc.controller is None:
         return None
     feeders = {c.src for c in sc.connections if c.dst == sc.controller}
     for comp in sc.components:
-        param = KINDS[comp.kind].ACCURACY if comp.kind else None
+        param = kinds.get(comp.kind).accuracy if comp.kind else None
         if comp.name in feeders and param:
             return float(comp.value(param)) * 1e6
     return None
@@ -219,17 +216,17 @@ def sensor_accuracy_um(sc: S.Scenario) -> float | None:
 # ------------------------------------------------------------------------------------------
 def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
     """One run, as a Dask task: the scenario's summary, or the reason it failed."""
-    from . import results
-    from .pipeline import simulate
+    from master.cosim.pipeline import simulate
+    from master.study import metrics
 
-    sc = S.from_dict(raw, Path(path))
+    sc = scenario.from_dict(raw, Path(path))
     t0 = time.perf_counter()
     try:
         res = simulate(sc, mode, Path(fmu_dir))
     except Exception as exc:  # a run that fails is recorded, the sweep goes on
         return {"completed": False, "reason": f"{type(exc).__name__}: {exc}",
                 "run_wall_s": time.perf_counter() - t0}
-    out = results.summary(res)
+    out = metrics.summary(res)
     out["run_wall_s"] = time.perf_counter() - t0
     return out
 
@@ -363,4 +360,4 @@ def read_csv(path: Path) -> list[dict]:
         return [{k: conv(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
-__all__ = ["load", "execute", "table", "write_csv", "read_csv", "Sweep", "Run", "KINDS"]
+__all__ = ["load", "execute", "table", "write_csv", "read_csv", "Sweep", "Run"]

@@ -82,7 +82,7 @@ def _serve(conn, name: str, path: str, fmi3: bool, unpack_root: str | None) -> N
 
 
 class IsolatedInstance:
-    """An FMU instance in a child process, with the interface of master.instances."""
+    """An FMU instance in a child process, with the interface of master.cosim.instances."""
 
     mode = "fmu"
 

@@ -36,7 +36,7 @@ import zipfile
 import defusedxml.ElementTree as SafeET
 from pathlib import Path
 
-from .errors import ScenarioError
+from master.cosim.errors import ScenarioError
 
 NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssc": "http://ssp-standard.org/SSP1/SystemStructureCommon",
@@ -208,7 +208,7 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
          stop_time: float | None = None, algorithm: str = "jacobi") -> tuple[dict, Path]:
     """The scenario dict of an SSP package (unpacked into ``workdir``) and the folder its
     files are in (the package's folder, or ``workdir``)."""
-    from .scenario import fmu_variables
+    from master.cosim.scenario import fmu_variables
 
     ssp = Path(ssp)
     where = str(ssp)
@@ -218,7 +218,7 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
     if ssp.is_dir():
         base = ssp
     else:
-        from .archive import problem as archive_problem
+        from master.cosim.archive import problem as archive_problem
 
         try:
             z = zipfile.ZipFile(ssp)

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import ScenarioError
-from .results import read_csv
+from master.cosim.errors import ResultsError
+from master.cosim.results import read_csv
 
 
 def _signal(header, data, name):
@@ -25,13 +25,13 @@ def path_and_error(results_dir: Path, out: Path | None = None,
     results_dir = Path(results_dir)
     csv = results_dir / "results.csv"
     if not csv.is_file():
-        raise ScenarioError(f"{csv}: no such results file (run the scenario first)")
+        raise ResultsError(f"{csv}: no such results file (run the scenario first)")
     try:
         header, data = read_csv(csv)
     except (ValueError, StopIteration, OSError, UnicodeDecodeError) as exc:
-        raise ScenarioError(f"{csv}: not a results file of this tool ({exc})") from None
+        raise ResultsError(f"{csv}: not a results file of this tool ({exc})") from None
     if data.ndim != 2 or data.shape[1] != len(header) + 1 or not np.isfinite(data[:, 0]).all():
-        raise ScenarioError(f"{csv}: not a results file of this tool (expected a time column "
+        raise ResultsError(f"{csv}: not a results file of this tool (expected a time column "
                             f"and {len(header)} numeric columns on every row)")
     try:
         summary = json.loads((results_dir / "summary.json").read_text())
@@ -41,7 +41,7 @@ def path_and_error(results_dir: Path, out: Path | None = None,
         ref = np.column_stack([_signal(header, data, f"{reference}.{a}") for a in "xyz"])
         act = np.column_stack([_signal(header, data, f"{actual}.{a}") for a in "xyz"])
     except ValueError as exc:
-        raise ScenarioError(f"{csv}: {exc}") from None
+        raise ResultsError(f"{csv}: {exc}") from None
     t = data[:, 0]
     origin = ref[0].copy()
     r, a = (ref - origin) * 1e3, (act - origin) * 1e3

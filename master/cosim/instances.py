@@ -1,6 +1,6 @@
 """Running component instances: an FMU loaded with fmpy, or the same component in-process.
 
-Both expose one small interface to the stepping loop (:mod:`master.engine`): ``setup``,
+Both expose one small interface to the stepping loop (:mod:`master.cosim.engine`): ``setup``,
 ``set_parameters``, ``enter_initialization``, ``check_parameters``,
 ``get_initial_outputs``, ``exit_initialization``, ``bind``, ``set_inputs``, ``do_step``
 and ``get_outputs``. The FMU instance prepares its value
@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING
 from .errors import RunError
 from .fmu_info import FMI3_TYPES, model_description
 
-if TYPE_CHECKING:                 # not at run time: an isolated FMU's process (master.isolation)
+if TYPE_CHECKING:                 # not at run time: an isolated FMU's process (master.cosim.isolation)
     from .scenario import Component   # must not import the model package
 
 _FMI_WARNING = 1
@@ -36,18 +36,22 @@ def _holds(got, want) -> bool:
 
 
 class PyInstance:
-    """A component of :mod:`orthoglide.components` driven directly, without FMI."""
+    """A library's component kind driven directly, without FMI: its model object
+    (:attr:`master.cosim.kinds.Kind.model`), with the variables as attributes."""
 
     mode = "in-process"
 
     def __init__(self, comp: Component):
-        from orthoglide.components import KINDS, ComponentError
+        from . import kinds
 
-        if comp.kind is None:
-            raise ValueError(f"{comp.name}: a foreign FMU cannot run in-process")
+        kind = kinds.get(comp.kind) if comp.kind else None
+        if kind is None:
+            raise RunError(comp.name, f"{comp.label} is not a component kind of an installed "
+                           "library, so it cannot run in-process (run it in fmu mode)", 0.0,
+                           during="loading")
         self.name = comp.name
-        self.obj = KINDS[comp.kind]()
-        self._error = ComponentError
+        self.obj = kind.model()
+        self._error = kind.errors or ()
         self.messages: list[str] = []
 
     def setup(self, start: float, stop: float) -> None:

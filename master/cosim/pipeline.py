@@ -1,0 +1,69 @@
+"""The one pipeline every command and the Python API run a scenario through.
+
+``simulate`` builds what is stale (a library's FMUs, in FMU mode), lets the libraries the
+scenario uses prepare (compile their kernels) before the clock starts, instantiates every
+component (FMI 2.0, FMI 3.0, isolated or in-process), initialises and steps them
+(:func:`master.cosim.engine.run`), and ends every instance whatever happens. What the FMUs
+print on standard output is kept in the result (``fmu_output``), out of the master's own.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from . import kinds
+from .scenario import Scenario
+
+
+def kinds_of(scenarios) -> set[str]:
+    """The library component kinds these scenarios use."""
+    return {c.kind for sc in scenarios for c in sc.components if c.kind}
+
+
+def _libraries(kind_names) -> list:
+    libs = []
+    for name in sorted(kind_names):
+        lib = kinds.library_of(name)
+        if lib not in libs:
+            libs.append(lib)
+    return libs
+
+
+def prebuild(kind_names, fmu_dir: Path | None = None, report=None) -> None:
+    """Build the FMUs of these component kinds that are missing or out of date (in
+    ``fmu_dir``, else each library's default folder); ``report(text)`` is told what is
+    built."""
+    for lib in _libraries(kind_names):
+        where = Path(fmu_dir) if fmu_dir else lib.default_fmu_dir
+        stale = lib.stale([k for k in kind_names if kinds.library_of(k) is lib], where)
+        if stale and report:
+            report(f"building {len(stale)} FMU(s) into {where}: {', '.join(stale)} ...")
+        for kind in stale:
+            path = lib.fmu(kind, where)
+            if report:
+                report(f"built {path} (its sources changed)")
+
+
+def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
+             profile: bool = False, sink=None, stop=None, progress=None, report=None):
+    """Run one checked scenario; returns the :class:`master.cosim.engine.RunResult`.
+
+    ``mode``: ``fmu`` (through FMI) or ``in-process`` (a library's model code called
+    directly); ``sink``, ``stop`` and ``progress`` are passed to
+    :func:`master.cosim.engine.run` (rows as they come, a signal flag, a per-tick
+    callback); ``report(text)`` hears about FMU builds."""
+    from . import engine
+    from .capture import FmuStdout
+
+    t0 = time.perf_counter()
+    used = kinds_of([sc])
+    if mode == "fmu":
+        prebuild(used, fmu_dir, report)
+    for lib in _libraries(used):
+        lib.prepare()                    # compile or load kernels before the clock starts
+    with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
+        instances = engine.make_instances(sc, mode, fmu_dir)
+        res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,
+                         sink=sink, stop=stop, progress=progress)
+    return replace(res, fmu_output=cap.text)
