@@ -248,19 +248,18 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
     co-simulated step of the same loop."""
     import warnings
 
-    from master.study import analyze as analyze_cmd
+    from master.study import analyze as study
 
     warnings.filterwarnings("ignore", module="control")
     try:
-        sc = _load(scenario)
-        from master.study import analysis
-        analysis.loops(sc, scenario)            # a bad loop fails here, before any build
-        target = Path(out_dir) if out_dir else Path("results") / sc.name / "analysis"
-        _prebuild(sc, Path(fmu_dir))
-        rep = analyze_cmd.analyse_scenario(Path(scenario), target, True, "fmu", Path(fmu_dir))
+        name = _load(scenario).name
+        target = Path(out_dir) if out_dir else Path("results") / name / "analysis"
+        done = study.analyse_scenario(Path(scenario), target, True, "fmu", Path(fmu_dir),
+                                      report=lambda text: out.print(text, markup=False))
     except MasterError as exc:
         _fail(exc)
         return
+    rep = done.report
     table = Table(title=f"{rep['scenario']}: {rep['controller']}, axis x, tuning "
                   f"{rep['gains']['bandwidth_hz']:g} Hz", header_style="bold")
     table.add_column("linear model (python-control)")
@@ -285,31 +284,30 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
     table.add_row("settling time (2 %): linear / co-sim",
                   f"{st['settling_time_s'] * 1e3:.0f} / {cs['settling_time_s'] * 1e3:.0f} ms")
     out.print(table)
-    out.print(f"written: {target / 'analysis.json'}, "
-              + ", ".join(str(p) for p in rep["_files"]))
+    out.print(f"written: {target / 'analysis.json'}, " + ", ".join(str(p) for p in done.files))
     if studies:
         from rich.progress import Progress
 
         try:
             with Progress(console=out, transient=True) as bar:
                 task = bar.add_task("studies", total=None)
-                res = analyze_cmd.studies(Path(scenario), target, seeds, "fmu", Path(fmu_dir),
-                                          lambda: bar.advance(task))
+                res = study.studies(Path(scenario), target, seeds, "fmu", Path(fmu_dir),
+                                    lambda: bar.advance(task))
         except MasterError as exc:
             _fail(exc)
             return
-        for name, rows in res["tables"].items():
+        for name, rows in res.tables.items():
             t = Table(title=f"study: {name}", header_style="bold")
             cols = [c for c in rows[0] if c not in ("cosim_completed", "stable", "best",
                                                      "gain_margin_db", "delay_margin_s")]
             for c in cols:
                 t.add_column(c, justify="right")
             for r in rows:
-                t.add_row(*[analyze_cmd._fmt(r[c]) + (" *" if c == cols[0] and r.get("best")
+                t.add_row(*[study.fmt(r[c]) + (" *" if c == cols[0] and r.get("best")
                                                       else "") for c in cols])
             out.print(t)
-        if res["best_tuning_hz"]:
-            out.print(f"best tuning (lowest static error, marked *): {res['best_tuning_hz']:g} Hz")
+        if res.best_tuning_hz:
+            out.print(f"best tuning (lowest static error, marked *): {res.best_tuning_hz:g} Hz")
         out.print(f"written: {target / 'studies.md'} and study_*.csv, study_*.png")
 
 

@@ -1,7 +1,7 @@
 """The one pipeline every command and the Python API run a scenario through.
 
-``simulate`` builds what is stale (a library's FMUs, in FMU mode), lets the libraries the
-scenario uses prepare (compile their kernels) before the clock starts, instantiates every
+``simulate`` builds what is stale (a library's FMUs, in FMU mode), lets the installed
+libraries prepare (compile their kernels) before the clock starts, instantiates every
 component (FMI 2.0, FMI 3.0, isolated or in-process), initialises and steps them
 (:func:`master.cosim.engine.run`), and ends every instance whatever happens. What the FMUs
 print on standard output is kept in the result (``fmu_output``), out of the master's own.
@@ -60,7 +60,11 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     used = kinds_of([sc])
     if mode == "fmu":
         prebuild(used, fmu_dir, report)
-    for lib in _libraries(used):
+    # every installed library, used by kind or not: an FMU file may be one of its FMUs
+    # (an SSP package of ours), whose embedded Python must find the kernels loaded by the
+    # master's main thread (first loaded inside an FMU call, numba's state can corrupt
+    # the heap at exit: measured on `import` of our SSP export)
+    for lib in kinds.libraries():
         lib.prepare()                    # compile or load kernels before the clock starts
     with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
         instances = engine.make_instances(sc, mode, fmu_dir)

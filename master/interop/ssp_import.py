@@ -386,10 +386,7 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
             raise ScenarioError(f"{where}: no fixed step in the package; give --step")
         step = r.number(fixed.get("baseStepSize"), "osp:FixedStepAlgorithm", "baseStepSize",
                         positive=True)
-    names = set(comps)
     raw = {"name": root.get("name") or ssp.stem, "stop_time": stop_time,
            "rate_hz": 1.0 / step, "algorithm": algorithm, "components": comps,
            "connections": conns}
-    if not {"trajectory", "plant"} <= names:
-        raw["metrics"] = None
     return raw, base

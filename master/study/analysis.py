@@ -333,6 +333,14 @@ def step_response(loop: Loop, t_end: float = 1.0):
     return t, np.asarray(resp.outputs).ravel()
 
 
+@dataclass(frozen=True)
+class StepResponse:
+    """A unit step's response: time after the step (s) and the output over the step size."""
+
+    t: np.ndarray
+    y: np.ndarray
+
+
 def analyse(loop: Loop, t_end: float = 1.0) -> dict:
     """Margins, crossover, bandwidth, poles, step response and latency limit of one loop."""
     import control as ct
@@ -377,8 +385,7 @@ def analyse(loop: Loop, t_end: float = 1.0) -> dict:
         "plant": {"k": float(loop.k), "c_per_s": float(loop.c)},
         "loop": {k: (float(v) if isinstance(v, (np.floating,)) else v)
                  for k, v in asdict(loop).items()},
-        "_t": t.tolist(),
-        "_y": y.tolist(),
+        "response": StepResponse(t, y),
     }
 
 
@@ -409,7 +416,7 @@ def step_scenario(raw: dict, duration: float = 0.6) -> dict:
     return r
 
 
-def cosim_step(raw: dict, path, mode: str = "fmu", fmu_dir=None) -> dict:
+def cosim_step(raw: dict, path, mode: str = "fmu", fmu_dir=None, report=None) -> dict:
     """Rise time and overshoot of the co-simulated step (see :func:`step_scenario`)."""
     from pathlib import Path
 
@@ -418,7 +425,7 @@ def cosim_step(raw: dict, path, mode: str = "fmu", fmu_dir=None) -> dict:
 
     sc = scenario.from_dict(step_scenario(raw), Path(path))
     plant = next(c.name for c in sc.components if c.kind == "plant")
-    res = simulate(sc, mode, fmu_dir)
+    res = simulate(sc, mode, fmu_dir, report=report)
     if not res.completed:
         from master.cosim.errors import RunError
         raise RunError(plant, res.reason or "the step run failed", res.steps * sc.step)
@@ -428,6 +435,5 @@ def cosim_step(raw: dict, path, mode: str = "fmu", fmu_dir=None) -> dict:
     x0 = x[np.flatnonzero(keep)[0]]
     m = step_metrics(t[keep] - STEP_AT, x[keep] - x0, STEP_SIZE)
     m["step_size_m"] = STEP_SIZE
-    m["_t"] = (t[keep] - STEP_AT).tolist()
-    m["_y"] = ((x[keep] - x0) / STEP_SIZE).tolist()
+    m["response"] = StepResponse(t[keep] - STEP_AT, (x[keep] - x0) / STEP_SIZE)
     return m

@@ -7,6 +7,7 @@ import copy
 import csv
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -18,8 +19,27 @@ from . import analysis, metrics
 from master.cosim.pipeline import simulate
 
 
-def _public(d: dict) -> dict:
-    return {k: v for k, v in d.items() if not k.startswith("_")}
+@dataclass(frozen=True)
+class Analysis:
+    """What ``analyze`` gives: the report (``analysis.json``) and the figures written."""
+
+    report: dict
+    files: list[Path]
+
+
+@dataclass(frozen=True)
+class Studies:
+    """What ``analyze --studies`` gives: one table per study, the tuning with the lowest
+    static error, and the files written."""
+
+    tables: dict[str, list[dict]]
+    best_tuning_hz: float | None
+    files: list[Path]
+
+
+def _figures(d: dict) -> dict:
+    """An analysis without its step response (the JSON holds figures, the plots curves)."""
+    return {k: v for k, v in d.items() if k != "response"}
 
 
 def _lcm_rate(a: float, b: float) -> float:
@@ -67,12 +87,13 @@ def plots(out: Path, name: str, loop: analysis.Loop, res: dict, cosim: dict | No
     plt.close(fig)
     # step, linear against co-simulated
     fig, ax = plt.subplots(figsize=(7.5, 4))
-    ax.plot(res["_t"], res["_y"], "C0", lw=1.4, label="linear model")
+    lin = res["response"]
+    ax.plot(lin.t, lin.y, "C0", lw=1.4, label="linear model")
     if cosim:
-        ax.plot(cosim["_t"], cosim["_y"], "C1--", lw=1.2,
+        ax.plot(cosim["response"].t, cosim["response"].y, "C1--", lw=1.2,
                 label=f"co-simulation ({cosim['step_size_m'] * 1e3:g} mm step, FMUs)")
     ax.axhline(1.0, color="k", lw=0.6)
-    ax.set_xlim(0, min(0.5, res["_t"][-1]))
+    ax.set_xlim(0, min(0.5, lin.t[-1]))
     ax.set_xlabel("time after the step [s]")
     ax.set_ylabel("x / step")
     ax.grid(alpha=0.3)
@@ -108,13 +129,16 @@ def plots(out: Path, name: str, loop: analysis.Loop, res: dict, cosim: dict | No
 
 
 def analyse_scenario(path: Path, out: Path, with_cosim: bool = True, mode: str = "fmu",
-                     fmu_dir: Path | None = None) -> dict:
+                     fmu_dir: Path | None = None, report=None) -> Analysis:
+    """The linear analysis of a scenario's loop, checked against a co-simulated step
+    (``report(text)`` hears of FMU builds); writes ``analysis.json`` and the figures into
+    ``out``. A loop the analysis cannot model is refused before anything is built."""
     raw = scenario.read_raw(path)
     sc = scenario.from_dict(raw, path)
     loops = analysis.loops(sc, str(path))
     per_axis = {lp.axis: analysis.analyse(lp) for lp in loops}
     main = per_axis["x"]
-    cosim = analysis.cosim_step(raw, path, mode, fmu_dir) if with_cosim else None
+    cosim = analysis.cosim_step(raw, path, mode, fmu_dir, report) if with_cosim else None
     lp = loops[0]
     report = {
         "scenario": sc.name,
@@ -131,15 +155,14 @@ def analyse_scenario(path: Path, out: Path, with_cosim: bool = True, mode: str =
         "stable": main["stable"],
         "closed_loop_poles": main["closed_loop_poles"],
         "step": main["step"],
-        "cosim_step": _public(cosim) if cosim else None,
+        "cosim_step": _figures(cosim) if cosim else None,
         "loop": main["loop"],
-        "axes": {a: {k: v for k, v in _public(r).items() if k not in ("loop",)}
+        "axes": {a: {k: v for k, v in _figures(r).items() if k not in ("loop",)}
                  for a, r in per_axis.items()},
     }
     out.mkdir(parents=True, exist_ok=True)
     (out / "analysis.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
-    report["_files"] = plots(out, sc.name, lp, main, cosim)
-    return report
+    return Analysis(report, plots(out, sc.name, lp, main, cosim))
 
 
 # -- studies ----------------------------------------------------------------------------------
@@ -171,7 +194,7 @@ def _accuracy(raw, path, seeds, mode, fmu_dir) -> tuple[float, float, bool]:
 
 
 def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=None,
-            progress=None) -> dict:
+            progress=None) -> Studies:
     """Margins and co-simulated accuracy against latency, camera rate and bandwidth."""
     base = scenario.read_raw(path)
     sc = scenario.from_dict(base, path)
@@ -223,7 +246,9 @@ def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=No
         x["best"] = x is best
     tables["bandwidth"] = rows
     out.mkdir(parents=True, exist_ok=True)
+    files = []
     for name, rows in tables.items():
+        files += [out / f"study_{name}.csv", out / f"study_{name}.png"]
         with open(out / f"study_{name}.csv", "w", newline="") as f:
             w = csv.DictWriter(f, fieldnames=list(rows[0]))
             w.writeheader()
@@ -234,16 +259,17 @@ def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=No
         cols = list(rows[0])
         md += [f"## {name}", "", "| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
         for x in rows:
-            md.append("| " + " | ".join(_fmt(x[c]) for c in cols) + " |")
+            md.append("| " + " | ".join(fmt(x[c]) for c in cols) + " |")
         md.append("")
     if best:
         md.append(f"Best tuning for this scenario: {best['tuning_hz']:g} Hz "
                   f"(static {best['static_um']:.1f} um, dynamic {best['dynamic_um']:.1f} um).")
     (out / "studies.md").write_text("\n".join(md) + "\n")
-    return {"tables": tables, "best_tuning_hz": best["tuning_hz"] if best else None}
+    return Studies(tables, best["tuning_hz"] if best else None, [out / "studies.md", *files])
 
 
-def _fmt(v) -> str:
+def fmt(v) -> str:
+    """A table cell."""
     if isinstance(v, bool):
         return "yes" if v else "no"
     if isinstance(v, float):

@@ -54,7 +54,7 @@ def _declared(cs: dict, base: Path) -> dict | None:
 
 def _true_values(cs: dict, variables: dict, fields) -> dict | None:
     """The model parameters of a component as the scenario sets them (None if one is not
-    a finite number: the core reports it)."""
+    a finite number within its declared range: the core reports it)."""
     params = cs.get("parameters") or {}
     if not isinstance(params, dict):
         return None
@@ -67,7 +67,9 @@ def _true_values(cs: dict, variables: dict, fields) -> dict | None:
             out[f] = float(value)
         except ValueError:
             return None
-        if not math.isfinite(out[f]):
+        var = variables[f]
+        if not math.isfinite(out[f]) or (var.min is not None and out[f] < var.min) \
+                or (var.max is not None and out[f] > var.max):
             return None
     return out
 
