@@ -146,6 +146,8 @@ VALUE_CASES = {
     "rate_hz inf": (edit(rate_hz=float("inf")), "rate_hz"),
     "rate_hz huge": (edit(rate_hz=1e9), "ticks, more than"),
     "rate_hz zero": (edit(rate_hz=0), "rate_hz"),
+    "fmu path with a NUL": (edit(**{"components.plant.fmu": "p\x00.fmu"}),
+                            "components.plant.fmu: not a usable path"),
     "seed negative": (edit(seed=-1), "seed"),
     "seed huge": (edit(seed=2 ** 40), "seed"),
     "seed bool": (edit(**{"components.camera.parameters.seed": True}), "expected an integer"),

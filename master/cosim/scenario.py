@@ -479,301 +479,344 @@ def _fields_at(loc) -> list[str]:
 
 def _resolve(spec: ScenarioSpec, path: Path, raw: dict, source: dict,
              problems: list[str]) -> Scenario:
-    where = str(path)
-    base = Path(path).parent
+    """The checked scenario, phase by phase (:class:`_Checker`); every problem of every
+    phase is reported at once."""
+    check = _Checker(spec, path, problems)
+    for name, cs in spec.components.items():
+        check.component(name, cs)
+    check.once_per_process()
+    conns = check.connections()
+    given = check.input_values()
+    record = check.record()
+    reference, actual, window = check.metrics(raw)
+    check.size(len(record))
+    if problems:
+        raise ScenarioError(problems)
+    comps = check.comps
+    return Scenario(
+        path=path, name=spec.name or path.stem, stop_time=spec.stop_time,
+        rate_hz=spec.rate_hz, step=1.0 / spec.rate_hz, n_ticks=int(round(check.n_ticks)),
+        seed=spec.seed, algorithm=spec.algorithm,
+        controller=spec.controller if spec.controller in comps else None,
+        components=tuple(comps.values()), connections=tuple(conns), record=record,
+        reference=reference, actual=actual, window=window, inputs=tuple(given),
+        description=spec.description, spec=source)
+
+
+def _value_problem(var: Variable, value) -> str:
+    """'' if a value fits a variable's type and declared range, else what was expected
+    (the same check for a parameter and for an input's constant)."""
+    if var.type == "Real" and (isinstance(value, (str, bool)) or not math.isfinite(value)):
+        return f"expected a finite number instead of {_shown(value)}"
+    if var.type == "Integer":
+        if isinstance(value, (str, bool)) or not math.isfinite(value) \
+                or not float(value).is_integer():
+            return f"expected an integer instead of {_shown(value)}"
+        if not INT_MIN <= int(value) <= INT_MAX:
+            return f"{int(value)} is outside the FMI Integer range [{INT_MIN}, {INT_MAX}]"
+    if var.type == "Boolean" and not isinstance(value, bool):
+        return f"expected true or false instead of {_shown(value)}"
+    if var.type == "String" and not isinstance(value, str):
+        return f"expected a string (quote it) instead of {_shown(value)}"
+    return _out_of_range(var, value)
+
+
+class _Checker:
+    """The checks of a validated spec against the components' declared variables, one
+    method per phase; each appends its problems (naming the file and the key) and goes
+    on, so that one run of the checks reports them all."""
+
+    def __init__(self, spec: ScenarioSpec, path: Path, problems: list[str]):
+        self.spec, self.where, self.base = spec, str(path), Path(path).parent
+        self.problems = problems
+        self.comps: dict[str, Component] = {}
+        self.fed: dict[tuple[str, str], str] = {}     # input -> the output that feeds it
+        self.n_ticks = spec.stop_time * spec.rate_hz
+
+    def say(self, key: str, text: str) -> None:
+        self.problems.append(f"{self.where}: {key}: {text}")
 
     # components ---------------------------------------------------------------------------
-    comps: dict[str, Component] = {}
-    for name, cs in spec.components.items():
+    def _variables(self, key: str, fmu: str) -> tuple[str | None, Path | None, dict] | None:
+        """A component's kind or FMU file and its declared variables; None if neither."""
+        kind = kinds.get(fmu)
+        if kind is not None:
+            return fmu, None, dict(kind.variables)
+        if not fmu.endswith(".fmu"):
+            names = kinds.names()
+            self.say(f"{key}.fmu", f"expected one of {', '.join(names)} or a path to an .fmu "
+                     f"file instead of {fmu!r}{_close(fmu, names)}" if names else
+                     f"expected a path to an .fmu file instead of {fmu!r} (no component "
+                     "library is installed: pip install -e .)")
+            return None
+        try:
+            fmu_path = (self.base / fmu).resolve()
+            found = fmu_path.is_file()
+        except (OSError, ValueError) as exc:          # a NUL byte, a name too long
+            self.say(f"{key}.fmu", f"not a usable path {fmu!r} ({exc})")
+            return None
+        if not found:
+            self.say(f"{key}.fmu", f"no such FMU file {str(fmu_path)!r}")
+            return None
+        from .fmu_info import problem as fmu_problem
+
+        trouble = fmu_problem(fmu_path)
+        if trouble:
+            self.say(f"{key}.fmu", f"{fmu_path.name}: {trouble}")
+            return None
+        return None, fmu_path, fmu_variables(fmu_path)
+
+    def _every(self, key: str, rate_hz: float | None) -> int:
+        """How many base ticks one step of a component spans."""
+        if rate_hz is None:
+            return 1
+        ratio = self.spec.rate_hz / rate_hz
+        every = int(round(ratio))
+        if every < 1 or abs(ratio - every) > 1e-9 * max(1.0, ratio):
+            self.say(f"{key}.rate_hz", f"{rate_hz:g} Hz is not the base rate "
+                     f"{self.spec.rate_hz:g} Hz divided by a whole number")
+        return every
+
+    def _parameters(self, key: str, what: str, variables: dict, given: dict) -> None:
+        for pname, value in given.items():
+            var = variables.get(pname)
+            at = f"{key}.parameters.{pname}"
+            if var is None:
+                self.say(at, f"{what} has no such variable{_close(pname, variables)}")
+            elif var.causality != "parameter" or var.variability == "constant":
+                is_ = "a constant" if var.variability == "constant" else f"an {var.causality}"
+                self.say(at, f"is {is_}, not a parameter the scenario may set"
+                         + (f"; give it a value under {key}.inputs"
+                            if var.causality == "input" else ""))
+            elif _value_problem(var, value):
+                self.say(at, _value_problem(var, value))
+
+    def component(self, name: str, cs: ComponentSpec) -> None:
         key = f"components.{name}"
         if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", name):
-            problems.append(f"{where}: {_loc(('components', name))}: component names must be "
-                            "identifiers")
-            continue
-        kind, fmu_path, variables = None, None, {}
-        if kinds.get(cs.fmu) is not None:
-            kind = cs.fmu
-            variables = dict(kinds.get(kind).variables)
-        elif cs.fmu.endswith(".fmu"):
-            fmu_path = (base / cs.fmu).resolve()
-            if not fmu_path.is_file():
-                problems.append(f"{where}: {key}.fmu: no such FMU file {str(fmu_path)!r}")
-                continue
-            from .fmu_info import problem as fmu_problem
-
-            trouble = fmu_problem(fmu_path)
-            if trouble:
-                problems.append(f"{where}: {key}.fmu: {fmu_path.name}: {trouble}")
-                continue
-            variables = fmu_variables(fmu_path)
-        else:
-            names = kinds.names()
-            problems.append(f"{where}: {key}.fmu: expected one of {', '.join(names)} or a path "
-                            f"to an .fmu file instead of {cs.fmu!r}{_close(cs.fmu, names)}"
-                            if names else
-                            f"{where}: {key}.fmu: expected a path to an .fmu file instead of "
-                            f"{cs.fmu!r} (no component library is installed: pip install -e .)")
-            continue
-        # rate
-        every = 1
-        if cs.rate_hz is not None:
-            ratio = spec.rate_hz / cs.rate_hz
-            every = int(round(ratio))
-            if every < 1 or abs(ratio - every) > 1e-9 * max(1.0, ratio):
-                problems.append(f"{where}: {key}.rate_hz: {cs.rate_hz:g} Hz is not the base rate "
-                                f"{spec.rate_hz:g} Hz divided by a whole number")
-        # parameters
+            self.say(_loc(("components", name)), "component names must be identifiers")
+            return
+        found = self._variables(key, cs.fmu)
+        if found is None:
+            return
+        kind, fmu_path, variables = found
+        every = self._every(key, cs.rate_hz)
+        self._parameters(key, label(kind, fmu_path), variables, cs.parameters)
         params = dict(cs.parameters)
-        for pname, value in cs.parameters.items():
-            var = variables.get(pname)
-            if var is None:
-                problems.append(f"{where}: {key}.parameters.{pname}: {label(kind, fmu_path)} has "
-                                f"no such variable{_close(pname, variables)}")
-            elif var.causality != "parameter" or var.variability == "constant":
-                what = "a constant" if var.variability == "constant" else f"an {var.causality}"
-                problems.append(f"{where}: {key}.parameters.{pname}: is {what}, not a "
-                                "parameter the scenario may set"
-                                + (f"; give it a value under {key}.inputs"
-                                   if var.causality == "input" else ""))
-            elif var.type == "Real" and (isinstance(value, (str, bool))
-                                         or not math.isfinite(value)):
-                problems.append(f"{where}: {key}.parameters.{pname}: expected a finite number "
-                                f"instead of {_shown(value)}")
-            elif var.type == "Integer" and (isinstance(value, (str, bool))
-                                            or not math.isfinite(value)
-                                            or not float(value).is_integer()):
-                problems.append(f"{where}: {key}.parameters.{pname}: expected an integer "
-                                f"instead of {_shown(value)}")
-            elif var.type == "Integer" and not INT_MIN <= int(value) <= INT_MAX:
-                problems.append(f"{where}: {key}.parameters.{pname}: {int(value)} is outside "
-                                f"the FMI Integer range [{INT_MIN}, {INT_MAX}]")
-            elif var.type == "Boolean" and not isinstance(value, bool):
-                problems.append(f"{where}: {key}.parameters.{pname}: expected true or false "
-                                f"instead of {_shown(value)}")
-            elif var.type == "String" and not isinstance(value, str):
-                problems.append(f"{where}: {key}.parameters.{pname}: expected a string "
-                                f"(quote it) instead of {_shown(value)}")
-            elif _out_of_range(var, value):
-                problems.append(f"{where}: {key}.parameters.{pname}: "
-                                f"{_out_of_range(var, value)}")
-        # derived seeds for components with a 'seed' parameter the scenario does not set
+        # a 'seed' parameter the scenario does not set: derived from the scenario's seed
         if "seed" in variables and variables["seed"].causality == "parameter" \
                 and "seed" not in params:
-            params["seed"] = component_seed(spec.seed, name)
+            params["seed"] = component_seed(self.spec.seed, name)
         isolation = cs.isolation or ("process" if kind is None and FOREIGN_ISOLATED
                                      else "none")
         if cs.timeout_s is not None and isolation != "process":
-            problems.append(f"{where}: {key}.timeout_s: a timeout needs the FMU in a process "
-                            "of its own (isolation: process): a call in this process cannot "
-                            "be interrupted")
+            self.say(f"{key}.timeout_s", "a timeout needs the FMU in a process of its own "
+                     "(isolation: process): a call in this process cannot be interrupted")
         comp = Component(name, kind, fmu_path, every, params, variables, isolation,
                          cs.timeout_s)
-        comps[name] = comp
-        if kind is not None and not any(p.startswith(f"{where}: {key}.") for p in problems):
+        self.comps[name] = comp
+        if kind is not None and not any(p.startswith(f"{self.where}: {key}.")
+                                        for p in self.problems):
             values = {v: comp.value(v) for v, var in variables.items()
                       if var.causality == "parameter"}
-            for pname, text in kinds.get(kind).problems(values, spec.rate_hz / every,
-                                                        spec.stop_time):
-                problems.append(f"{where}: {key}.parameters.{pname}: {text}")
+            for pname, text in kinds.get(kind).problems(values, self.spec.rate_hz / every,
+                                                        self.spec.stop_time):
+                self.say(f"{key}.parameters.{pname}", text)
 
-    # an FMU that may be instantiated only once per process -------------------------------
-    once: dict[Path, list[str]] = {}
-    for c in comps.values():
-        if c.fmu_path is not None:
-            md = model_description(c.fmu_path)
-            if md.coSimulation.canBeInstantiatedOnlyOncePerProcess:
-                once.setdefault(c.fmu_path, []).append(c.name)
-    for fmu, names in once.items():
-        if len(names) > 1:
-            problems.append(f"{where}: components.{names[1]}.fmu: {fmu.name} can be "
-                            f"instantiated only once per process, and {names[0]} uses it "
-                            "already")
+    def once_per_process(self) -> None:
+        """An FMU that may be instantiated only once per process is used once."""
+        users: dict[Path, list[str]] = {}
+        for c in self.comps.values():
+            if c.fmu_path is not None and \
+                    model_description(c.fmu_path).coSimulation.canBeInstantiatedOnlyOncePerProcess:
+                users.setdefault(c.fmu_path, []).append(c.name)
+        for fmu, names in users.items():
+            if len(names) > 1:
+                self.say(f"components.{names[1]}.fmu", f"{fmu.name} can be instantiated only "
+                         f"once per process, and {names[0]} uses it already")
 
-    # connections ---------------------------------------------------------------------------
-    def ref(text: str, key: str, want: tuple[str, ...]) -> tuple[str, str] | None:
+    # references and connections -----------------------------------------------------------
+    def ref(self, text: str, key: str, want: tuple[str, ...]) -> tuple[str, str] | None:
+        """``component.variable`` of one of the causalities ``want``, or None (reported)."""
         if "." not in text:
-            problems.append(f"{where}: {key}: expected component.variable instead of {text!r}")
+            self.say(key, f"expected component.variable instead of {text!r}")
             return None
         cname, vname = text.split(".", 1)
-        if cname not in comps:
-            if cname not in spec.components:
-                problems.append(f"{where}: {key}: no component {cname!r}{_close(cname, comps)}")
+        if cname not in self.comps:
+            if cname not in self.spec.components:     # else: its own problem is reported
+                self.say(key, f"no component {cname!r}{_close(cname, self.comps)}")
             return None
-        var = comps[cname].variables.get(vname)
+        var = self.comps[cname].variables.get(vname)
         if var is None:
-            problems.append(f"{where}: {key}: {cname} has no variable {vname!r}"
-                            f"{_close(vname, comps[cname].variables)}")
+            self.say(key, f"{cname} has no variable {vname!r}"
+                     f"{_close(vname, self.comps[cname].variables)}")
             return None
         if var.causality not in want:
-            problems.append(f"{where}: {key}: {cname}.{vname} is an {var.causality}, expected "
-                            f"an {' or '.join(want)}")
+            self.say(key, f"{cname}.{vname} is an {var.causality}, expected an "
+                     f"{' or '.join(want)}")
             return None
         return cname, vname
 
-    conns: list[Connection] = []
-    fed: dict[tuple[str, str], str] = {}
-    for i, item in enumerate(spec.connections):
-        key = f"connections[{i}]"
-        if isinstance(item, ConnectionSpec):
-            left, right = item.src.strip(), item.dst.strip()
-        elif "->" not in item:
-            problems.append(f"{where}: {key}: expected 'a.out -> b.in' instead of {item!r}")
-            continue
+    def refs(self, texts, key: str, want) -> tuple[tuple[str, str], ...]:
+        return tuple(r for t in texts for item in expand(t)
+                     if (r := self.ref(item, key, want)) is not None)
+
+    def connections(self) -> list[Connection]:
+        conns: list[Connection] = []
+        for i, item in enumerate(self.spec.connections):
+            key = f"connections[{i}]"
+            if isinstance(item, ConnectionSpec):
+                left, right = item.src.strip(), item.dst.strip()
+            elif "->" not in item:
+                self.say(key, f"expected 'a.out -> b.in' instead of {item!r}")
+                continue
+            else:
+                left, right = (s.strip() for s in item.split("->", 1))
+                item = None
+            srcs, dsts = expand(left), expand(right)
+            if len(srcs) != len(dsts):
+                self.say(key, f"{len(srcs)} outputs for {len(dsts)} inputs")
+                continue
+            for s_text, d_text in zip(srcs, dsts):
+                conn = self._connection(key, item, s_text, d_text)
+                if conn is not None:
+                    conns.append(conn)
+        return conns
+
+    def _connection(self, key, item, s_text: str, d_text: str) -> Connection | None:
+        s = self.ref(s_text, key, ("output",))
+        d = self.ref(d_text, key, ("input",))
+        if s is None or d is None:
+            return None
+        sv, dv = self.comps[s[0]].variables[s[1]], self.comps[d[0]].variables[d[1]]
+        if sv.type != dv.type:
+            self.say(key, f"{s_text} is {sv.type}, {d_text} is {dv.type}")
+            return None
+        extra = _transformation(item, sv.type, f"{self.where}: {key}", self.problems)
+        if extra is None:
+            return None
+        linear = extra.get("factor", 1.0) != 1.0 or extra.get("offset", 0.0) != 0.0
+        if sv.unit and dv.unit and sv.unit != dv.unit and not linear:
+            self.say(key, f"unit mismatch, {s_text} is in {sv.unit} and {d_text} in {dv.unit} "
+                     "(give the conversion as a factor and an offset if it is meant)")
+            return None
+        if d in self.fed:
+            self.say(key, f"{d_text} is already fed by {self.fed[d]}")
+            return None
+        self.fed[d] = s_text
+        return Connection(s[0], s[1], d[0], d[1], **extra)
+
+    def input_values(self) -> list[InputValue]:
+        """The values the scenario gives to inputs no connection feeds."""
+        given: list[InputValue] = []
+        for name, cs in self.spec.components.items():
+            if name not in self.comps:
+                continue
+            comp = self.comps[name]
+            for vname, value in cs.inputs.items():
+                at = f"components.{name}.inputs.{vname}"
+                var = comp.variables.get(vname)
+                if var is None:
+                    self.say(at, f"{comp.label} has no such variable"
+                             f"{_close(vname, comp.variables)}")
+                elif var.causality != "input":
+                    article = "an" if var.causality[0] in "aeiou" else "a"
+                    self.say(at, f"is {article} {var.causality}, not an input"
+                             + ("; set it under parameters" if var.causality == "parameter"
+                                else ""))
+                elif (name, vname) in self.fed:
+                    self.say(at, f"is already fed by {self.fed[(name, vname)]}; an input "
+                             "takes a value or a connection, not both")
+                else:
+                    item = _input_value(name, vname, var, value, f"{self.where}: {at}",
+                                        self.base, self.spec, self.problems)
+                    if item is not None:
+                        given.append(item)
+        return given
+
+    # record, metrics and size -------------------------------------------------------------
+    def record(self) -> tuple[tuple[str, str], ...]:
+        if self.spec.record is None:       # every output of a type the results can hold
+            return tuple((c.name, v.name) for c in self.comps.values()
+                         for v in c.variables.values()
+                         if v.causality == "output" and v.type in ("Real", "Integer", "Boolean"))
+        return self.refs(self.spec.record, "record", ("output",))
+
+    def metrics(self, raw: dict):
+        """The reference and actual signals and the window (s) of the metrics; none when
+        the scenario has no ``metrics`` (a library's transform may have given one)."""
+        spec, m = self.spec, self.spec.metrics
+        if m is None:
+            reference = actual = ()
         else:
-            left, right = (s.strip() for s in item.split("->", 1))
-            item = None
-        srcs, dsts = expand(left), expand(right)
-        if len(srcs) != len(dsts):
-            problems.append(f"{where}: {key}: {len(srcs)} outputs for {len(dsts)} inputs")
-            continue
-        for s_text, d_text in zip(srcs, dsts):
-            s = ref(s_text, key, ("output",))
-            d = ref(d_text, key, ("input",))
-            if s is None or d is None:
-                continue
-            sv, dv = comps[s[0]].variables[s[1]], comps[d[0]].variables[d[1]]
-            if sv.type != dv.type:
-                problems.append(f"{where}: {key}: {s_text} is {sv.type}, {d_text} is {dv.type}")
-                continue
-            extra = _transformation(item, sv.type, f"{where}: {key}", problems)
-            if extra is None:
-                continue
-            linear = extra.get("factor", 1.0) != 1.0 or extra.get("offset", 0.0) != 0.0
-            if sv.unit and dv.unit and sv.unit != dv.unit and not linear:
-                problems.append(f"{where}: {key}: unit mismatch, {s_text} is in {sv.unit} and "
-                                f"{d_text} in {dv.unit} (give the conversion as a factor and "
-                                "an offset if it is meant)")
-                continue
-            if d in fed:
-                problems.append(f"{where}: {key}: {d_text} is already fed by {fed[d]}")
-                continue
-            fed[d] = s_text
-            conns.append(Connection(s[0], s[1], d[0], d[1], **extra))
+            reference = self.refs([m.reference], "metrics.reference", ("output",))
+            actual = self.refs([m.actual], "metrics.actual", ("output",))
+            broken = any(t.split(".", 1)[0] in spec.components
+                         and t.split(".", 1)[0] not in self.comps
+                         for t in [*expand(m.reference), *expand(m.actual)])
+            if len(reference) != len(actual) and not broken:
+                self.say("metrics", f"{len(reference)} reference signals for {len(actual)} "
+                         "actual ones")
+        if spec.controller not in spec.components and "controller" in raw:
+            self.say("controller", f"no component {spec.controller!r}"
+                     f"{_close(spec.controller, self.comps)}")
+        # the error is measured at every base tick: a reference or an actual pose held
+        # between the steps of a slower component would be compared stale
+        for key, pairs in (("metrics.reference", reference), ("metrics.actual", actual)):
+            for cname in dict.fromkeys(c for c, _ in pairs):
+                if self.comps[cname].every > 1:
+                    self.say(key, f"{cname} steps at "
+                             f"{spec.rate_hz / self.comps[cname].every:g} Hz, slower than the "
+                             f"base tick ({spec.rate_hz:g} Hz): its output is held between "
+                             "its steps, so the error would be measured against stale "
+                             f"values; step {cname} at the base rate (remove its rate_hz)")
+        if m is None:
+            return reference, actual, (0.0, spec.stop_time)
+        lo, hi = self._bound(m.window[0], 0), self._bound(m.window[1], 1)
+        if lo is not None and hi is not None and not (0.0 <= lo < hi <= spec.stop_time + 1e-12):
+            self.say("metrics.window", f"expected 0 <= start < end <= stop_time "
+                     f"({spec.stop_time:g} s) instead of [{lo:g}, {hi:g}] s"
+                     + (f" (from {list(m.window)})" if any(isinstance(b, str)
+                                                           for b in m.window) else ""))
+        return reference, actual, (lo, hi)
 
-    # inputs given values ------------------------------------------------------------------
-    n_ticks = spec.stop_time * spec.rate_hz
-    given: list[InputValue] = []
-    for name, cs in spec.components.items():
-        if name not in comps:
-            continue
-        for vname, value in cs.inputs.items():
-            key = f"{where}: components.{name}.inputs.{vname}"
-            var = comps[name].variables.get(vname)
-            if var is None:
-                problems.append(f"{key}: {comps[name].label} has no such variable"
-                                f"{_close(vname, comps[name].variables)}")
-                continue
-            if var.causality != "input":
-                article = "an" if var.causality[0] in "aeiou" else "a"
-                problems.append(f"{key}: is {article} {var.causality}, not an input"
-                                + ("; set it under parameters" if var.causality == "parameter"
-                                   else ""))
-                continue
-            if (name, vname) in fed:
-                problems.append(f"{key}: is already fed by {fed[(name, vname)]}; an input "
-                                "takes a value or a connection, not both")
-                continue
-            item = _input_value(name, vname, var, value, key, base, spec, problems)
-            if item is not None:
-                given.append(item)
-
-    # record and metrics --------------------------------------------------------------------
-    def refs(texts, key, want) -> tuple[tuple[str, str], ...]:
-        out = []
-        for t in texts:
-            for item in expand(t):
-                r = ref(item, key, want)
-                if r is not None:
-                    out.append(r)
-        return tuple(out)
-
-    if spec.record is None:
-        record = tuple((c.name, v.name) for c in comps.values() for v in c.variables.values()
-                       if v.causality == "output" and v.type in ("Real", "Integer", "Boolean"))
-    else:
-        record = refs(spec.record, "record", ("output",))
-    # metrics: given, or null or absent (none; a library's transform may give a default)
-    m = spec.metrics
-    if m is None:
-        reference = actual = ()
-        broken = False
-    else:
-        reference = refs([m.reference], "metrics.reference", ("output",))
-        actual = refs([m.actual], "metrics.actual", ("output",))
-        broken = any(t.split(".", 1)[0] in spec.components and t.split(".", 1)[0] not in comps
-                     for t in [*expand(m.reference), *expand(m.actual)])
-    if len(reference) != len(actual) and not broken:
-        problems.append(f"{where}: metrics: {len(reference)} reference signals for {len(actual)} "
-                        "actual ones")
-    if spec.controller not in spec.components and "controller" in raw:
-        problems.append(f"{where}: controller: no component {spec.controller!r}"
-                        f"{_close(spec.controller, comps)}")
-    # the error is measured at every base tick: a reference or an actual pose held between
-    # the steps of a slower component would be compared stale
-    for key, pairs in (("metrics.reference", reference), ("metrics.actual", actual)):
-        for cname in dict.fromkeys(c for c, _ in pairs):
-            if comps[cname].every > 1:
-                problems.append(
-                    f"{where}: {key}: {cname} steps at {spec.rate_hz / comps[cname].every:g} Hz, "
-                    f"slower than the base tick ({spec.rate_hz:g} Hz): its output is held "
-                    "between its steps, so the error would be measured against stale values; "
-                    f"step {cname} at the base rate (remove its rate_hz)")
-
-    def bound(value, i):
+    def _bound(self, value, i: int) -> float | None:
         """A window bound: a number (s), null (the stop time) or a component's parameter."""
         if value is None:
-            return spec.stop_time if i == 1 else 0.0
+            return self.spec.stop_time if i == 1 else 0.0
         if not isinstance(value, str):
             return float(value)
-        key = f"{where}: metrics.window[{i}]"
+        key = f"metrics.window[{i}]"
         cname, _, pname = value.partition(".")
-        comp = comps.get(cname)
+        comp = self.comps.get(cname)
         var = comp.variables.get(pname) if comp else None
         if comp is None:
-            if cname not in spec.components:
-                problems.append(f"{key}: expected a number, null or component.parameter "
-                                f"instead of {value!r}{_close(cname, comps)}")
+            if cname not in self.spec.components:
+                self.say(key, f"expected a number, null or component.parameter instead of "
+                         f"{value!r}{_close(cname, self.comps)}")
             return None
         if var is None or var.causality != "parameter" or var.type != "Real":
-            problems.append(f"{key}: {value!r} is not a Real parameter of {cname}"
-                            f"{_close(pname, comp.variables) if var is None else ''}")
+            self.say(key, f"{value!r} is not a Real parameter of {cname}"
+                     f"{_close(pname, comp.variables) if var is None else ''}")
             return None
         try:
             return float(comp.value(pname))
         except (TypeError, ValueError):
-            return None                  # the parameter's own problem is reported above
+            return None                  # the parameter's own problem is reported
 
-    lo, hi = (bound(m.window[0], 0), bound(m.window[1], 1)) if m else (0.0, spec.stop_time)
-    if lo is not None and hi is not None and not (0.0 <= lo < hi <= spec.stop_time + 1e-12):
-        problems.append(f"{where}: metrics.window: expected 0 <= start < end <= stop_time "
-                        f"({spec.stop_time:g} s) instead of [{lo:g}, {hi:g}] s"
-                        + (f" (from {list(m.window)})" if any(isinstance(b, str)
-                                                              for b in m.window) else ""))
-
-    if n_ticks > MAX_TICKS:
-        problems.append(f"{where}: stop_time: {spec.stop_time:g} s at {spec.rate_hz:g} Hz is "
-                        f"{n_ticks:,.0f} ticks, more than the {MAX_TICKS:,} a run may have")
-    elif n_ticks * (len(record) + 1) > MAX_RECORDED:
-        problems.append(f"{where}: record: {len(record)} columns over {n_ticks:,.0f} ticks "
-                        f"are {n_ticks * (len(record) + 1):,.0f} values, more than the "
-                        f"{MAX_RECORDED:,} a run may keep; record fewer (record: [...]) or "
-                        "shorten stop_time")
-    if abs(n_ticks - round(n_ticks)) > 1e-6:
-        problems.append(f"{where}: stop_time: {spec.stop_time:g} s is not a whole number of base "
-                        f"ticks of 1/{spec.rate_hz:g} s")
-    if problems:
-        raise ScenarioError(problems)
-
-    return Scenario(
-        path=path, name=spec.name or path.stem, stop_time=spec.stop_time,
-        rate_hz=spec.rate_hz, step=1.0 / spec.rate_hz, n_ticks=int(round(n_ticks)),
-        seed=spec.seed,
-        algorithm=spec.algorithm,
-        controller=spec.controller if spec.controller in comps else None,
-        components=tuple(comps.values()), connections=tuple(conns), record=record,
-        reference=reference, actual=actual, window=(lo, hi), inputs=tuple(given),
-        description=spec.description,
-        spec=source)
+    def size(self, n_record: int) -> None:
+        """The run's length and what it records, against the limits."""
+        spec, n = self.spec, self.n_ticks
+        if n > MAX_TICKS:
+            self.say("stop_time", f"{spec.stop_time:g} s at {spec.rate_hz:g} Hz is {n:,.0f} "
+                     f"ticks, more than the {MAX_TICKS:,} a run may have")
+        elif n * (n_record + 1) > MAX_RECORDED:
+            self.say("record", f"{n_record} columns over {n:,.0f} ticks are "
+                     f"{n * (n_record + 1):,.0f} values, more than the {MAX_RECORDED:,} a run "
+                     "may keep; record fewer (record: [...]) or shorten stop_time")
+        if abs(n - round(n)) > 1e-6:
+            self.say("stop_time", f"{spec.stop_time:g} s is not a whole number of base ticks "
+                     f"of 1/{spec.rate_hz:g} s")
 
 
 def _out_of_range(var: Variable, value) -> str:
@@ -831,18 +874,17 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
                  spec: ScenarioSpec, problems: list[str]) -> InputValue | None:
     """One input's value, checked against its type, or None with the problem recorded."""
     if not isinstance(value, SeriesSpec):
-        if _out_of_range(var, value):
-            problems.append(f"{key}: {_out_of_range(var, value)}")
+        if var.type not in ("Real", "Integer", "Boolean"):
+            problems.append(f"{key}: a {var.type} input cannot be given a value")
             return None
-        if var.type == "Real" and not isinstance(value, bool):
-            return InputValue(comp, vname, float(value), source=repr(float(value)))
-        if var.type == "Integer" and isinstance(value, int) and not isinstance(value, bool):
-            return InputValue(comp, vname, value, source=str(value))
-        if var.type == "Boolean" and isinstance(value, bool):
-            return InputValue(comp, vname, value, source=str(value).lower())
-        problems.append(f"{key}: expected a {var.type} value or a series "
-                        f"({{file, column}}) instead of {value!r}")
-        return None
+        trouble = _value_problem(var, value)
+        if trouble:
+            hint = "" if trouble == _out_of_range(var, value) else \
+                ", or a series ({file, column})"
+            problems.append(f"{key}: {trouble}{hint}")
+            return None
+        constant = {"Real": float, "Integer": int, "Boolean": bool}[var.type](value)
+        return InputValue(comp, vname, constant, source=_shown(constant))
     if var.type != "Real" and value.interpolation != "hold":
         problems.append(f"{key}.interpolation: {var.type} input: expected 'hold' (values "
                         "between samples cannot be interpolated)")

@@ -42,8 +42,13 @@ def _declared(cs: dict, base: Path) -> dict | None:
     kind = kinds.get(fmu)
     if kind is not None:
         return dict(kind.variables)
-    path = (base / fmu).resolve()
-    if not fmu.endswith(".fmu") or not path.is_file():
+    if not fmu.endswith(".fmu"):
+        return None
+    try:
+        path = (base / fmu).resolve()
+        if not path.is_file():
+            return None
+    except (OSError, ValueError):                   # a NUL in the name: reported by the core
         return None
     from master.cosim.fmu_info import problem
 
