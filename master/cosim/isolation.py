@@ -24,7 +24,9 @@ through the master (which then ends the child) instead of killing the FMU mid-st
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import signal
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -39,7 +41,22 @@ class _Named:
 
 
 def _serve(conn, name: str, path: str, fmi3: bool, unpack_root: str | None) -> None:
-    """The child: load the FMU, then answer requests until told to stop or the pipe ends."""
+    """The child: serve the FMU, then leave without the interpreter's finalisation (a
+    pythonfmu FMU's embedded Python, torn down after its library, corrupted the heap at
+    exit: 4 of 4 children of ``bench`` printed glibc's 'corrupted double-linked list')."""
+    try:
+        _answer(conn, name, path, fmi3, unpack_root)
+    finally:
+        for stream in (sys.stdout, sys.stderr):
+            try:
+                stream.flush()
+            except (OSError, ValueError):
+                pass
+        os._exit(0)
+
+
+def _answer(conn, name: str, path: str, fmi3: bool, unpack_root: str | None) -> None:
+    """Load the FMU, then answer requests until told to stop or the pipe ends."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     from .instances import FmuInstance, FmuInstance3
 
