@@ -187,3 +187,49 @@ def test_identification_is_a_transform_before_the_core_checks(tmp_path):
     with pytest.raises(ScenarioError, match=r"identification\.levle: unknown key \(did you "
                                             r"mean 'level'\?\)"):
         scenario.from_dict(broken, tmp_path / "s.yaml")
+
+
+def test_every_instance_follows_the_instance_protocol():
+    """FMI 2.0, FMI 3.0, isolated and in-process instances have every call of the
+    protocol the loop uses, with its parameters."""
+    import inspect
+
+    from master.cosim.instances import FmuInstance, FmuInstance3, Instance, PyInstance
+    from master.cosim.isolation import IsolatedInstance
+
+    calls = {n: inspect.signature(f) for n, f in vars(Instance).items()
+             if callable(f) and not n.startswith("_")}
+    assert len(calls) == 11
+    for cls in (FmuInstance, FmuInstance3, IsolatedInstance, PyInstance):
+        for name, sig in calls.items():
+            assert hasattr(cls, name), f"{cls.__name__} has no {name}"
+            params = list(inspect.signature(getattr(cls, name)).parameters)
+            assert params[:len(sig.parameters)] == list(sig.parameters)[:len(params)], \
+                (cls.__name__, name, params)
+        assert isinstance(cls.mode, str)
+
+
+def test_the_schedule_of_a_multi_rate_jacobi_system(tmp_path, monkeypatch):
+    """Base 400 Hz, a component at 100 Hz: the cycle is 4 ticks; the slow one latches its
+    inputs as its long step starts (phase 0) and steps in the tick that ends it (phase 3);
+    the others step every tick."""
+    from master.cosim import engine
+
+    monkeypatch.setattr(kinds, "_libraries", list(kinds.libraries()))
+    monkeypatch.setattr(kinds._by_name, "cache", None)
+    kinds.register(library=_TinyLibrary())
+    raw = {"stop_time": 0.1, "rate_hz": 400.0, "algorithm": "jacobi",
+           "components": {"ramp": {"fmu": "tiny_ramp"},
+                          "gain": {"fmu": "tiny_gain", "rate_hz": 100.0}},
+           "connections": ["ramp.y -> gain.u"]}
+    sc = scenario.from_dict(raw, tmp_path / "s.yaml")
+    steps = [engine.Step(0, 1, None, None, None, None, 0, 1),
+             engine.Step(1, 4, len, None, None, None, 1, 2)]
+    plan = engine.schedule(sc, steps, [])
+    assert plan.period == 4 and plan.jacobi
+    assert [[st.slot for st in ph] for ph in plan.steps] == [[0], [0], [0], [0, 1]]
+    assert [[st.slot for st in ph] for ph in plan.latches] == [[1], [], [], []]
+    res = simulate(sc, "in-process")
+    # the gain holds 2 * ramp.y latched at the start of each 10 ms step
+    assert res.column("gain.y")[4] == 2.0 * res.column("ramp.y")[0]
+    assert res.column("gain.y")[8] == 2.0 * res.column("ramp.y")[4]

@@ -1,4 +1,5 @@
-"""The stepping loop: an integer tick clock, a fixed order, one recorder.
+"""The stepping loop: an integer tick clock, a schedule precomputed from the rates and the
+algorithm, one loop, and observers (the recorder, the profiler, progress, signals).
 
 Time: the communication point of tick n is ``t_n = n / rate_hz``, computed from the integer
 n (the correctly rounded value of the exact instant: 3 / 10 is 0.3, where 3 * 0.1 would be
@@ -45,10 +46,13 @@ run (a tunable parameter it resets) marks the run as not completed, with both va
 """
 from __future__ import annotations
 
+import math
 import operator
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -215,13 +219,132 @@ def _initialise(sc: Scenario, slots: list, cache: list, names: list) -> None:
             cache[s.out_offset:s.out_offset + s.n_out] = s.inst.get_outputs()
 
 
+class Step(NamedTuple):
+    """One component's step, prepared before the loop (the fields are unpacked in this
+    order in the loop, where attribute look-ups would cost)."""
+
+    slot: int                       # its position in the order (keys a latched input)
+    every: int                      # base ticks its step spans
+    inputs: Callable | None         # its input values from the cache (None: no inputs)
+    set_inputs: Callable
+    do_step: Callable
+    get_outputs: Callable | None    # None: no output used
+    lo: int                         # its outputs' range in the cache
+    hi: int
+
+
+@dataclass(frozen=True)
+class Schedule:
+    """Who does what in each tick, from the rates and the algorithm, before the loop.
+
+    Tick n is phase ``n % period`` (period: the least common multiple of the components'
+    ``every``, or the run's length if that is shorter). In each phase: the series inputs
+    refreshed (those whose component starts a step), the Jacobi latches (components
+    starting a long step take their inputs now), and the steps that end at this tick,
+    in the order listed."""
+
+    period: int
+    jacobi: bool
+    series: tuple[tuple[tuple[int, tuple], ...], ...]
+    latches: tuple[tuple[Step, ...], ...]
+    steps: tuple[tuple[Step, ...], ...]
+
+
+def schedule(sc: Scenario, steps: list[Step], series: list[tuple[int, tuple, int]]) -> Schedule:
+    """The :class:`Schedule` of these steps (in the order listed) and series inputs
+    (cache index, values, every)."""
+    period = 1
+    for every in [st.every for st in steps] + [e for _, _, e in series]:
+        period = period * every // math.gcd(period, every)
+    period = max(1, min(period, sc.n_ticks))
+    jacobi = sc.algorithm == "jacobi"
+    shared: dict = {}                    # one tuple object per distinct phase content
+
+    def phase(items):
+        items = tuple(items)
+        return shared.setdefault(items, items)
+
+    return Schedule(
+        period, jacobi,
+        tuple(phase((i, v) for i, v, e in series if p % e == 0) for p in range(period)),
+        tuple(phase(st for st in steps if jacobi and st.inputs is not None
+                    and p % st.every == 0) for p in range(period)),
+        tuple(phase(st for st in steps if (p + 1) % st.every == 0) for p in range(period)))
+
+
+class _Timed:
+    """A profiled instance: the time from setting its inputs to reading its outputs,
+    added to its slot's cost (the profiler, as an observer of the calls)."""
+
+    def __init__(self, slot: _Slot):
+        self.slot, self.inst, self.c0 = slot, slot.inst, 0.0
+        self.first = slot.inputs is None          # do_step starts the clock
+        self.last = slot.n_out == 0               # do_step stops it
+
+    def set_inputs(self, values) -> None:
+        self.c0 = time.perf_counter()
+        self.inst.set_inputs(values)
+
+    def do_step(self, t: float, h: float) -> None:
+        if self.first:
+            self.c0 = time.perf_counter()
+        self.inst.do_step(t, h)
+        if self.last:
+            self.slot.cost += time.perf_counter() - self.c0
+
+    def get_outputs(self):
+        out = self.inst.get_outputs()
+        self.slot.cost += time.perf_counter() - self.c0
+        return out
+
+
+class _Recorder:
+    """The observer that keeps a row per tick, checks them and hands them on in batches
+    (``sink(first_tick, rows)``) every FLUSH_ROWS ticks."""
+
+    def __init__(self, cache: list, rec_idx: list[int], columns: list[str], rate: float,
+                 sink):
+        self.cache, self.columns, self.rate, self.sink = cache, columns, rate, sink
+        self.record = _getter(rec_idx) or (lambda seq: ())
+        self.rows: list = []
+        self.flushed = 0                 # rows (ticks 1..) checked and handed to the sink
+
+    def __call__(self, done: int, t_now: float) -> None:
+        self.rows.append(self.record(self.cache))
+        if done - self.flushed >= FLUSH_ROWS:
+            self.check()
+
+    def check(self) -> None:
+        """Check the rows not checked yet (raises _NotFinite) and hand them on."""
+        _check_finite(self.rows, self.flushed, self.columns, self.rate)
+        if self.sink is not None and len(self.rows) > self.flushed:
+            self.sink(self.flushed + 1, self.rows[self.flushed:])
+        self.flushed = len(self.rows)
+
+
+def _stopper(flag: list):
+    """The observer that ends the run at a tick boundary once a signal set ``flag[0]``."""
+    def observe(done: int, t_now: float) -> None:
+        if flag[0]:
+            raise Interrupted(flag[0], t_now)
+    return observe
+
+
+def _run_mode(instances: dict) -> str:
+    modes = sorted({inst.mode for inst in instances.values()})
+    return "+".join(modes) if modes else "?"
+
+
 def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool = False,
-        progress=None, sink=None, stop: list | None = None) -> RunResult:
+        progress=None, sink=None, stop: list | None = None,
+        mode: str | None = None) -> RunResult:
     """Initialise and step ``instances`` (name -> instance) through the scenario.
 
     ``sink(first_tick, rows)`` receives the recorded rows as the run goes (every
-    FLUSH_ROWS ticks; row k is tick k, the t = 0 row first); ``stop`` is a one-item list a
-    signal handler sets to the signal's number: the run then ends at the next tick."""
+    FLUSH_ROWS ticks; row k is tick k, the t = 0 row first); ``progress(ticks_done)`` is
+    called after every tick; ``stop`` is a one-item list a signal handler sets to the
+    signal's number: the run then ends at the next tick. ``mode`` names the run in its
+    result (default: the instances' own)."""
     used = _used_outputs(sc)
     # the output cache: every used output of every component, one flat list
     offsets, names, start = {}, [], []
@@ -266,8 +389,12 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     data = np.full((sc.n_ticks + 1, len(rec_idx) + 1), np.nan)
     cache = list(start)
     rate = sc.rate_hz
+    recorder = _Recorder(cache, rec_idx, columns, rate, sink)
+    observers = [recorder]
+    if progress is not None:
+        observers.append(lambda done, t_now: progress(done))
+    observers.append(_stopper(stop if stop is not None else [0]))
     n_done = 0
-    rows: list = []
     reason = None
     interrupted = None
     t0 = t_start = time.perf_counter()
@@ -281,80 +408,43 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
             raise RunError(component, f"its output {variable} is {value} after "
                            "initialisation", 0.0, during="initialisation")
         setup_time_s += time.perf_counter() - t0
-        halt = stop if stop is not None else [0]
         if sink is not None:
             sink(0, [tuple(data[0, 1:])])
-        flushed = 0                      # rows (ticks 1..) checked and handed to the sink
-
-        def end_tick(done: int, t_now: float) -> None:
-            """Record the tick; stop on a signal; check and hand on rows in batches."""
-            nonlocal flushed
-            rows.append(record(cache))
-            if progress is not None:
-                progress(done)
-            if halt[0]:
-                raise Interrupted(halt[0], t_now)
-            if done - flushed >= FLUSH_ROWS:
-                _check_finite(rows, flushed, columns, rate)
-                if sink is not None:
-                    sink(flushed + 1, rows[flushed:done])
-                flushed = done
 
         # -- the tick loop -----------------------------------------------------------------
-        # everything the loop touches is prepared here: bound methods and index getters
-        plan = [(s.every, s.inputs, s.inst.set_inputs,
-                 s.inst.do_step, s.inst.get_outputs if s.n_out else None, s.out_offset,
-                 s.out_offset + s.n_out, s) for s in slots]
-        record = _getter(rec_idx) or (lambda seq: ())
-        jacobi = sc.algorithm == "jacobi"
+        # everything the loop touches is prepared here: bound methods, index getters and
+        # the schedule
+        calls = [_Timed(s) if profile else s.inst for s in slots]
+        plan = schedule(sc, [Step(k, s.every, s.inputs, calls[k].set_inputs, calls[k].do_step,
+                                  calls[k].get_outputs if s.n_out else None, s.out_offset,
+                                  s.out_offset + s.n_out) for k, s in enumerate(slots)],
+                        series)
+        period, jacobi = plan.period, plan.jacobi
+        series_at, latches_at, steps_at = plan.series, plan.latches, plan.steps
+        latched: dict[int, tuple] = {}
         clock = time.perf_counter
         t_start = clock()
-        single_rate = not jacobi and not profile and all(s.every == 1 for s in slots)
-        fast = [(inputs, set_inputs, do_step, get_outputs, lo, hi)
-                for _, inputs, set_inputs, do_step, get_outputs, lo, hi, _ in plan]
-        t = 0.0
-        for n in range(sc.n_ticks if single_rate else 0):
-            # the common case, with nothing to decide per component: same steps as below
-            for i, values, _ in series:
+        for n in range(sc.n_ticks):
+            p = n % period
+            for i, values in series_at[p]:
                 cache[i] = values[n]
             t_next = (n + 1) / rate
-            h = t_next - t
-            for inputs, set_inputs, do_step, get_outputs, lo, hi in fast:
+            if jacobi:                   # inputs from the outputs of the previous tick
+                src = list(cache)
+                for st in latches_at[p]:
+                    latched[st.slot] = st.inputs(src)
+            for slot, every, inputs, set_inputs, do_step, get_outputs, lo, hi in steps_at[p]:
                 if inputs is not None:
-                    set_inputs(inputs(cache))
-                do_step(t, h)
-                if get_outputs is not None:
-                    cache[lo:hi] = get_outputs()
-            t = t_next
-            n_done = n + 1
-            end_tick(n_done, t)
-        latched: dict[int, tuple] = {}
-        for n in range(0 if single_rate else sc.n_ticks):
-            for i, values, every in series:
-                if n % every == 0:
-                    cache[i] = values[n]
-            src = list(cache) if jacobi else cache
-            t_next = (n + 1) / rate
-            for k, (every, inputs, set_inputs, do_step, get_outputs, lo, hi, s) in \
-                    enumerate(plan):
-                if jacobi and inputs is not None and n % every == 0:
-                    latched[k] = inputs(src)     # Jacobi: inputs as the long step starts
-                if (n + 1) % every:
-                    continue
-                if profile:
-                    c0 = clock()
-                if inputs is not None:
-                    set_inputs(latched.pop(k) if jacobi else inputs(src))
+                    set_inputs(latched.pop(slot) if jacobi else inputs(cache))
                 t_begin = (n + 1 - every) / rate
                 do_step(t_begin, t_next - t_begin)
                 if get_outputs is not None:
                     cache[lo:hi] = get_outputs()
-                if profile:
-                    s.cost += clock() - c0
             n_done = n + 1
-            end_tick(n_done, t_next)
+            for observe in observers:
+                observe(n_done, t_next)
         wall = clock() - t_start
-        _check_finite(rows, flushed, columns, rate)
+        recorder.check()
         for s in slots:        # a tunable parameter an FMU reset during the run is caught here
             s.inst.check_parameters(s.comp.parameters, "the last step")
     except RunError as exc:
@@ -366,6 +456,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     finally:
         for s in slots:
             s.inst.terminate()
+    rows = recorder.rows
     if n_done:
         data[1:n_done + 1, 0] = np.arange(1, n_done + 1) / rate
         data[1:n_done + 1, 1:] = np.array(rows[:n_done], dtype=float).reshape(n_done, -1)
@@ -375,9 +466,9 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         for s in slots:
             steps_of = (n_done + s.every - 1) // s.every
             costs[s.name] = s.cost / steps_of * 1e6
-    return RunResult(sc, next(iter(instances.values())).mode if instances else "?", columns,
-                     data[: n_done + 1], reason is None, reason, n_done, wall, setup_time_s,
-                     costs, interrupted=interrupted)
+    return RunResult(sc, mode or _run_mode(instances), columns, data[: n_done + 1],
+                     reason is None, reason, n_done, wall, setup_time_s, costs,
+                     interrupted=interrupted)
 
 
 def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,

@@ -1,11 +1,10 @@
-"""Running component instances: an FMU loaded with fmpy, or the same component in-process.
+"""Running component instances: an FMU loaded with fmpy (FMI 2.0 or 3.0), the same FMU in a
+process of its own (:mod:`master.cosim.isolation`), or a library's kind in-process.
 
-Both expose one small interface to the stepping loop (:mod:`master.cosim.engine`): ``setup``,
-``set_parameters``, ``enter_initialization``, ``check_parameters``,
-``get_initial_outputs``, ``exit_initialization``, ``bind``, ``set_inputs``, ``do_step``
-and ``get_outputs``. The FMU instance prepares its value
-reference and value arrays once, in ``bind``, and calls the FMI functions through ctypes
-directly in the loop: no name look-up and no allocation per step.
+Each follows the :class:`Instance` protocol, the stepping loop's only view of a component
+(:mod:`master.cosim.engine`). The FMU instance prepares its value reference and value
+arrays once, in ``bind``, and calls the FMI functions through ctypes directly in the loop:
+no name look-up and no allocation per step.
 """
 from __future__ import annotations
 
@@ -13,14 +12,53 @@ import ctypes
 import operator
 import shutil
 import tempfile
+from collections.abc import Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any, Protocol
 
 from .errors import RunError
 from .fmu_info import FMI3_TYPES, model_description
 
-if TYPE_CHECKING:                 # not at run time: an isolated FMU's process (master.cosim.isolation)
-    from .scenario import Component   # must not import the model package
+if TYPE_CHECKING:       # not at run time: an isolated FMU's process (master.cosim.isolation)
+    from .scenario import Component   # needs none of the scenario module's imports
+
+
+class Instance(Protocol):
+    """What the loop calls, in this order (FMI 2.0's names in brackets):
+
+    1. ``bind(inputs, outputs)``: the (name, type) lists of the inputs it will be given and
+       the outputs it will be asked for, in the order of every later call;
+    2. ``setup(start, stop)`` [fmi2SetupExperiment], then ``set_parameters(values)``;
+    3. ``enter_initialization()``, then ``check_parameters(values)`` (each parameter read
+       back; one that does not hold the value set raises :class:`RunError`);
+    4. rounds of ``set_inputs(values)`` and ``get_initial_outputs()`` in initialisation
+       mode until the outputs settle;
+    5. ``exit_initialization()``, ``check_parameters(values, after)``, ``get_outputs()``;
+    6. per step: ``set_inputs(values)`` (if it has inputs), ``do_step(t, h)``,
+       ``get_outputs()`` (a sequence in the order bound);
+    7. after the last step ``check_parameters(values, "the last step")``; ``terminate()``
+       always, once, whatever happened (also after an error in any call above).
+
+    A failure in any call raises :class:`RunError` naming the instance; ``mode`` says
+    what the instance is (``fmu``, ``in-process``) and ``messages`` holds what it logged.
+    """
+
+    name: str
+    mode: str
+    messages: list
+
+    def setup(self, start: float, stop: float) -> None: ...
+    def set_parameters(self, params: dict[str, Any]) -> None: ...
+    def enter_initialization(self) -> None: ...
+    def check_parameters(self, params: dict[str, Any], after: str | None = None) -> None: ...
+    def bind(self, inputs: list[tuple[str, str]], outputs: list[tuple[str, str]]) -> None: ...
+    def set_inputs(self, values: Sequence) -> None: ...
+    def get_initial_outputs(self) -> Sequence: ...
+    def exit_initialization(self) -> None: ...
+    def do_step(self, t: float, h: float) -> None: ...
+    def get_outputs(self) -> Sequence: ...
+    def terminate(self) -> None: ...
+
 
 _FMI_WARNING = 1
 #: FMU log messages by instance name (see FmuInstance.__init__)

@@ -69,5 +69,5 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
         instances = engine.make_instances(sc, mode, fmu_dir)
         res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,
-                         sink=sink, stop=stop, progress=progress)
+                         sink=sink, stop=stop, progress=progress, mode=mode)
     return replace(res, fmu_output=cap.text)
