@@ -310,6 +310,229 @@ class Camera(ComponentModel):
             self.frame += 1
 
 
+class ImageCamera(ComponentModel):
+    """The paper's visual measure at the image level (:mod:`orthoglide.vision`).
+
+    A frame is triggered at t_k = k / frame_rate (the controller's synchronisation
+    signal). The shutter is open over [t_k, t_k + exposure]; each blob of the pattern on
+    the platform is rendered in its tracking window as a Gaussian spot averaged over
+    ``blur_samples`` instants of that interval (the platform's path between the pose
+    samples the camera is given is taken as linear), with pixel noise and grey-level
+    quantisation. Each blob's centroid is the first-order moment of the grey levels above
+    ``threshold`` in a window of ``window_px`` pixels centred on its last centroid; a blob
+    with nothing above the threshold there, or outside the region of interest, is lost
+    and the frame gives no measure (``lost`` counts them, the output holds). The pose comes
+    from POSIT on the centroids, undistorted with the calibrated intrinsics, and is turned
+    into the platform position with the calibrated extrinsics; the calibration differs
+    from the true optics by errors drawn once from ``seed`` (``calib_*``), which give a
+    static bias. The measure is stamped with the mid-exposure instant (``t_frame``) and
+    delivered at the first step end >= t_k + latency + a jitter drawn per frame
+    (|normal| of standard deviation ``jitter``).
+
+    Geometry (assumptions; the paper gives none): the camera looks along the machine's -Z
+    axis at ``target_x/y/z`` (default: the isotropic pose) from ``distance``, image x
+    along the machine's x; its region of interest is ``roi_px`` square with the optical
+    axis at its centre. The pattern: five blobs at (0, 0, 0), (s, 0, 0), (0, s, 0),
+    (-s, -s, 0) and (s, s, s / 2) from the platform point, s = ``pattern_size``.
+    """
+
+    ROLE = "sensor"
+
+    DESCRIPTION = ("Image-level camera: blobs rendered with motion blur, noise and "
+                   "quantisation, centroids, POSIT, calibration error, latency and jitter")
+    VARIABLES = (
+        *_vec("", "input", "m", "true platform position"),
+        *_vec("", "output", "m", "measured platform position", suffix="_m"),
+        Var("t_frame", "output", "s", "mid-exposure instant of the frame being output"),
+        Var("frame", "output", "1", "number of frames delivered so far", 0, "Integer"),
+        Var("lost", "output", "1", "frames that gave no measure (a blob lost)", 0, "Integer"),
+        Var("frame_rate", "parameter", "Hz", "frames per second (the trigger)", 400.0, min=0.0),
+        Var("latency", "parameter", "s", "from the trigger to delivery: exposure, "
+            "processing and transmission", 0.0025, min=0.0),
+        Var("jitter", "parameter", "s", "standard deviation of the delivery time's "
+            "variation (half-normal)", 0.0, min=0.0),
+        Var("exposure", "parameter", "s", "time the shutter is open", 0.0005, min=0.0),
+        Var("blur_samples", "parameter", "1", "instants the blob is rendered at over the "
+            "exposure", 8, "Integer", min=1, max=1000),
+        Var("focal_px", "parameter", "px", "focal length in pixels", 2000.0, min=0.0),
+        Var("k1", "parameter", "1", "radial distortion, r^2 term", 0.0),
+        Var("k2", "parameter", "1", "radial distortion, r^4 term", 0.0),
+        Var("roi_px", "parameter", "px", "side of the region of interest read", 360, "Integer",
+            min=1, max=4096),
+        Var("distance", "parameter", "m", "from the camera to the target point", 1.0, min=0.0),
+        Var("target_x", "parameter", "m", "point the camera looks at, x", float(_ISO[0])),
+        Var("target_y", "parameter", "m", "point the camera looks at, y", float(_ISO[1])),
+        Var("target_z", "parameter", "m", "point the camera looks at, z", float(_ISO[2])),
+        Var("pattern_size", "parameter", "m", "spacing of the pattern's blobs", 0.02, min=0.0),
+        Var("blob_sigma_px", "parameter", "px", "standard deviation of a blob's spot", 1.5,
+            min=0.0),
+        Var("blob_peak", "parameter", "1", "a blob's height above the background, grey levels",
+            200.0, min=0.0),
+        Var("background", "parameter", "1", "grey level of the background", 20.0, min=0.0),
+        Var("threshold", "parameter", "1", "grey level below which a pixel is not counted",
+            40.0, min=0.0),
+        Var("pixel_noise", "parameter", "1", "standard deviation of a pixel's noise, grey "
+            "levels", 2.0, min=0.0),
+        Var("bits", "parameter", "1", "bits per pixel (0: no quantisation)", 8, "Integer",
+            min=0, max=16),
+        Var("window_px", "parameter", "px", "side of a blob's tracking window", 11, "Integer",
+            min=3, max=255),
+        Var("calib_rotation", "parameter", "rad", "standard deviation of each angle of the "
+            "calibrated camera orientation's error", 0.0, min=0.0),
+        Var("calib_translation", "parameter", "m", "standard deviation of each coordinate of "
+            "the calibrated camera position's error", 0.0, min=0.0),
+        Var("calib_focal", "parameter", "1", "relative standard deviation of the calibrated "
+            "focal length's error", 0.0, min=0.0),
+        Var("seed", "parameter", "1", "seed of the noise and calibration draws", 0, "Integer",
+            min=0, max=2 ** 31 - 1),
+    )
+
+    @classmethod
+    def problems(cls, values: dict, step_hz: float,
+                 stop_time: float = 0.0) -> list[tuple[str, str]]:
+        out = []
+        rate = float(values["frame_rate"])
+        if not rate > 0.0:
+            return [("frame_rate", f"expected a value > 0 Hz instead of {values['frame_rate']}")]
+        latency, exposure = float(values["latency"]), float(values["exposure"])
+        if exposure > latency:
+            out.append(("latency", f"{latency:g} s is shorter than the exposure "
+                                   f"({exposure:g} s): a frame cannot be out before it is taken"))
+        if exposure >= 1.0 / rate:
+            out.append(("exposure", f"{exposure:g} s is not shorter than the frame period "
+                                    f"({1.0 / rate:g} s)"))
+        if stop_time > 0.0 and latency >= stop_time:
+            out.append(("latency", f"{latency:g} s is not shorter than the run "
+                                   f"({stop_time:g} s): no frame would ever arrive"))
+        if float(values["threshold"]) >= float(values["background"]) + float(values["blob_peak"]):
+            out.append(("threshold", "at or above the blobs' peak grey level: no blob would "
+                                     "ever be seen"))
+        for name in ("focal_px", "distance", "pattern_size", "blob_sigma_px"):
+            if not float(values[name]) > 0.0:
+                out.append((name, f"expected a value > 0 instead of {values[name]}"))
+        if step_hz > 0.0:
+            out += frame_timing_problems(rate, step_hz)
+        return out
+
+    # -- set-up ---------------------------------------------------------------------------
+    def initialize(self) -> None:
+        from . import vision
+
+        self._check_parameters()
+        self._v = vision
+        rng = np.random.Generator(np.random.PCG64(int(self.seed)))
+        self._rng = rng
+        s = float(self.pattern_size)
+        self._pattern = np.array([[0, 0, 0], [s, 0, 0], [0, s, 0], [-s, -s, 0],
+                                  [s, s, 0.5 * s]], dtype=float)
+        self._pinv = np.linalg.pinv(self._pattern[1:] - self._pattern[0])
+        target = np.array([float(self.target_x), float(self.target_y), float(self.target_z)])
+        eye = target + np.array([0.0, 0.0, float(self.distance)])
+        self._R, self._t = vision.look_at(eye, target, np.array([0.0, 1.0, 0.0]))
+        c = 0.5 * (int(self.roi_px) - 1)
+        f = float(self.focal_px)
+        self._K = np.array([[f, 0.0, c], [0.0, f, c], [0.0, 0.0, 1.0]])
+        # the calibration the pose is computed with: the truth with errors drawn once
+        rot = float(self.calib_rotation) * rng.standard_normal(3)
+        self._R_cal = vision.rotation(*rot) @ self._R
+        eye_cal = eye + float(self.calib_translation) * rng.standard_normal(3)
+        self._t_cal = -self._R_cal @ eye_cal
+        self._K_cal = self._K.copy()
+        self._K_cal[0, 0] = self._K_cal[1, 1] = f * (1.0 + float(self.calib_focal)
+                                                      * rng.standard_normal())
+        self._period = 1.0 / float(self.frame_rate)
+        self._eps = 1e-9 * self._period
+        self._latency = float(self.latency)
+        self._exposure = float(self.exposure)
+        self._checked_h = None
+        pose = np.array([float(self.x), float(self.y), float(self.z)])
+        self._history = [(-1.0, pose), (0.0, pose)]     # at rest before t = 0
+        self._centres = self._pixels(np.array([pose]))[0]   # the windows start on the blobs
+        self._next_k = 0
+        self._taken = []        # triggered, not yet rendered: t_k
+        self._pending = []      # rendered, not yet delivered: (t_due, t_mid, x, y, z or None)
+        self.frame = 0
+        self.lost = 0
+        self.t_frame = -self._period
+        first = self._measure(-self._period)              # a frame of the initial pose
+        self.x_m, self.y_m, self.z_m = first if first is not None else pose
+        self._advance(0.0)
+
+    def _pixels(self, poses: np.ndarray) -> np.ndarray:
+        """True pixel positions (S, N, 2) of the blobs for platform positions (S, 3)."""
+        pts = poses[:, None, :] + self._pattern[None, :, :]
+        cam = pts @ self._R.T + self._t
+        return self._v.project(cam, self._K, float(self.k1), float(self.k2))
+
+    def _pose_at(self, times: np.ndarray) -> np.ndarray:
+        """Platform positions at ``times``, linear between the samples the camera has."""
+        ts = np.array([t for t, _ in self._history])
+        ps = np.array([p for _, p in self._history])
+        return np.stack([np.interp(times, ts, ps[:, a]) for a in range(3)], axis=-1)
+
+    def _measure(self, t_k: float):
+        """Render, track and solve the frame triggered at t_k: the platform position, or
+        None if a blob is lost."""
+        v = self._v
+        n = int(self.blur_samples)
+        te = self._exposure
+        times = t_k + te * (np.arange(n) + 0.5) / n if te > 0.0 else np.full(1, t_k)
+        paths = self._pixels(self._pose_at(times))                 # (S, N, 2)
+        size = int(self.window_px)
+        origins = v.windows(self._centres, size)
+        image = v.render(paths, origins, size, float(self.blob_sigma_px),
+                         float(self.blob_peak), float(self.background))
+        image = v.sensor(image, float(self.pixel_noise), int(self.bits), self._rng)
+        roi = int(self.roi_px)
+        grid = np.arange(size)
+        inside = ((origins[:, None, 1, None] + grid[None, :, None] >= 0)
+                  & (origins[:, None, 1, None] + grid[None, :, None] < roi)
+                  & (origins[:, None, None, 0] + grid[None, None, :] >= 0)
+                  & (origins[:, None, None, 0] + grid[None, None, :] < roi))
+        image = np.where(inside, image, 0.0)                      # not read: outside the ROI
+        found, mass = v.centroids(image, origins, float(self.threshold))
+        if np.any(mass <= 0.0):
+            return None
+        self._centres = found
+        xy = v.undistort(found, self._K_cal, float(self.k1), float(self.k2))
+        R, T, _ = v.posit(self._pattern, xy, pinv=self._pinv)
+        return self._R_cal.T @ (T - self._t_cal)
+
+    # -- stepping -------------------------------------------------------------------------
+    def step(self, t: float, h: float) -> None:
+        now = t + h
+        checked = self._checked_h
+        if checked is None or abs(h - checked) > 1e-9 * checked:
+            self._check_parameters(1.0 / h)
+            self._checked_h = h
+        self._history.append((now, np.array([float(self.x), float(self.y), float(self.z)])))
+        if len(self._history) > 64:
+            del self._history[:-32]
+        self._advance(now)
+
+    def _advance(self, now: float) -> None:
+        eps = self._eps
+        while self._next_k * self._period <= now + eps:          # the trigger
+            self._taken.append(self._next_k * self._period)
+            self._next_k += 1
+        # a frame is rendered once its exposure is over (its poses are known)
+        while self._taken and self._taken[0] + self._exposure <= now + eps:
+            t_k = self._taken.pop(0)
+            pose = self._measure(t_k)
+            due = t_k + self._latency + abs(float(self.jitter) * self._rng.standard_normal()) \
+                if float(self.jitter) > 0.0 else t_k + self._latency
+            self._pending.append((due, t_k + 0.5 * self._exposure, pose))
+        pend = self._pending
+        while pend and pend[0][0] <= now + eps:
+            _, t_mid, pose = pend.pop(0)
+            if pose is None:
+                self.lost += 1
+                continue
+            self.t_frame = t_mid
+            self.x_m, self.y_m, self.z_m = (float(a) for a in pose)
+            self.frame += 1
+
+
 class TrajectorySource(ComponentModel):
     """Reference trajectory: pose, velocity and acceleration of rest-to-rest quintics."""
 
@@ -659,6 +882,7 @@ KINDS: dict[str, type[ComponentModel]] = {
     "encoders": Encoders,
     "encoders_fmi3": Encoders,          # the same encoders, as an FMI 3.0 FMU (pythonfmu3)
     "camera": Camera,
+    "camera_image": ImageCamera,
     "trajectory": TrajectorySource,
     "single_axis": SingleAxisPID,
     "joint_ctc": JointCTC,

@@ -16,6 +16,8 @@ UNITS: dict[str, dict[str, int]] = {
     "kg.m2": {"kg": 1, "m": 2},
     "s": {"s": 1},
     "Hz": {"s": -1},
+    "rad": {"rad": 1},
+    "px": {},                   # a pixel count (the image camera's focal length, windows)
     "1": {},
 }
 

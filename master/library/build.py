@@ -37,6 +37,7 @@ SOURCES: dict[str, FmuSource] = {
         FmuSource("encoders_fmi3", FMUS_DIR / "encoders" / "orthoglide_encoders_fmi3.py",
                   "3.0"),
         FmuSource("camera", FMUS_DIR / "camera" / "orthoglide_camera.py"),
+        FmuSource("camera_image", FMUS_DIR / "camera" / "orthoglide_camera_image.py"),
         FmuSource("single_axis", FMUS_DIR / "controller" / "orthoglide_single_axis.py"),
         FmuSource("joint_ctc", FMUS_DIR / "controller" / "orthoglide_joint_ctc.py"),
         FmuSource("cartesian_ctc", FMUS_DIR / "controller" / "orthoglide_cartesian_ctc.py"),
