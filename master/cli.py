@@ -1,5 +1,5 @@
 """Command line: ``python -m master run | import | export | inspect | sweep | analyze |
-plot | build | bench`` (``--help`` on each).
+camera-bench | plot | build | bench`` (``--help`` on each).
 
 Commands parse their arguments, call the pipeline or the study functions, and render what
 comes back. A user mistake (bad scenario, missing file) prints one line per problem on stderr and
@@ -471,3 +471,47 @@ def bench(scenario, repeat, fmu_dir) -> None:
         costs.add_row(name, *[f"{c[m][name]:.1f} us" if m in c else "-"
                               for m in ("fmu", "in-process", "isolated")])
     out.print(costs)
+
+
+@main.command("camera-bench")
+@click.argument("scenario", type=click.Path(dir_okay=False), default="scenarios/camera_bench.yaml")
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for table3.md, table3.csv and fig8.png [default: results/<name>].")
+@click.option("--seeds", type=click.IntRange(1, 100), default=3, show_default=True,
+              help="Runs per acceleration (the camera's noise).")
+@click.option("--mode", type=click.Choice(["fmu", "in-process"]), default="in-process",
+              show_default=True)
+@fmu_dir_option
+def camera_bench(scenario, out_dir, seeds, mode, fmu_dir) -> None:
+    """The paper's camera bench: Table III (ours beside the paper's) and Fig. 8, from
+    SCENARIO (a line trajectory seen by a camera) at 1, 3, 5 and 10 m/s^2."""
+    from rich.progress import Progress
+
+    from master.study import camera_bench as study
+
+    try:
+        name = _load(scenario).name
+        target = Path(out_dir) if out_dir else Path("results") / name
+        if mode == "fmu":
+            _prebuild(_load(scenario), Path(fmu_dir))
+        with Progress(console=out, transient=True) as bar:
+            task = bar.add_task("camera bench", total=seeds * len(study.ACCELS))
+            bench = study.run(Path(scenario), mode, Path(fmu_dir), seeds,
+                              progress=lambda: bar.advance(task))
+        files = study.write(bench, target)
+    except MasterError as exc:
+        _fail(exc)
+        return
+    table = Table(title=f"Table III: {bench.name}, {seeds} seed(s), {mode}", header_style="bold")
+    table.add_column("acceleration")
+    table.add_column("dynamic, ours", justify="right")
+    table.add_column("dynamic, paper", justify="right")
+    table.add_column("static, ours", justify="right")
+    table.add_column("frames lost", justify="right")
+    for r in bench.rows:
+        table.add_row(f"{r.accel:g} m/s^2", f"{r.dynamic_um:.0f} um", f"{r.paper_dynamic_um:.0f} um",
+                      f"{r.static_um:.0f} um", f"{r.lost_frames:g}")
+    out.print(table)
+    out.print(f"paper's static error: {study.PAPER_STATIC_UM:g} um; growth of the dynamic "
+              f"error: ours A^{bench.exponent:.2f}, the paper's A^{bench.paper_exponent:.2f}")
+    out.print("written: " + ", ".join(str(p) for p in files))

@@ -547,7 +547,7 @@ class TrajectorySource(ComponentModel):
         Var("shape", "parameter", "", f"trajectory shape: {', '.join(traj.SHAPES)}", "square",
             "String"),
         Var("size", "parameter", "m", "size of the shape: side of the square, diameter of the "
-            "circle, height of the step (along X)", 0.05, min=0.0),
+            "circle, height of the step or length of the line (along X)", 0.05, min=0.0),
         Var("peak_accel", "parameter", "m/s2", "peak acceleration: of each side of the square; "
             "of the total (tangential + centripetal) acceleration on the circle", 3.0, min=0.0),
         Var("max_speed", "parameter", "m/s", "peak speed limit (0 = none)", 0.0, min=0.0),

@@ -25,7 +25,7 @@ PEAK_ACCEL_FACTOR = 10.0 / math.sqrt(3.0)
 #: peak of s'(tau): 15 / 8
 PEAK_SPEED_FACTOR = 1.875
 
-SHAPES = ("square", "circle", "step")
+SHAPES = ("square", "circle", "step", "line")
 
 
 def segment_duration(length: float, peak_accel: float, max_speed: float = 0.0) -> float:
@@ -187,11 +187,15 @@ def circle(start, diameter: float, peak_accel: float, t_start: float = 0.0,
 def make(shape: str, start, size: float, peak_accel: float, t_start: float = 0.0,
          max_speed: float = 0.0):
     """A named trajectory (one of :data:`SHAPES`); ``size`` is the square's side, the
-    circle's diameter or the step's height along X, m."""
+    circle's diameter, or the step's height or the line's length (one rest-to-rest quintic,
+    the paper's camera bench) along X, m."""
     if shape == "square":
         return square(start, size, peak_accel, t_start, max_speed)
     if shape == "circle":
         return circle(start, size, peak_accel, t_start, max_speed)
     if shape == "step":
         return Step(start, size, t_start)
+    if shape == "line":
+        s = np.asarray(start, dtype=float)
+        return through([s, s + (size, 0.0, 0.0)], peak_accel, t_start, max_speed)
     raise ValueError(f"trajectory shape: expected one of {', '.join(SHAPES)} instead of {shape!r}")

@@ -1,0 +1,53 @@
+"""The camera bench (Table III, Fig. 8): the command, and the physics of what it gives
+with the default camera."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import REPO, run_cli
+from master.study import camera_bench
+from orthoglide import trajectory as traj
+
+BENCH = REPO / "scenarios" / "camera_bench.yaml"
+
+
+def test_the_command_writes_table_iii_beside_the_paper_s_and_fig_8(tmp_path):
+    proc = run_cli("camera-bench", str(BENCH), "--seeds", "1", "--out", str(tmp_path))
+    assert proc.returncode == 0, proc.stderr
+    md = (tmp_path / "table3.md").read_text()
+    assert "| dynamic error, paper (um) | 286 | 801 | 1946 | 4468 |" in md
+    assert (tmp_path / "fig8.png").stat().st_size > 10_000
+    rows = (tmp_path / "table3.csv").read_text().splitlines()
+    assert len(rows) == 5 and rows[0].startswith("accel_m_s2,")
+    assert "A^1.21" in proc.stdout            # the paper's growth, as the table reads
+
+
+def test_with_the_default_camera_the_error_is_its_age_times_the_speed():
+    """The default camera delivers each measure 2.25 ms after its mid-exposure stamp (a
+    0.5 ms exposure, delivered at the next 400 Hz tick), and its measure is compared with
+    the truth of the instant it is delivered: the peak error is that age times the peak
+    speed, and the dynamic error grows as the speed does, A^0.5 (not the paper's A^1.2)."""
+    bench = camera_bench.run(BENCH, seeds=1)
+    assert 0.45 < bench.exponent < 0.65
+    assert bench.paper_exponent == pytest.approx(1.21, abs=0.01)
+    for accel, res in bench.runs.items():
+        age = res.time - res.column("camera.t_frame")
+        moving = res.time > 0.2
+        assert np.allclose(age[moving], 0.00225, atol=1e-12)
+        duration = traj.segment_duration(0.2, accel)
+        v_peak = 1.875 * 0.2 / duration                  # a quintic's peak speed
+        err = np.abs(res.column("camera.x_m") - res.column("trajectory.x"))
+        assert err.max() == pytest.approx(v_peak * 0.00225, rel=0.25)
+    assert all(r.lost_frames == 0 for r in bench.rows)
+
+
+def test_a_bench_without_a_line_is_refused_in_one_line(tmp_path):
+    text = BENCH.read_text().replace("shape: line", "shape: square")
+    bad = tmp_path / "bench.yaml"
+    bad.write_text(text)
+    proc = run_cli("camera-bench", str(bad), "--seeds", "1", "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "shape: the camera bench moves along a line" in lines[0]
+    assert "Traceback" not in proc.stderr
