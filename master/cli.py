@@ -481,24 +481,38 @@ def bench(scenario, repeat, fmu_dir) -> None:
               help="Runs per acceleration (the camera's noise).")
 @click.option("--mode", type=click.Choice(["fmu", "in-process"]), default="in-process",
               show_default=True)
+@click.option("--fit", "fit_it", is_flag=True, help="First fit the camera's exposure, "
+              "calibration error and window size to the paper's Table III (about 2 min), "
+              "then run the bench with them; writes fit.md.")
 @fmu_dir_option
-def camera_bench(scenario, out_dir, seeds, mode, fmu_dir) -> None:
+def camera_bench(scenario, out_dir, seeds, mode, fit_it, fmu_dir) -> None:
     """The paper's camera bench: Table III (ours beside the paper's) and Fig. 8, from
     SCENARIO (a line trajectory seen by a camera) at 1, 3, 5 and 10 m/s^2."""
     from rich.progress import Progress
 
     from master.study import camera_bench as study
+    from master.study import camera_fit
 
     try:
         name = _load(scenario).name
         target = Path(out_dir) if out_dir else Path("results") / name
         if mode == "fmu":
             _prebuild(_load(scenario), Path(fmu_dir))
+        camera, files = None, []
         with Progress(console=out, transient=True) as bar:
+            if fit_it:
+                task = bar.add_task("fitting the camera to Table III", total=None)
+                found = camera_fit.fit(Path(scenario), progress=lambda: bar.advance(task))
+                camera = camera_fit.fitted_camera(found)
+                target.mkdir(parents=True, exist_ok=True)
+                (target / "fit.md").write_text(camera_fit.fit_md(found))
+                files.append(target / "fit.md")
             task = bar.add_task("camera bench", total=seeds * len(study.ACCELS))
             bench = study.run(Path(scenario), mode, Path(fmu_dir), seeds,
-                              progress=lambda: bar.advance(task))
-        files = study.write(bench, target)
+                              progress=lambda: bar.advance(task), camera=camera)
+        files = study.write(bench, target) + files
+        if camera:
+            out.print("fitted camera: " + ", ".join(f"{k} = {v:.4g}" for k, v in camera.items()))
     except MasterError as exc:
         _fail(exc)
         return

@@ -32,7 +32,7 @@ components:
 connections:
   - trajectory.{x,y,z} -> camera.{x,y,z}
 
-metrics:
-  reference: trajectory.{x,y,z}
-  actual: camera.{x_m,y_m,z_m}
+metrics:                 # along the move only: the bench's sensor is a linear one
+  reference: trajectory.x
+  actual: camera.x_m
   window: [trajectory.t_start, null]

@@ -51,3 +51,20 @@ def test_a_bench_without_a_line_is_refused_in_one_line(tmp_path):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "shape: the camera bench moves along a line" in lines[0]
     assert "Traceback" not in proc.stderr
+
+
+def test_the_fit_recovers_a_camera_from_its_own_figures():
+    """Figures made by the bench with a known camera (exposure 1.6 ms, calibration error
+    0.8 mm, 11 px windows) as the target: the fit finds that window size and those values
+    (to the tolerance the grey-level quantisation leaves), with residuals near zero."""
+    from master.study import camera_fit
+
+    accels = (1.0, 10.0)
+    known = {"exposure": 1.6e-3, "calib_translation": 0.8e-3, "window_px": 11}
+    raw = camera_bench.scenario.read_raw(BENCH)
+    target = camera_fit._figures(raw, BENCH, known, 1, accels)
+    found = camera_fit.fit(BENCH, windows=(9, 11), accels=accels, target=target)
+    assert found.window_px == 11
+    assert found.values["exposure"] == pytest.approx(1.6e-3, rel=0.1)
+    assert found.values["calib_translation"] == pytest.approx(0.8e-3, rel=0.1)
+    assert max(abs(r) for r in found.residuals) < 0.02

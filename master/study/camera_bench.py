@@ -3,10 +3,13 @@ linear displacement against a 1 um linear sensor, at 1, 3, 5 and 10 m/s^2.
 
 Each acceleration is one run of the bench scenario (``scenarios/camera_bench.yaml``: a
 ``line`` trajectory seen by the image-level camera; the trajectory is the ground truth)
-with the trajectory's ``peak_accel`` set and the stop time fitted to the move. The
-dynamic error is the standard deviation of the distance between the measure and the
-truth over the move and the settle after it; the static error its mean (the paper's
-definitions, as in its Tables I and II), averaged over ``seeds`` runs. The growth of the
+with the trajectory's ``peak_accel`` set and the stop time fitted to the move. The error
+is along the move (X: the bench's sensor is a linear one), measure minus truth at each
+tick. The paper gives one static error for the bench and a dynamic error per
+acceleration ("a 198 um static accuracy and a dynamic accuracy ranging from 286 um ... to
+4.468 mm"); we read them as: the **static error**, the mean |error| while the carriage is at
+rest (before the move and after it), and the **dynamic error**, the standard deviation of
+the error during the move, each averaged over ``seeds`` runs. The growth of the
 dynamic error with the acceleration is summarised by the exponent of a power law fitted
 in log-log (the paper's Table III gives about 1.2).
 """
@@ -23,8 +26,6 @@ import numpy as np
 from master.cosim import scenario
 from master.cosim.errors import ScenarioError
 from master.cosim.pipeline import simulate
-
-from . import metrics
 
 #: the paper's Table III: acceleration (m/s^2) -> dynamic error (um); its static error
 ACCELS = (1.0, 3.0, 5.0, 10.0)
@@ -78,8 +79,9 @@ def power_exponent(accels, values) -> float:
     return float(np.polyfit(np.log(accels), np.log(values), 1)[0])
 
 
-def _bench_raw(raw: dict, accel: float, where: Path) -> dict:
-    """The bench scenario at one acceleration, its stop time fitted to the move."""
+def _bench_raw(raw: dict, accel: float, where: Path, camera: dict | None = None) -> dict:
+    """The bench scenario at one acceleration, its stop time fitted to the move, with
+    ``camera`` parameters laid over its camera's."""
     from orthoglide import trajectory as traj
 
     comps = raw.get("components") or {}
@@ -99,28 +101,44 @@ def _bench_raw(raw: dict, accel: float, where: Path) -> dict:
     stop = t_start + traj.segment_duration(size, accel) + SETTLE_S
     r["stop_time"] = math.ceil(stop * rate) / rate
     r["name"] = f"{r.get('name', 'camera_bench')}_{accel:g}"
+    if camera:
+        if not isinstance(r["components"].get("camera"), dict):
+            raise ScenarioError(f"{where}: components: the camera bench needs a component "
+                                "named camera")
+        r["components"]["camera"].setdefault("parameters", {}).update(camera)
     return r
 
 
+def errors(res) -> tuple[float, float, float]:
+    """Static (at rest), dynamic (moving) and largest |error| along X, um, of one run
+    (the first 20 ms of rest after t = 0 left out: the first frames)."""
+    t = res.time
+    err = res.column("camera.x_m") - res.column("trajectory.x")
+    moving = res.column("trajectory.vx") != 0.0
+    rest = ~moving & (t > 0.02)
+    return (float(np.mean(np.abs(err[rest])) * 1e6), float(np.std(err[moving]) * 1e6),
+            float(np.max(np.abs(err[t > 0.02])) * 1e6))
+
+
 def run(path: Path, mode: str = "in-process", fmu_dir: Path | None = None, seeds: int = 3,
-        accels=ACCELS, progress=None) -> Bench:
-    """Table III: the bench scenario at each acceleration, ``seeds`` runs each."""
+        accels=ACCELS, progress=None, camera: dict | None = None) -> Bench:
+    """Table III: the bench scenario at each acceleration, ``seeds`` runs each (``camera``:
+    parameters laid over the scenario's camera, e.g. fitted ones)."""
     path = Path(path)
     raw = scenario.read_raw(path)
     rows, runs = [], {}
     for accel in accels:
         stats = []
         for seed in range(seeds):
-            r = _bench_raw(raw, accel, path)
+            r = _bench_raw(raw, accel, path, camera)
             r["seed"] = seed
             res = simulate(scenario.from_dict(r, path), mode, fmu_dir)
             if not res.completed:
                 from master.cosim.errors import RunError
                 raise RunError("the bench", f"the run at {accel:g} m/s^2 failed: {res.reason}",
                                res.steps / res.scenario.rate_hz)
-            s = metrics.summary(res)
             lost = res.column("camera.lost")[-1] if "camera.lost" in res.columns else 0.0
-            stats.append((s["static_error_um"], s["dynamic_error_um"], s["max_error_um"], lost))
+            stats.append((*errors(res), lost))
             if seed == 0:
                 runs[accel] = res
             if progress:
