@@ -1,5 +1,5 @@
 """Command line: ``python -m master run | import | export | inspect | sweep | analyze |
-camera-bench | plot | build | bench`` (``--help`` on each).
+camera-bench | experiment | plot | build | bench`` (``--help`` on each).
 
 Commands parse their arguments, call the pipeline or the study functions, and render what
 comes back. A user mistake (bad scenario, missing file) prints one line per problem on stderr and
@@ -529,3 +529,47 @@ def camera_bench(scenario, out_dir, seeds, mode, fit_it, fmu_dir) -> None:
     out.print(f"paper's static error: {study.PAPER_STATIC_UM:g} um; growth of the dynamic "
               f"error: ours A^{bench.exponent:.2f}, the paper's A^{bench.paper_exponent:.2f}")
     out.print("written: " + ", ".join(str(p) for p in files))
+
+
+@main.command()
+@click.argument("scenarios", nargs=-1, type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False),
+              default="results/experiment", show_default=True,
+              help="Folder for table4.md, table4.csv, fig9.png and fig10.png.")
+@click.option("--seeds", type=click.IntRange(1, 100), default=3, show_default=True)
+@click.option("--mode", type=click.Choice(["fmu", "in-process"]), default="in-process",
+              show_default=True)
+@fmu_dir_option
+def experiment(scenarios, out_dir, seeds, mode, fmu_dir) -> None:
+    """The paper's experiment: Figs. 9 and 10 and Table IV from SCENARIOS [default: the
+    60 mm circle with Cartesian CTC and with vision CTC and the image-level camera]."""
+    from rich.progress import Progress
+
+    from master.study import experiment as study
+
+    paths = [Path(s) for s in scenarios] or [Path("scenarios") / s for s in study.SCENARIOS]
+    try:
+        checked = [_load(str(p)) for p in paths]        # every file, before anything runs
+        if mode == "fmu":
+            for sc in checked:
+                _prebuild(sc, Path(fmu_dir))
+        with Progress(console=out, transient=True) as bar:
+            task = bar.add_task("experiment", total=seeds * len(paths))
+            schemes, first = study.run(paths, mode, Path(fmu_dir), seeds,
+                                       progress=lambda: bar.advance(task))
+        files = study.write(schemes, first, Path(out_dir))
+    except MasterError as exc:
+        _fail(exc)
+        return
+    table = Table(title=f"Table IV: the 60 mm circle, {seeds} seed(s), {mode}",
+                  header_style="bold")
+    table.add_column("scheme")
+    table.add_column("error")
+    for axis in ("x", "y", "z", "distance"):
+        table.add_column(axis, justify="right")
+    for s in schemes:
+        for what, values in (("static", s.static_um), ("dynamic", s.dynamic_um)):
+            table.add_row(s.label if what == "static" else "", what,
+                          *[f"{values[a]:.0f}" for a in ("x", "y", "z", "distance")])
+    out.print(table)
+    out.print("um; written: " + ", ".join(str(p) for p in files))
