@@ -163,3 +163,21 @@ def test_analyze_bad_input(tmp_path, change, needle):
     assert proc.returncode == 2, (proc.stdout, proc.stderr)
     assert needle in proc.stderr and "Traceback" not in proc.stderr
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize("exposure, latency", [(0.0005, 0.0025), (0.002, 0.0025),
+                                               (0.0005, 0.006)])
+def test_the_image_camera_s_fractional_delay_matches_the_cosimulation(exposure, latency):
+    """With the image-level camera the measure's age at the controller's sample is a
+    fraction of a frame (delivered at the first tick after trigger + latency, the pose of
+    mid-exposure): the linear model fed that age gives the co-simulated step's rise time
+    and overshoot, within 3 %."""
+    path = SCENARIOS / "experiment_circle_vision_ctc_image.yaml"
+    raw = S.read_raw(path)
+    raw["components"]["camera"]["parameters"].update(exposure=exposure, latency=latency)
+    lp = loop_of(raw, path)
+    assert lp.delay == pytest.approx(math.ceil(latency * 400 - 1e-9) / 400 - exposure / 2)
+    lin = A.analyse(lp)["step"]
+    sim = A.cosim_step(raw, path, "in-process")
+    assert close(sim["rise_time_s"], lin["rise_time_s"], 0.03), (sim, lin)
+    assert close(sim["overshoot_percent"], lin["overshoot_percent"], 0.03), (sim, lin)

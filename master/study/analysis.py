@@ -100,7 +100,8 @@ def loops(sc: Scenario, where: str) -> list[Loop]:
     iso = true.isotropic_pose
     g = triple_pole_gains(float(ctrl.value("bandwidth_hz")))
     f_ctrl = 1.0 / (sc.step * ctrl.every)
-    cam = next((c for c in sc.components if c.name in feeds and c.kind == "camera"), None)
+    cam = next((c for c in sc.components if c.name in feeds
+                and c.kind in ("camera", "camera_image")), None)
     if ctrl.kind == "vision_ctc":
         if cam is None:
             raise ScenarioError(f"{where}: connections: the vision controller is not fed by a "
@@ -124,10 +125,17 @@ def loops(sc: Scenario, where: str) -> list[Loop]:
                                 f"divide the controller's {f_ctrl:g} Hz")
         T = max(1.0 / f_ctrl, 1.0 / fr)
         frames = latency * fr
-        if abs(frames - round(frames)) > 1e-6:
+        if cam.kind == "camera_image":
+            # delivered at the first camera step at or after trigger + latency, and the
+            # measure is the pose at mid-exposure (for a motion linear over the exposure):
+            # its age at the controller's sample, a fraction of a frame in general
+            age = math.ceil(frames - 1e-9) / fr - 0.5 * float(cam.value("exposure"))
+            delay, spacing, frame_rate = age, 1.0 / fr, fr
+        elif abs(frames - round(frames)) > 1e-6:
             raise ScenarioError(f"{where}: components.{cam.name}.parameters.latency: "
                                 f"{latency:g} s is not a whole number of frames at {fr:g} Hz")
-        delay, spacing, frame_rate = round(frames) / fr, 1.0 / fr, fr
+        else:
+            delay, spacing, frame_rate = round(frames) / fr, 1.0 / fr, fr
         if ratio < 1.0:
             # a faster camera: the newest frame at a controller sample is up to a frame old;
             # exact when the rates are multiples (age 0), else its mean age is added (the
@@ -410,6 +418,9 @@ def step_scenario(raw: dict, duration: float = 0.6) -> dict:
             params["f_coulomb"] = 0.0
         elif kind == "camera":
             params["sigma"] = 0.0
+        elif kind == "camera_image":
+            params.update(pixel_noise=0.0, calib_rotation=0.0, calib_translation=0.0,
+                          calib_focal=0.0, jitter=0.0)
     r["stop_time"] = STEP_AT + duration
     r["name"] = f"{r.get('name', 'scenario')}_step"
     r.pop("record", None)
