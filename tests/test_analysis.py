@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import copy
 import math
 import warnings
 
@@ -181,3 +182,31 @@ def test_the_image_camera_s_fractional_delay_matches_the_cosimulation(exposure, 
     sim = A.cosim_step(raw, path, "in-process")
     assert close(sim["rise_time_s"], lin["rise_time_s"], 0.03), (sim, lin)
     assert close(sim["overshoot_percent"], lin["overshoot_percent"], 0.03), (sim, lin)
+
+
+@pytest.mark.parametrize("scenario, params, axes, tol", [
+    ("square.yaml", {"sigma": 100e-6}, "xyz", 0.05),
+    # the image camera: its depth noise (z) is what moves the platform; across (x, y) the
+    # per-axis model misses the coupling from that noise (1.7 against 4.5 um co-simulated)
+    ("experiment_circle_vision_ctc_image.yaml", {}, "z", 0.10)])
+def test_the_noise_gain_predicts_the_position_noise_at_rest(scenario, params, axes, tol):
+    """The loop holding still under the camera's noise: the true position's standard
+    deviation is the linear model's noise gain (the H2 norm from the measurement noise to
+    the position) times the measured noise."""
+    from master.cosim.pipeline import simulate
+
+    path = SCENARIOS / scenario
+    raw = S.read_raw(path)
+    raw["components"]["camera"]["parameters"].update(params)
+    noise = A.measurement_noise(raw, path, duration=3.0)
+    rest = copy.deepcopy(raw)
+    rest.update(stop_time=3.5, metrics=None)
+    rest["components"]["trajectory"]["parameters"]["t_start"] = 100.0
+    rest["components"]["plant"].setdefault("parameters", {})["f_coulomb"] = 0.0
+    sc = S.from_dict(rest, path)
+    loops = {lp.axis: lp for lp in A.loops(sc, str(path))}
+    res = simulate(sc, "in-process")
+    keep = res.time > 0.5
+    for a in axes:
+        predicted = A.noise_gain(loops[a]) * noise[a]
+        assert close(float(np.std(res.column(f"plant.{a}")[keep])), predicted, tol), a

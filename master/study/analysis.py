@@ -241,12 +241,11 @@ class _Realisation:
         return y, v
 
 
-def open_loop(loop: Loop):
-    """L(z) as a state-space system, broken at the plant input: input u, output the
-    feedback part of the control signal (Kp y + Ki I + Kd v_hat for a zero reference), so
-    that the closed loop is 1 / (1 + L)."""
-    import control as ct
-
+def _loop_matrices(loop: Loop):
+    """The open loop's (A, B, C) and how a measurement noise w[n] enters it: (Bw, Dw, Dp),
+    with w added to every measurement sample, so that the states get Bw w[n] and the
+    feedback output Dw w[n] + Dp w[n-1] (w[n-1] through the velocity's backward
+    difference, which needs the previous sample's noise: a camera at the loop's rate)."""
     R = _Realisation(loop)
     Ah, Bh = R.history_dynamics()
     y, v = R.rows()
@@ -256,22 +255,109 @@ def open_loop(loop: Loop):
     A = np.zeros((N, N))
     B = np.zeros((N, 1))
     A[:n, :n], B[:n] = Ah, Bh
+    Bw = np.zeros((N, 1))
     # the extra states hold last sample's values: J[n] = sum_(j<n) T y_j and vf[n] = vf_(n-1);
     # this sample's y_n and v_n come from the history part of the state
     A[n, n] = 1.0
     A[n, :n] += loop.T * y
+    Bw[n, 0] = loop.T
     C = np.zeros((1, N))
     C[0, :n] = loop.kp * y + loop.ki * loop.T * y       # Kp y_n + Ki (J + T y_n) ...
     C[0, n] = loop.ki
+    Dw = loop.kp + loop.ki * loop.T
+    dv = 1.0 / loop.spacing                  # v_hat's noise: (w[n] - w[n-1]) / spacing
     if R.filt:
         a = R.alpha
         A[n + 1, n + 1] = 1.0 - a
         A[n + 1, :n] += a * v
+        Bw[n + 1, 0] = a * dv
         C[0, :n] += loop.kd * a * v                     # ... + Kd ((1 - a) vf + a v_n)
         C[0, n + 1] = loop.kd * (1.0 - a)
+        Dw += loop.kd * a * dv
+        Dp = -loop.kd * a * dv
+        Bp = np.zeros((N, 1))
+        Bp[n + 1, 0] = -a * dv
     else:
         C[0, :n] += loop.kd * v                         # ... + Kd v_n
+        Dw += loop.kd * dv
+        Dp = -loop.kd * dv
+        Bp = np.zeros((N, 1))
+    return A, B, C, Bw, Dw, Dp, Bp
+
+
+def open_loop(loop: Loop):
+    """L(z) as a state-space system, broken at the plant input: input u, output the
+    feedback part of the control signal (Kp y + Ki I + Kd v_hat for a zero reference), so
+    that the closed loop is 1 / (1 + L)."""
+    import control as ct
+
+    A, B, C, *_ = _loop_matrices(loop)
     return ct.ss(A, B, C, np.zeros((1, 1)), loop.T)
+
+
+def _noise_gain_or_none(loop: Loop) -> float | None:
+    try:
+        return noise_gain(loop)
+    except ValueError:
+        return None
+
+
+def measurement_noise(raw: dict, path, mode: str = "in-process", fmu_dir=None,
+                      duration: float = 1.5) -> dict:
+    """The standard deviation (m) of the measurement error along each axis, measured on
+    the scenario's loop holding its start pose (the trajectory not started, Coulomb
+    friction off) over ``duration`` after 0.5 s: what :func:`noise_gain` multiplies."""
+    import copy
+    from pathlib import Path
+
+    from master.cosim import scenario
+    from master.cosim.pipeline import simulate
+
+    r = copy.deepcopy(raw)
+    r["stop_time"] = 0.5 + duration
+    r["metrics"] = None
+    r["name"] = f"{r.get('name', 'scenario')}_at_rest"
+    cam = None
+    for name, c in r["components"].items():
+        kind = c.get("fmu")
+        params = c.setdefault("parameters", {})
+        if kind == "trajectory":
+            params["t_start"] = 10.0 * r["stop_time"]
+        elif kind == "plant":
+            params["f_coulomb"] = 0.0
+        elif kind in ("camera", "camera_image"):
+            cam = name
+    if cam is None:
+        raise ValueError("measurement_noise: the scenario has no camera")
+    sc = scenario.from_dict(r, Path(path))
+    plant = next(c.name for c in sc.components if c.kind == "plant")
+    res = simulate(sc, mode, fmu_dir)
+    keep = res.time > 0.5
+    return {a: float(np.std(res.column(f"{cam}.{a}_m")[keep] - res.column(f"{plant}.{a}")[keep]))
+            for a in "xyz"}
+
+
+def noise_gain(loop: Loop) -> float:
+    """The standard deviation of the true position per unit standard deviation of a white
+    measurement noise on every sample (m per m): the H2 norm of the closed loop from the
+    noise to x(t_n). Needs one fresh frame per loop sample (a camera at the loop's rate)."""
+    import scipy.linalg
+
+    if abs(loop.spacing - loop.T) > 1e-12 * loop.T:
+        raise ValueError("noise_gain: the camera and the controller must share one rate")
+    A, B, C, Bw, Dw, Dp, Bp = _loop_matrices(loop)
+    N = A.shape[0]
+    # state (s, w[n-1]); u = -(C s + Dw w[n] + Dp w[n-1])
+    Acl = np.zeros((N + 1, N + 1))
+    Acl[:N, :N] = A - B @ C
+    Acl[:N, N] = (Bp - B * Dp)[:, 0]
+    Bcl = np.zeros((N + 1, 1))
+    Bcl[:N, 0] = (Bw - B * Dw)[:, 0]
+    Bcl[N, 0] = 1.0
+    if np.max(np.abs(np.linalg.eigvals(Acl))) >= 1.0:
+        return float("inf")
+    P = scipy.linalg.solve_discrete_lyapunov(Acl, Bcl @ Bcl.T)
+    return float(math.sqrt(max(P[0, 0], 0.0)))            # x(t_n) = s[0]
 
 
 def closed_loop(loop: Loop):
@@ -389,6 +475,7 @@ def analyse(loop: Loop, t_end: float = 1.0) -> dict:
         "bandwidth_hz": bw,
         "closed_loop_poles": [[float(p.real), float(p.imag)] for p in keep],
         "max_stable_latency_s": max_latency,
+        "noise_gain": _noise_gain_or_none(loop) if stable else None,
         "step": step_metrics(t, y, 1.0),
         "plant": {"k": float(loop.k), "c_per_s": float(loop.c)},
         "loop": {k: (float(v) if isinstance(v, (np.floating,)) else v)

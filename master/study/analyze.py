@@ -203,6 +203,22 @@ def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=No
     f_ctrl = 1.0 / (sc.step * sc.component(ctrl).every)
     tables: dict[str, list[dict]] = {}
 
+    # the camera's measured noise, once: what the linear model's noise gains multiply
+    noise = (analysis.measurement_noise(base, path, mode, fmu_dir)
+             if sc.component(ctrl).kind == "vision_ctc" else None)
+
+    def predicted_noise_um(raw) -> float | None:
+        """The rms position noise (um, over the three axes) the linear model predicts from
+        the measured measurement noise."""
+        if noise is None:
+            return None
+        loops = analysis.loops(scenario.from_dict(raw, path), str(path))
+        try:
+            gains = {lp.axis: analysis.noise_gain(lp) for lp in loops}
+        except ValueError:
+            return None                    # a camera at another rate than the controller
+        return float(math.sqrt(sum((gains[a] * noise[a]) ** 2 for a in gains)) * 1e6)
+
     def point(raw, **labels):
         lin = _variant_margins(raw, path)
         static, dynamic, ok = _accuracy(raw, path, seeds, mode, fmu_dir)
@@ -211,8 +227,8 @@ def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=No
         return {**labels, "phase_margin_deg": lin["phase_margin_deg"],
                 "gain_margin_db": lin["gain_margin_db"], "delay_margin_s": lin["delay_margin_s"],
                 "crossover_hz": lin["crossover_hz"], "bandwidth_hz": lin["bandwidth_hz"],
-                "stable": lin["stable"], "static_um": static, "dynamic_um": dynamic,
-                "cosim_completed": ok}
+                "stable": lin["stable"], "noise_pred_um": predicted_noise_um(raw),
+                "static_um": static, "dynamic_um": dynamic, "cosim_completed": ok}
 
     if cam is not None:
         cp = base["components"][cam].setdefault("parameters", {})
