@@ -1,5 +1,6 @@
 """Command line: ``python -m master run | import | export | inspect | sweep | analyze |
-camera-bench | experiment | plot | build | bench`` (``--help`` on each).
+camera-bench | experiment | sensitivity | plot | build | bench`` (``--help`` on
+each).
 
 Commands parse their arguments, call the pipeline or the study functions, and render what
 comes back. A user mistake (bad scenario, missing file) prints one line per problem on stderr and
@@ -573,3 +574,53 @@ def experiment(scenarios, out_dir, seeds, mode, fmu_dir) -> None:
                           *[f"{values[a]:.0f}" for a in ("x", "y", "z", "distance")])
     out.print(table)
     out.print("um; written: " + ", ".join(str(p) for p in files))
+
+
+@main.command()
+@click.argument("spec", type=click.Path(dir_okay=False))
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
+              help="Folder for runs.jsonl, sensitivity.json and sensitivity.csv "
+                   "[default: results/<name>].")
+@click.option("--scheduler", default=None, help="Address of an existing Dask scheduler "
+              "[default: a local cluster].")
+@click.option("--workers", type=click.IntRange(1, 256), default=None,
+              help="Local workers [default: one per core].")
+@fmu_dir_option
+def sensitivity(spec, out_dir, scheduler, workers, fmu_dir) -> None:
+    """Global sensitivity (SALib: Morris or Sobol') of a scenario's figures to the factors
+    SPEC names; runs already in the output folder are not redone."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+
+    from master.study import sensitivity as study
+
+    try:
+        checked, _, base_path = study.load(Path(spec))
+        name = checked.name or Path(spec).stem
+        target = Path(out_dir) if out_dir else Path("results") / name
+        if checked.mode == "fmu":
+            _prebuild(_load(str(base_path)), Path(fmu_dir))
+        with Progress(TextColumn("runs"), BarColumn(), MofNCompleteColumn(), console=out,
+                      transient=True) as bar:
+            task = bar.add_task("runs", total=None)
+            result = study.run(Path(spec), target, Path(fmu_dir), scheduler, workers,
+                               progress=lambda _: bar.advance(task))
+    except MasterError as exc:
+        _fail(exc)
+        return
+    out.print(f"[bold]{result['name']}[/]: {result['method']}, {result['points']} points, "
+              f"{result['runs']} runs ({result['runs_now']} now, {result['runs_reused']} "
+              f"reused), {len(result['failed_points'])} point(s) with a failed run")
+    for output, idx in result["indices"].items():
+        if idx is None:
+            out.print(f"{output}: no indices (a point is missing)")
+            continue
+        table = Table(title=output, header_style="bold")
+        table.add_column("factor")
+        cols = list(next(iter(idx.values())))
+        for c in cols:
+            table.add_column(c, justify="right")
+        for factor, vals in idx.items():
+            table.add_row(factor, *[f"{vals[c]:.4g}" for c in cols])
+        out.print(table)
+    out.print(f"written: {target / 'sensitivity.json'}, {target / 'sensitivity.csv'}, "
+              f"{target / 'runs.jsonl'}")

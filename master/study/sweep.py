@@ -232,8 +232,10 @@ def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
 
 
 def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
-            workers: int | None = None, progress=None, mode: str | None = None) -> list[dict]:
-    """Run every run of the sweep on Dask; returns one row per run, in the sweep's order."""
+            workers: int | None = None, progress=None, mode: str | None = None,
+            done=None) -> list[dict]:
+    """Run every run of the sweep on Dask; returns one row per run, in the sweep's order.
+    ``progress(result)`` and ``done(index, result)`` hear of each run as it ends."""
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -275,6 +277,8 @@ def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
                 out[i] = {"completed": False, "reason": f"{type(exc).__name__}: {exc}"}
             if progress:
                 progress(out[i])
+            if done:
+                done(i, out[i])
     finally:
         client.close()
         if cluster is not None:
