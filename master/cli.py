@@ -495,10 +495,10 @@ def camera_bench(scenario, out_dir, seeds, mode, fit_it, fmu_dir) -> None:
     from master.study import camera_fit
 
     try:
-        name = _load(scenario).name
-        target = Path(out_dir) if out_dir else Path("results") / name
+        sc = _load(scenario)
+        target = Path(out_dir) if out_dir else Path("results") / sc.name
         if mode == "fmu":
-            _prebuild(_load(scenario), Path(fmu_dir))
+            _prebuild(sc, Path(fmu_dir))
         camera, files = None, []
         with Progress(console=out, transient=True) as bar:
             if fit_it:
@@ -594,11 +594,11 @@ def sensitivity(spec, out_dir, scheduler, workers, fmu_dir) -> None:
     from master.study import sensitivity as study
 
     try:
-        checked, _, base_path = study.load(Path(spec))
-        name = checked.name or Path(spec).stem
+        checked = study.load(Path(spec))
+        name = checked.spec.name or Path(spec).stem
         target = Path(out_dir) if out_dir else Path("results") / name
-        if checked.mode == "fmu":
-            _prebuild(_load(str(base_path)), Path(fmu_dir))
+        if checked.spec.mode == "fmu":
+            _prebuild(checked.base_scenario, Path(fmu_dir))
         with Progress(TextColumn("runs"), BarColumn(), MofNCompleteColumn(), console=out,
                       transient=True) as bar:
             task = bar.add_task("runs", total=None)

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-import copy
 import math
 import warnings
 
@@ -199,11 +198,7 @@ def test_the_noise_gain_predicts_the_position_noise_at_rest(scenario, params, ax
     raw = S.read_raw(path)
     raw["components"]["camera"]["parameters"].update(params)
     noise = A.measurement_noise(raw, path, duration=3.0)
-    rest = copy.deepcopy(raw)
-    rest.update(stop_time=3.5, metrics=None)
-    rest["components"]["trajectory"]["parameters"]["t_start"] = 100.0
-    rest["components"]["plant"].setdefault("parameters", {})["f_coulomb"] = 0.0
-    sc = S.from_dict(rest, path)
+    sc = S.from_dict(A.rest_scenario(raw, 3.0), path)
     loops = {lp.axis: lp for lp in A.loops(sc, str(path))}
     res = simulate(sc, "in-process")
     keep = res.time > 0.5

@@ -102,6 +102,16 @@ class ComponentModel:
             raise ComponentError(f"{type(self).__name__}: "
                                  + "; ".join(f"{name}: {text}" for name, text in trouble))
 
+    def _check_step(self, h: float) -> None:
+        """Repeat the checks for the rate a step of ``h`` implies, once per step size (for
+        a master that did not check the rates beforehand; h = t(n+1) - t(n) varies in its
+        last bits, so only a change beyond 1e-9 relative counts). ``initialize`` sets
+        ``_checked_h = None``."""
+        checked = self._checked_h
+        if checked is None or abs(h - checked) > 1e-9 * checked:
+            self._check_parameters(1.0 / h)
+            self._checked_h = h
+
     def params(self) -> Params:
         """The model parameters currently set on this component."""
         return Params(**{n: float(getattr(self, n)) for n in FIELDS})
@@ -293,11 +303,7 @@ class Camera(ComponentModel):
 
     def step(self, t: float, h: float) -> None:
         now = t + h
-        checked = self._checked_h       # h = t(n+1) - t(n) varies in its last bits
-        if checked is None or abs(h - checked) > 1e-9 * checked:
-            # a master that did not check the rates beforehand
-            self._check_parameters(1.0 / h)
-            self._checked_h = h
+        self._check_step(h)
         self._capture(now)
         self._deliver(now)
 
@@ -501,10 +507,7 @@ class ImageCamera(ComponentModel):
     # -- stepping -------------------------------------------------------------------------
     def step(self, t: float, h: float) -> None:
         now = t + h
-        checked = self._checked_h
-        if checked is None or abs(h - checked) > 1e-9 * checked:
-            self._check_parameters(1.0 / h)
-            self._checked_h = h
+        self._check_step(h)
         self._history.append((now, np.array([float(self.x), float(self.y), float(self.z)])))
         if len(self._history) > 64:
             del self._history[:-32]

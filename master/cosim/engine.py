@@ -99,12 +99,12 @@ class _Slot:
         self.inst = inst
         self.name = comp.name
         self.every = comp.every
-        self.src_index = src_index     # positions in the output cache of each input's source
         self.out_offset = out_offset
         self.n_out = n_out
         self.cost = 0.0
-        # a callable giving the inputs from the cache (None without inputs), with the
-        # connections' transformations applied (positions, functions)
+        # a callable giving the inputs from the cache (None without inputs): src_index are
+        # the positions of each input's source, transforms the connections' (position,
+        # function) pairs
         self.inputs = _getter(src_index)
         if transforms and self.inputs is not None:
             plain = self.inputs

@@ -242,6 +242,34 @@ def fmu_variables(path: Path) -> dict[str, Variable]:
     return out
 
 
+def component_variables(fmu: str, base: Path) -> tuple[str | None, Path | None, dict]:
+    """What a component's ``fmu`` names: (kind, None, its variables) for a library's kind,
+    (None, the file, its variables) for an FMU file relative to ``base``; ValueError with
+    what is wrong otherwise (nothing is loaded)."""
+    kind = kinds.get(fmu)
+    if kind is not None:
+        return fmu, None, dict(kind.variables)
+    if not fmu.endswith(".fmu"):
+        names = kinds.names()
+        raise ValueError(f"expected one of {', '.join(names)} or a path to an .fmu file "
+                         f"instead of {fmu!r}{_close(fmu, names)}" if names else
+                         f"expected a path to an .fmu file instead of {fmu!r} (no component "
+                         "library is installed: pip install -e .)")
+    try:
+        fmu_path = (base / fmu).resolve()
+        found = fmu_path.is_file()
+    except (OSError, ValueError) as exc:          # a NUL byte, a name too long
+        raise ValueError(f"not a usable path {fmu!r} ({exc})") from None
+    if not found:
+        raise ValueError(f"no such FMU file {str(fmu_path)!r}")
+    from .fmu_info import problem as fmu_problem
+
+    trouble = fmu_problem(fmu_path)
+    if trouble:
+        raise ValueError(f"{fmu_path.name}: {trouble}")
+    return None, fmu_path, fmu_variables(fmu_path)
+
+
 def component_seed(scenario_seed: int, name: str, stream: int = 0) -> int:
     """A 31-bit seed for one component, derived from the scenario seed and its name."""
     ss = np.random.SeedSequence([scenario_seed, zlib.crc32(name.encode()), stream])
@@ -538,33 +566,13 @@ class _Checker:
 
     # components ---------------------------------------------------------------------------
     def _variables(self, key: str, fmu: str) -> tuple[str | None, Path | None, dict] | None:
-        """A component's kind or FMU file and its declared variables; None if neither."""
-        kind = kinds.get(fmu)
-        if kind is not None:
-            return fmu, None, dict(kind.variables)
-        if not fmu.endswith(".fmu"):
-            names = kinds.names()
-            self.say(f"{key}.fmu", f"expected one of {', '.join(names)} or a path to an .fmu "
-                     f"file instead of {fmu!r}{_close(fmu, names)}" if names else
-                     f"expected a path to an .fmu file instead of {fmu!r} (no component "
-                     "library is installed: pip install -e .)")
-            return None
+        """A component's kind or FMU file and its declared variables; None (the problem
+        recorded) if neither."""
         try:
-            fmu_path = (self.base / fmu).resolve()
-            found = fmu_path.is_file()
-        except (OSError, ValueError) as exc:          # a NUL byte, a name too long
-            self.say(f"{key}.fmu", f"not a usable path {fmu!r} ({exc})")
+            return component_variables(fmu, self.base)
+        except ValueError as exc:
+            self.say(f"{key}.fmu", str(exc))
             return None
-        if not found:
-            self.say(f"{key}.fmu", f"no such FMU file {str(fmu_path)!r}")
-            return None
-        from .fmu_info import problem as fmu_problem
-
-        trouble = fmu_problem(fmu_path)
-        if trouble:
-            self.say(f"{key}.fmu", f"{fmu_path.name}: {trouble}")
-            return None
-        return None, fmu_path, fmu_variables(fmu_path)
 
     def _every(self, key: str, rate_hz: float | None) -> int:
         """How many base ticks one step of a component spans."""

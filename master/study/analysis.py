@@ -302,31 +302,37 @@ def _noise_gain_or_none(loop: Loop) -> float | None:
         return None
 
 
-def measurement_noise(raw: dict, path, mode: str = "in-process", fmu_dir=None,
-                      duration: float = 1.5) -> dict:
-    """The standard deviation (m) of the measurement error along each axis, measured on
-    the scenario's loop holding its start pose (the trajectory not started, Coulomb
-    friction off) over ``duration`` after 0.5 s: what :func:`noise_gain` multiplies."""
+def rest_scenario(raw: dict, duration: float) -> dict:
+    """The scenario's loop holding its start pose for 0.5 s + ``duration``: the trajectory
+    not started, Coulomb friction off, no metrics."""
     import copy
-    from pathlib import Path
-
-    from master.cosim import scenario
-    from master.cosim.pipeline import simulate
 
     r = copy.deepcopy(raw)
     r["stop_time"] = 0.5 + duration
     r["metrics"] = None
     r["name"] = f"{r.get('name', 'scenario')}_at_rest"
-    cam = None
-    for name, c in r["components"].items():
-        kind = c.get("fmu")
+    for c in r["components"].values():
         params = c.setdefault("parameters", {})
-        if kind == "trajectory":
+        if c.get("fmu") == "trajectory":
             params["t_start"] = 10.0 * r["stop_time"]
-        elif kind == "plant":
+        elif c.get("fmu") == "plant":
             params["f_coulomb"] = 0.0
-        elif kind in ("camera", "camera_image"):
-            cam = name
+    return r
+
+
+def measurement_noise(raw: dict, path, mode: str = "in-process", fmu_dir=None,
+                      duration: float = 1.5) -> dict:
+    """The standard deviation (m) of the measurement error along each axis, measured on
+    the loop at rest (:func:`rest_scenario`) over ``duration`` after 0.5 s: what
+    :func:`noise_gain` multiplies."""
+    from pathlib import Path
+
+    from master.cosim import scenario
+    from master.cosim.pipeline import simulate
+
+    r = rest_scenario(raw, duration)
+    cam = next((n for n, c in r["components"].items()
+                if c.get("fmu") in ("camera", "camera_image")), None)
     if cam is None:
         raise ValueError("measurement_noise: the scenario has no camera")
     sc = scenario.from_dict(r, Path(path))

@@ -120,6 +120,19 @@ def errors(res) -> tuple[float, float, float]:
             float(np.max(np.abs(err[t > 0.02])) * 1e6))
 
 
+def bench_run(raw: dict, path: Path, accel: float, seed: int, mode: str = "in-process",
+              fmu_dir: Path | None = None, camera: dict | None = None):
+    """One run of the bench at one acceleration and scenario seed (the RunResult)."""
+    r = _bench_raw(raw, accel, path, camera)
+    r["seed"] = seed
+    return simulate(scenario.from_dict(r, path), mode, fmu_dir)
+
+
+def lost_frames(res) -> float:
+    """The frames the camera lost in a run (0 for a camera that does not count them)."""
+    return float(res.column("camera.lost")[-1]) if "camera.lost" in res.columns else 0.0
+
+
 def run(path: Path, mode: str = "in-process", fmu_dir: Path | None = None, seeds: int = 3,
         accels=ACCELS, progress=None, camera: dict | None = None) -> Bench:
     """Table III: the bench scenario at each acceleration, ``seeds`` runs each (``camera``:
@@ -130,15 +143,12 @@ def run(path: Path, mode: str = "in-process", fmu_dir: Path | None = None, seeds
     for accel in accels:
         stats = []
         for seed in range(seeds):
-            r = _bench_raw(raw, accel, path, camera)
-            r["seed"] = seed
-            res = simulate(scenario.from_dict(r, path), mode, fmu_dir)
+            res = bench_run(raw, path, accel, seed, mode, fmu_dir, camera)
             if not res.completed:
                 from master.cosim.errors import RunError
                 raise RunError("the bench", f"the run at {accel:g} m/s^2 failed: {res.reason}",
                                res.steps / res.scenario.rate_hz)
-            lost = res.column("camera.lost")[-1] if "camera.lost" in res.columns else 0.0
-            stats.append((*errors(res), lost))
+            stats.append((*errors(res), lost_frames(res)))
             if seed == 0:
                 runs[accel] = res
             if progress:

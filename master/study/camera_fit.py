@@ -31,7 +31,6 @@ from pathlib import Path
 import numpy as np
 
 from master.cosim import scenario
-from master.cosim.pipeline import simulate
 
 from . import camera_bench
 
@@ -58,10 +57,8 @@ def _figures(raw: dict, path: Path, params: dict, seeds: int, accels) -> list[fl
     for accel in accels:
         d, s = [], []
         for seed in range(seeds):
-            r = camera_bench._bench_raw(raw, accel, path, params)
-            r["seed"] = seed
-            res = simulate(scenario.from_dict(r, path), "in-process")
-            lost = res.column("camera.lost")[-1]
+            res = camera_bench.bench_run(raw, path, accel, seed, camera=params)
+            lost = camera_bench.lost_frames(res)
             big = 1e6 if not res.completed or lost > 0 else 0.0   # a lost track: no fit
             at_rest, moving, _ = camera_bench.errors(res) if res.completed else (0, 0, 0)
             d.append(moving + big)

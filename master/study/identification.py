@@ -21,9 +21,8 @@ from typing import Literal
 import numpy as np
 from pydantic import ValidationError
 
-from master.cosim import kinds
-from master.cosim.scenario import Seed, _close, _Strict, component_seed, fmu_variables, \
-    validation_problems
+from master.cosim.scenario import Seed, _close, _Strict, component_seed, \
+    component_variables, validation_problems
 
 
 class IdentificationSpec(_Strict):
@@ -39,22 +38,10 @@ def _declared(cs: dict, base: Path) -> dict | None:
     fmu = cs.get("fmu")
     if not isinstance(fmu, str):
         return None
-    kind = kinds.get(fmu)
-    if kind is not None:
-        return dict(kind.variables)
-    if not fmu.endswith(".fmu"):
-        return None
     try:
-        path = (base / fmu).resolve()
-        if not path.is_file():
-            return None
-    except (OSError, ValueError):                   # a NUL in the name: reported by the core
+        return component_variables(fmu, base)[2]
+    except ValueError:
         return None
-    from master.cosim.fmu_info import problem
-
-    if problem(path):
-        return None
-    return fmu_variables(path)
 
 
 def _true_values(cs: dict, variables: dict, fields) -> dict | None:

@@ -21,6 +21,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
 
@@ -55,9 +56,48 @@ class SensitivitySpec(_Strict):
     outputs: list[str] = Field(min_length=1)
 
 
-def load(path: Path) -> tuple[SensitivitySpec, dict, Path]:
-    """The checked spec, its base scenario's dict and that scenario's path; every factor
-    is checked by resolving the base scenario at the factors' low and high ends."""
+@dataclass(frozen=True)
+class Study:
+    spec: SensitivitySpec
+    base: dict                    # the base scenario as a dict
+    base_path: Path
+    base_scenario: scenario.Scenario
+    integers: frozenset           # the factors whose key takes an integer
+
+    def point_raw(self, point: dict, seed: int = 0) -> dict:
+        """The base scenario with the factors set to ``point`` and the scenario seed."""
+        import copy
+
+        raw = copy.deepcopy(self.base)
+        for key, value in point.items():
+            sweep._set_path(raw, key, int(round(value)) if key in self.integers
+                            else float(value))
+        raw["seed"] = seed
+        return raw
+
+
+def _integer_keys(sc: scenario.Scenario, keys) -> frozenset:
+    """The keys that take an integer: a component's Integer variable, or a top-level
+    integer field of the scenario (its seed), read from the declarations, not guessed."""
+    out = set()
+    for key in keys:
+        parts = key.split(".")
+        if len(parts) == 4 and parts[0] == "components" and parts[2] == "parameters":
+            comp = next((c for c in sc.components if c.name == parts[1]), None)
+            var = comp.variables.get(parts[3]) if comp else None
+            if var is not None and var.type == "Integer":
+                out.add(key)
+        elif len(parts) == 1:
+            field = scenario.ScenarioSpec.model_fields.get(key)
+            if field is not None and field.annotation is int:
+                out.add(key)
+    return frozenset(out)
+
+
+def load(path: Path) -> Study:
+    """The checked study: its spec, its base scenario (as a dict and resolved) and which
+    factors take integers; every factor is checked by resolving the base scenario at the
+    factors' low and high ends."""
     path = Path(path)
     raw = scenario.read_yaml(path, "sensitivity")
     try:
@@ -76,36 +116,28 @@ def load(path: Path) -> tuple[SensitivitySpec, dict, Path]:
         base = scenario.read_raw(base_path)
     except ScenarioError as exc:
         raise ScenarioError([f"{path}: scenario: {p}" for p in exc.problems]) from None
+    fields = scenario.ScenarioSpec.model_fields
+    for key in spec.factors:
+        head = key.split(".", 1)[0]
+        if head not in fields:
+            problems.append(f"{path}: factors.{key}: {head!r} is not a scenario key"
+                            f"{scenario._close(head, fields)}")
     if problems:
         raise ScenarioError(problems)
+    try:
+        resolved = scenario.from_dict(base, base_path)
+    except ScenarioError as exc:
+        raise ScenarioError([f"{path}: scenario: {p}" for p in exc.problems]) from None
+    study = Study(spec, base, base_path, resolved, _integer_keys(resolved, spec.factors))
     for end in (0, 1):
         point = {k: f.range[end] for k, f in spec.factors.items()}
         try:
-            scenario.from_dict(_overlay(base, point, spec), base_path)
+            scenario.from_dict(study.point_raw(point), base_path)
         except ScenarioError as exc:
             which = "low" if end == 0 else "high"
             raise ScenarioError([f"{path}: factors at their {which} ends: {p}"
                                  for p in exc.problems]) from None
-    return spec, base, base_path
-
-
-def _overlay(base: dict, point: dict, spec: SensitivitySpec, seed: int = 0) -> dict:
-    import copy
-
-    raw = copy.deepcopy(base)
-    for key, value in point.items():
-        head = key.split(".", 1)[0]
-        if head not in scenario.ScenarioSpec.model_fields:
-            raise ScenarioError(f"factors.{key}: {head!r} is not a scenario key"
-                                f"{scenario._close(head, scenario.ScenarioSpec.model_fields)}")
-        sweep._set_path(raw, key, _typed(value, key))
-    raw["seed"] = seed
-    return raw
-
-
-def _typed(value: float, key: str):
-    """A factor's value as the key wants it: a whole number for a count or a seed."""
-    return int(round(value)) if key.rsplit(".", 1)[-1] in ("seed", "n_substeps") else float(value)
+    return study
 
 
 def problem(spec: SensitivitySpec) -> dict:
@@ -156,7 +188,8 @@ def run(path: Path, out: Path, fmu_dir: Path, scheduler: str | None = None,
         workers: int | None = None, progress=None) -> dict:
     """Sample, run what ``runs.jsonl`` does not hold yet, and analyse; returns the
     indices by output (and how many runs were done now, reused and failed)."""
-    spec, base, base_path = load(path)
+    study = load(path)
+    spec, base_path = study.spec, study.base_path
     points = sample(spec)
     names = list(spec.factors)
     out.mkdir(parents=True, exist_ok=True)
@@ -170,7 +203,7 @@ def run(path: Path, out: Path, fmu_dir: Path, scheduler: str | None = None,
             keys.append((i, key))
             if key not in done:
                 todo.append((key, sweep.Run((("point", str(i)),), seed,
-                                            _overlay(base, point, spec, seed),
+                                            study.point_raw(point, seed),
                                             str(base_path))))
     fresh = 0
     if todo:
