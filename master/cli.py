@@ -438,15 +438,23 @@ def build_cmd(out_dir, force) -> None:
 @click.argument("scenario", type=click.Path(dir_okay=False), default="scenarios/square.yaml")
 @click.option("--repeat", type=click.IntRange(1, 50), default=3, show_default=True,
               help="Runs per mode; the fastest is reported.")
+@click.option("--runs", type=click.IntRange(0, 100_000), default=200, show_default=True,
+              help="Runs per mode for the throughput over Dask workers (0: skip it).")
+@click.option("--workers", type=click.IntRange(1, 256), default=2, show_default=True,
+              help="Local Dask workers for the throughput.")
 @fmu_dir_option
-def bench(scenario, repeat, fmu_dir) -> None:
-    """Measure the real-time factor in FMU, in-process and isolated modes, and each step's
-    cost."""
-    from master.study.bench import bench as run_bench
+def bench(scenario, repeat, runs, workers, fmu_dir) -> None:
+    """Measure the real-time factor in FMU, in-process and isolated modes, each step's
+    cost, what a run costs besides its loop, and runs per second over Dask workers."""
+    from master.study import bench as b
 
     try:
         sc = _load(scenario)
-        report = run_bench(sc, repeat, Path(fmu_dir), execute)
+        report = b.bench(sc, repeat, Path(fmu_dir), execute)
+        modes = [m for m in ("in-process", "fmu") if m in report["modes"]]
+        setup = {m: b.setup_costs(sc, m, Path(fmu_dir)) for m in modes}
+        warm = b.warm_up_s()
+        rates = b.throughput(sc, modes, runs, workers, Path(fmu_dir)) if runs else {}
     except MasterError as exc:
         _fail(exc)
         return
@@ -472,6 +480,30 @@ def bench(scenario, repeat, fmu_dir) -> None:
         costs.add_row(name, *[f"{c[m][name]:.1f} us" if m in c else "-"
                               for m in ("fmu", "in-process", "isolated")])
     out.print(costs)
+    per_run = Table(title="one run's cost in a worker, after its first run (median of 20)",
+                    header_style="bold")
+    per_run.add_column("mode")
+    for col in ("resolve scenario", "set-up (instantiate, initialise)", "stepping loop",
+                "accuracy figures", "total"):
+        per_run.add_column(col, justify="right")
+    for m, parts in setup.items():
+        per_run.add_row(m, *[f"{parts[k]:.2f} ms" for k in ("resolve", "setup", "loop",
+                                                             "metrics")],
+                        f"{sum(parts.values()):.2f} ms")
+    out.print(per_run)
+    out.print(f"once per worker: importing the model and loading its compiled kernels "
+              f"{warm:.2f} s")
+    if rates:
+        tp = Table(title=f"throughput: {runs} runs per mode over {workers} local Dask "
+                   "worker(s)", header_style="bold")
+        for col in ("mode", "runs per second", "steady (second half)", "all runs",
+                    "cluster start-up"):
+            tp.add_column(col, justify="left" if col == "mode" else "right")
+        for m, r in rates.items():
+            steady = r["steady_runs_per_s"]
+            tp.add_row(m, f"{r['runs_per_s']:.1f}", "-" if steady is None else f"{steady:.1f}",
+                       f"{r['runs_s']:.2f} s", f"{r['cluster_s']:.2f} s")
+        out.print(tp)
 
 
 @main.command("camera-bench")
@@ -579,7 +611,7 @@ def experiment(scenarios, out_dir, seeds, mode, fmu_dir) -> None:
 @main.command()
 @click.argument("spec", type=click.Path(dir_okay=False))
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Folder for runs.jsonl, sensitivity.json and sensitivity.csv "
+              help="Folder for runs.jsonl, sensitivity.json, .csv, .md and the figures "
                    "[default: results/<name>].")
 @click.option("--scheduler", default=None, help="Address of an existing Dask scheduler "
               "[default: a local cluster].")
@@ -589,7 +621,8 @@ def experiment(scenarios, out_dir, seeds, mode, fmu_dir) -> None:
 def sensitivity(spec, out_dir, scheduler, workers, fmu_dir) -> None:
     """Global sensitivity (SALib: Morris or Sobol') of a scenario's figures to the factors
     SPEC names; runs already in the output folder are not redone."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
+                               TimeElapsedColumn)
 
     from master.study import sensitivity as study
 
@@ -598,29 +631,84 @@ def sensitivity(spec, out_dir, scheduler, workers, fmu_dir) -> None:
         name = checked.spec.name or Path(spec).stem
         target = Path(out_dir) if out_dir else Path("results") / name
         if checked.spec.mode == "fmu":
-            _prebuild(checked.base_scenario, Path(fmu_dir))
-        with Progress(TextColumn("runs"), BarColumn(), MofNCompleteColumn(), console=out,
-                      transient=True) as bar:
+            from master.cosim.pipeline import kinds_of, prebuild
+
+            prebuild(kinds_of(checked.scenarios), Path(fmu_dir),
+                     lambda text: out.print(text, markup=False))
+        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                      TimeElapsedColumn(), console=out, transient=True) as bar:
             task = bar.add_task("runs", total=None)
+
+            def stage(method, todo):
+                bar.reset(task, total=todo, description=f"{method} runs")
+
             result = study.run(Path(spec), target, Path(fmu_dir), scheduler, workers,
-                               progress=lambda _: bar.advance(task))
+                               progress=lambda _: bar.advance(task), stage=stage)
     except MasterError as exc:
         _fail(exc)
         return
-    out.print(f"[bold]{result['name']}[/]: {result['method']}, {result['points']} points, "
-              f"{result['runs']} runs ({result['runs_now']} now, {result['runs_reused']} "
-              f"reused), {len(result['failed_points'])} point(s) with a failed run")
-    for output, idx in result["indices"].items():
-        if idx is None:
-            out.print(f"{output}: no indices (a point is missing)")
-            continue
-        table = Table(title=output, header_style="bold")
-        table.add_column("factor")
-        cols = list(next(iter(idx.values())))
-        for c in cols:
-            table.add_column(c, justify="right")
-        for factor, vals in idx.items():
-            table.add_row(factor, *[f"{vals[c]:.4g}" for c in cols])
-        out.print(table)
-    out.print(f"written: {target / 'sensitivity.json'}, {target / 'sensitivity.csv'}, "
-              f"{target / 'runs.jsonl'}")
+    _print_sensitivity(result)
+    written = [target / "sensitivity.json", target / "sensitivity.csv",
+               target / "runs.jsonl", *[Path(p) for p in result.get("written", [])]]
+    out.print("written: " + ", ".join(str(p) for p in written[:4])
+              + (f" and {len(written) - 4} figure(s)" if len(written) > 4 else ""))
+
+
+def _print_sensitivity(result: dict) -> None:
+    """Per stage and output figure: for one scenario, each output's three largest
+    indices; over cells, each factor's count of cells it drives (Morris) or its mean
+    indices (Sobol'). Then in how much of the space each finding holds."""
+    from master.study.sensitivity_report import drivers, flip_share
+
+    cells = result["cells"] or [""]
+    label = {k: f["label"] for k, f in result["factors"].items()}
+    out.print(f"[bold]{result['name']}[/]: {len(cells)} cell(s), {result['runs_total']} "
+              f"runs ({result['runs_now_total']} now), {result['wall_time_s']:.0f} s")
+    for st in result["stages"]:
+        morris = st["method"] == "morris"
+        out.print(f"{st['method']}: {len(st['factors'])} factors, {st['points']} points, "
+                  f"{st['runs']} runs ({st['runs_now']} now, {st['runs_reused']} reused), "
+                  f"{st['failed_runs']} failed run(s)")
+        for metric in result["outputs"]:
+            idxs = [st["indices"].get(f"{c}: {metric}" if c else metric) for c in cells]
+            table = Table(title=metric, header_style="bold")
+            table.add_column("factor")
+            if morris:
+                for col in ("first driver in", "a driver in", "largest mu*"):
+                    table.add_column(col, justify="right")
+                firsts = [d[0][0] for d in (drivers(result, i) for i in idxs) if d]
+                for k in st["factors"]:
+                    lab = label[k]
+                    any_ = sum(lab in [x[0] for x in drivers(result, i)] for i in idxs)
+                    mus = [i[k]["mu_star"] for i in idxs if i]
+                    table.add_row(lab, f"{firsts.count(lab)} / {len(cells)}",
+                                  f"{any_} / {len(cells)}",
+                                  f"{max(mus):.3g}" if mus else "-")
+            else:
+                for col in ("mean S1", "mean ST", "largest ST"):
+                    table.add_column(col, justify="right")
+                for k in st["factors"]:
+                    s1 = [i[k]["S1"] for i in idxs if i]
+                    stt = [i[k]["ST"] for i in idxs if i]
+                    table.add_row(label[k], *(f"{v:.2f}" for v in (
+                        sum(s1) / max(len(s1), 1), sum(stt) / max(len(stt), 1),
+                        max(stt, default=float("nan")))))
+            missing = sum(i is None for i in idxs)
+            if missing:
+                table.caption = f"{missing} cell(s) without indices (a point failed)"
+            out.print(table)
+        if st["findings"]:
+            ft = Table(title="the paper's findings", header_style="bold")
+            for col in ("finding", "scope", "at the defaults", "holds in", "flipped most by"):
+                ft.add_column(col, justify="right" if col == "holds in" else "left")
+            at_base = result["base"]["findings"]
+            for name, f in st["findings"].items():
+                frac = "-" if f["holds_fraction"] is None else \
+                    f"{100 * f['holds_fraction']:.0f} % of {f['points']}"
+                drv = drivers(result, st["indices"].get(name)) if morris else []
+                short = name[len("finding "):].rsplit(" [", 1)[0]
+                ft.add_row(f"{f['statement'][:3]} {short}", name.rsplit("[", 1)[1].rstrip("]"),
+                           {True: "holds", False: "no"}.get(at_base.get(name), "-"), frac,
+                           ", ".join(f"{lab} ({100 * flip_share(result, mu):.0f} %)"
+                                     for lab, mu, _ in drv[:3]))
+            out.print(ft)

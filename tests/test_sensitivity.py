@@ -94,3 +94,81 @@ def test_a_wrong_factor_is_refused_in_one_line(tmp_path):
     assert proc.returncode == 2, proc.stderr
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "sigmaa" in lines[0] and "Traceback" not in proc.stderr
+
+
+def _cells_study(root: Path, name: str = "cells") -> Path:
+    """A study over eight cells of the paper's grid (the square, joint CTC and the vision
+    scheme, both sensors, both identifications, the paper's law) and two factors, one of
+    which (the camera's latency) only the vision cells have."""
+    import yaml
+
+    spec = {"name": name, "sweep": str(SCENARIOS / "paper_tables.yaml"),
+            "cells": {"trajectory": "square", "controller": ["joint_ctc", "vision_ctc"],
+                      "law": "paper"},
+            "method": "morris", "samples": 3, "seed": 3, "mode": "in-process",
+            "outputs": ["static_error_um"], "findings": True,
+            "factors": {"components.camera.parameters.latency": {"range": [0.0, 0.005]},
+                        "components.plant.parameters.f_coulomb": {"range": [0.0, 50.0]}}}
+    path = root / f"{name}.yaml"
+    path.write_text(yaml.safe_dump(spec))
+    return path
+
+
+LATENCY, COULOMB = "components.camera.parameters.latency", "components.plant.parameters.f_coulomb"
+
+
+@pytest.fixture(scope="module")
+def cells_study(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cells")
+    spec = _cells_study(root)
+    return root, spec, sensitivity.run(spec, root / "local", root, workers=2)
+
+
+def test_a_factor_applies_to_the_cells_that_have_its_component(cells_study):
+    """The latency moves the vision cells only; in the joint CTC cells a move of the latency
+    is the same run (run once, its effect exactly zero); in the vision cells it is the
+    first driver (5 ms of lag at 3 m/s^2 moves the pose by far more than the camera's
+    noise), ahead of a Coulomb friction the controller does not model."""
+    _, _, out = cells_study
+    vision = [c for c in out["cells"] if "vision_ctc" in c]
+    assert len(out["cells"]) == 8 and len(vision) == 4
+    assert out["factors"][LATENCY]["applies"] == vision
+    assert out["runs_now"] < out["runs"]              # the repeated runs were run once
+    for cell in out["cells"]:
+        idx = out["indices"][f"{cell}: static_error_um"]
+        if cell in vision:
+            assert idx[LATENCY]["mu_star"] > 100.0 and \
+                idx[LATENCY]["mu_star"] > idx[COULOMB]["mu_star"], (cell, idx)
+        else:
+            assert idx[LATENCY]["mu_star"] == 0.0 and idx[COULOMB]["mu_star"] > 10.0, \
+                (cell, idx)
+
+
+def test_each_finding_is_evaluated_at_every_point_and_reported(cells_study):
+    """(c) holds for joint CTC at every point (the encoders' resolution, 1 or 10 um,
+    moves its error by far less than the identification does, whatever the friction);
+    (d) is evaluated at every point; the report names every cell and its figures exist."""
+    root, _, out = cells_study
+    found = out["stages"][0]["findings"]
+    joint = found["finding joint_ctc_identification [square and circle]"]
+    assert joint["holds_fraction"] == 1.0 and joint["points"] == out["points"]
+    assert found["finding vision_sensor [square and circle]"]["points"] == out["points"]
+    md = (root / "local" / "sensitivity.md").read_text()
+    assert all(f"| {cell} |" in md for cell in out["cells"])
+    assert "holds in" in md and "latency" in md
+    for name in ("sensitivity_morris_static_error_um.png", "sensitivity_findings.png"):
+        assert (root / "local" / name).stat().st_size > 10_000
+
+
+def test_a_study_on_an_existing_dask_scheduler_gives_the_local_numbers(cells_study,
+                                                                       dask_scheduler):
+    from conftest import run_cli
+
+    root, spec, local = cells_study
+    proc = run_cli("sensitivity", str(spec), "--out", str(root / "remote"),
+                   "--scheduler", dask_scheduler)
+    assert proc.returncode == 0, proc.stderr
+    assert "first driver in" in proc.stdout and "holds in" in proc.stdout
+    remote = json.loads((root / "remote" / "sensitivity.json").read_text())
+    assert remote["runs_now_total"] == local["runs_now_total"] > 0     # all run there
+    assert remote["indices"] == local["indices"]

@@ -212,38 +212,18 @@ def test_bad_sweep_file(tmp_path, change, needle):
     assert "runs" not in proc.stdout     # nothing started
 
 
-def test_sweep_on_an_existing_dask_cluster(tmp_path, fmu_dir):
+def test_sweep_on_an_existing_dask_cluster(tmp_path, fmu_dir, dask_scheduler):
     """--scheduler ADDRESS sends the runs to a Dask cluster started elsewhere; the numbers
     are those of the local cluster."""
-    import socket
-    import subprocess
-    import sys
-    import time
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
-    address = f"tcp://127.0.0.1:{port}"
-    procs = [subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",
-                               "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
-    try:
-        time.sleep(2.0)
-        procs.append(subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_worker",
-                                       address, "--nthreads", "1", "--no-dashboard"],
-                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-        grid = {"trajectory": ["square"], "controller": ["vision_ctc", "cartesian_ctc"]}
-        path = sweep_file(tmp_path, grid=grid, seeds=1)
-        remote, local = tmp_path / "remote", tmp_path / "local"
-        proc = run_cli("sweep", path, "--out", str(remote), "--scheduler", address)
-        assert proc.returncode == 0, proc.stderr
-        assert "scheduler " + address in proc.stdout
-        proc = run_cli("sweep", path, "--out", str(local), "--workers", "1")
-        assert proc.returncode == 0, proc.stderr
-        a, b = (sweep.read_csv(d / "table.csv") for d in (remote, local))
-        assert [(r["static_um"], r["dynamic_um"]) for r in a] == \
-            [(r["static_um"], r["dynamic_um"]) for r in b]
-    finally:
-        for p in reversed(procs):
-            p.terminate()
-            p.wait(timeout=20)
+    address = dask_scheduler
+    grid = {"trajectory": ["square"], "controller": ["vision_ctc", "cartesian_ctc"]}
+    path = sweep_file(tmp_path, grid=grid, seeds=1)
+    remote, local = tmp_path / "remote", tmp_path / "local"
+    proc = run_cli("sweep", path, "--out", str(remote), "--scheduler", address)
+    assert proc.returncode == 0, proc.stderr
+    assert "scheduler " + address in proc.stdout
+    proc = run_cli("sweep", path, "--out", str(local), "--workers", "1")
+    assert proc.returncode == 0, proc.stderr
+    a, b = (sweep.read_csv(d / "table.csv") for d in (remote, local))
+    assert [(r["static_um"], r["dynamic_um"]) for r in a] == \
+        [(r["static_um"], r["dynamic_um"]) for r in b]

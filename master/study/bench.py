@@ -35,3 +35,79 @@ def bench(sc, repeat: int, fmu_dir: Path, execute) -> dict:
     return {"modes": modes,
             "ratio": best["fmu"] / best["in-process"] if "in-process" in best else None,
             "isolation_ratio": best["isolated"] / best["fmu"], "step_cost_us": costs}
+
+
+def setup_costs(sc, mode: str, fmu_dir: Path, repeat: int = 20) -> dict:
+    """What one run costs besides its stepping loop, in this process (after a first run,
+    as in a sweep's worker), in ms, the median of ``repeat`` runs: resolving the scenario
+    from its dict (the checks, the identification draw), everything ``simulate`` does
+    outside the loop (instantiation, initialisation, the result arrays) and the accuracy
+    figures; and the loop itself."""
+    import statistics
+    import time
+
+    from master.cosim import scenario
+    from master.cosim.pipeline import simulate
+    from master.study import metrics
+
+    simulate(sc, mode, fmu_dir)
+    parts: dict[str, list[float]] = {"resolve": [], "setup": [], "loop": [], "metrics": []}
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        again = scenario.from_dict(sc.spec, sc.path)
+        t1 = time.perf_counter()
+        res = simulate(again, mode, fmu_dir)
+        t2 = time.perf_counter()
+        metrics.summary(res)
+        t3 = time.perf_counter()
+        parts["resolve"].append(t1 - t0)
+        parts["setup"].append(t2 - t1 - res.wall_time_s)
+        parts["loop"].append(res.wall_time_s)
+        parts["metrics"].append(t3 - t2)
+    return {k: 1e3 * statistics.median(v) for k, v in parts.items()}
+
+
+def warm_up_s() -> float:
+    """Seconds a fresh worker process spends importing the model and loading its compiled
+    kernels from the cache (paid once per worker)."""
+    import subprocess
+    import sys
+
+    code = ("import time; t = time.perf_counter(); from orthoglide import kernels; "
+            "kernels.warm_up(); print(time.perf_counter() - t)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    return float(done.stdout.strip().splitlines()[-1])
+
+
+def throughput(sc, modes, runs: int, workers: int, fmu_dir: Path) -> dict:
+    """Runs per second of the scenario (seeds 0, 1, ...) over ``workers`` local Dask
+    workers, per mode, from the first submission to the last result (a run's cost as in a
+    sweep: the scenario resolved from its dict in the worker, run, summarised), over all
+    of them (each worker's first run loads the kernels) and over the second half of the
+    results (the steady rate); and the cluster's start-up, paid once per sweep."""
+    from master.study import sweep
+
+    out = {}
+    for mode in modes:
+        items = []
+        for seed in range(runs):
+            raw = dict(sc.spec)
+            raw["seed"] = seed
+            items.append(sweep.Run((("seed", str(seed)),), seed, raw, str(sc.path)))
+        sw = sweep.Sweep(Path(sc.path), sc.name, {}, items, [], {}, mode, [], 1)
+        clock: dict = {}
+        rows = sweep.execute(sw, fmu_dir, None, workers, None, mode, clock=clock)
+        failed = [r for r in rows if not r.get("completed")]
+        if failed:
+            from master.cosim.errors import RunError
+
+            raise RunError(sc.name, failed[0].get("reason") or "run failed", 0.0)
+        ends = sorted(clock["ends"])
+        half = len(ends) // 2
+        steady = (len(ends) - half) / (ends[-1] - ends[half - 1]) \
+            if half and ends[-1] > ends[half - 1] else None
+        out[mode] = {"runs": runs, "workers": workers, "runs_per_s": runs / clock["runs_s"],
+                     "steady_runs_per_s": steady, "runs_s": clock["runs_s"],
+                     "cluster_s": clock["cluster_s"]}
+    return out

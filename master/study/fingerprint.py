@@ -35,7 +35,8 @@ def _digest(columns, data) -> str:
 def fingerprints(sweep_seeds: int = 0) -> dict[str, str]:
     out = {}
     for path in sorted(SCENARIOS.glob("*.yaml")):
-        if path.name == "paper_tables.yaml":
+        raw = scenario.read_yaml(path)
+        if "factors" in raw or "grid" in raw:     # a sensitivity or a sweep file
             continue
         sc = scenario.load(path)
         for mode in ("fmu", "in-process"):

@@ -231,11 +231,22 @@ def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
     return out
 
 
+#: the most runs a Dask task carries (see :func:`execute`)
+BATCH = 16
+
+
+def run_batch(items, mode: str, fmu_dir: str) -> list[dict]:
+    """Several runs as one Dask task: (raw, path) pairs, each as :func:`run_one`."""
+    return [run_one(raw, path, mode, fmu_dir) for raw, path in items]
+
+
 def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
             workers: int | None = None, progress=None, mode: str | None = None,
-            done=None) -> list[dict]:
+            done=None, clock: dict | None = None) -> list[dict]:
     """Run every run of the sweep on Dask; returns one row per run, in the sweep's order.
-    ``progress(result)`` and ``done(index, result)`` hear of each run as it ends."""
+    ``progress(result)`` and ``done(index, result)`` hear of each run as it ends;
+    ``clock`` gets ``cluster_s`` (starting or reaching the cluster), ``runs_s`` (from
+    the first submission to the last result) and ``ends`` (when each result came)."""
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -248,6 +259,7 @@ def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
                      "distributed.admin.system-monitor.interval": "5s"})
     import tempfile
 
+    t_start = time.perf_counter()
     cluster = None
     scratch = tempfile.TemporaryDirectory(prefix="dask-")   # Dask's scratch space, removed
     dask.config.set({"temporary-directory": scratch.name})
@@ -264,21 +276,37 @@ def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
                                dashboard_address=None, silence_logs=50,
                                local_directory=scratch.name)
         client = Client(cluster)
+    t_ready = time.perf_counter()
     try:
-        futures = [client.submit(run_one, r.raw, r.path, mode, str(fmu_dir), pure=False)
-                   for r in sw.runs]
-        index = {f.key: i for i, f in enumerate(futures)}
-        out: list[dict | None] = [None] * len(futures)
+        # runs go in batches, so that the scheduler's cost per task (about a millisecond,
+        # on the same two cores) is paid per batch: several batches per worker keep the
+        # load balanced, and a batch is at most BATCH runs so that results come often
+        n_workers = len(client.scheduler_info().get("workers", {})) or 1
+        size = max(1, min(BATCH, len(sw.runs) // (8 * n_workers)))
+        batches = [list(range(i, min(i + size, len(sw.runs))))
+                   for i in range(0, len(sw.runs), size)]
+        futures = [client.submit(run_batch, [(sw.runs[i].raw, sw.runs[i].path) for i in b],
+                                 mode, str(fmu_dir), pure=False) for b in batches]
+        index = {f.key: b for f, b in zip(futures, batches)}
+        out: list[dict | None] = [None] * len(sw.runs)
         for fut in as_completed(futures):
-            i = index[fut.key]
+            mine = index[fut.key]
             try:
-                out[i] = fut.result()
+                results = fut.result()
             except Exception as exc:
-                out[i] = {"completed": False, "reason": f"{type(exc).__name__}: {exc}"}
-            if progress:
-                progress(out[i])
-            if done:
-                done(i, out[i])
+                results = [{"completed": False, "reason": f"{type(exc).__name__}: {exc}"}] \
+                    * len(mine)
+            if clock is not None:
+                clock.setdefault("ends", []).extend([time.perf_counter()] * len(mine))
+            for i, res in zip(mine, results):
+                out[i] = res
+                if progress:
+                    progress(res)
+                if done:
+                    done(i, res)
+        if clock is not None:
+            clock["cluster_s"] = t_ready - t_start
+            clock["runs_s"] = time.perf_counter() - t_ready
     finally:
         client.close()
         if cluster is not None:
