@@ -442,12 +442,34 @@ def build_cmd(out_dir, force) -> None:
               help="Runs per mode for the throughput over Dask workers (0: skip it).")
 @click.option("--workers", type=click.IntRange(1, 256), default=2, show_default=True,
               help="Local Dask workers for the throughput.")
+@click.option("--overhead", "overhead_fmu", type=click.Path(dir_okay=False, exists=True),
+              default=None, help="Instead: the master's own cost per tick, 4 instances of "
+              "this FMU for 20,000 ticks at 1 kHz, ours against ecos and libcosim.")
 @fmu_dir_option
-def bench(scenario, repeat, runs, workers, fmu_dir) -> None:
+def bench(scenario, repeat, runs, workers, overhead_fmu, fmu_dir) -> None:
     """Measure the real-time factor in FMU, in-process and isolated modes, each step's
-    cost, what a run costs besides its loop, and runs per second over Dask workers."""
+    cost, what a run costs besides its loop, and runs per second over Dask workers; or,
+    with --overhead FMU, the master's own cost per tick against other masters."""
     from master.study import bench as b
 
+    if overhead_fmu:
+        try:
+            got = b.overhead(Path(overhead_fmu), repeat=repeat)
+        except MasterError as exc:
+            _fail(exc)
+            return
+        table = Table(title=f"{got['system']}: {got['ticks']:,} ticks at {got['rate_hz']:g} "
+                      f"Hz, no connections, best of {repeat}", header_style="bold")
+        table.add_column("master")
+        table.add_column("us per tick", justify="right")
+        table.add_column("real-time factor", justify="right")
+        for name, us in got["us_per_tick"].items():
+            rtf = 1e6 / got["rate_hz"] / us if us == us and us > 0 else float("nan")
+            table.add_row(name, f"{us:.2f}", f"{rtf:,.0f}x")
+        out.print(table)
+        if got["missing"]:
+            out.print(f"not installed: {', '.join(got['missing'])} (pip install -e '.[test]')")
+        return
     try:
         sc = _load(scenario)
         report = b.bench(sc, repeat, Path(fmu_dir), execute)

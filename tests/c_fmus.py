@@ -78,3 +78,15 @@ def build_probe(root: Path, variant: str = "plain") -> Path:
                                   (macro,) if macro else ())
     assert messages.strip() == "", messages
     return fmu
+
+
+def build_dahlquist(root: Path) -> Path:
+    """Compile and pack the c_dahlquist FMU under ``root``; its path."""
+    fmu, _ = compile_c_fmu(root, C_DIR / "c_dahlquist.c", "c_dahlquist",
+                           (C_DIR / "c_dahlquist.xml").read_text(encoding="utf-8"))
+    return fmu
+
+
+if __name__ == "__main__":
+    # python tests/c_fmus.py DIR: build c_dahlquist.fmu in DIR (for bench --overhead)
+    print(build_dahlquist(Path(sys.argv[1] if len(sys.argv) > 1 else ".")))

@@ -77,6 +77,8 @@ class RunResult:
     step_cost_us: dict[str, float] = field(default_factory=dict)
     fmu_output: str = ""           # what the FMUs wrote on standard output (master.cosim.capture)
     interrupted: int | None = None  # the signal that stopped the run, if one did
+    #: the tick loop that ran: "compiled", or "python: <why not compiled>"
+    loop: str = ""
 
     @property
     def time(self) -> np.ndarray:
@@ -102,6 +104,10 @@ class _Slot:
         self.out_offset = out_offset
         self.n_out = n_out
         self.cost = 0.0
+        self.src = list(src_index)
+        self.transforms = tuple(transforms)
+        self.binding: tuple[list, list] = ([], [])   # (inputs, outputs): (name, type) pairs
+        self.latch_offset = 0                          # where its inputs start among all
         # a callable giving the inputs from the cache (None without inputs): src_index are
         # the positions of each input's source, transforms the connections' (position,
         # function) pairs
@@ -330,6 +336,41 @@ def _stopper(flag: list):
     return observe
 
 
+def _compiled_why_not(slots, series, profile: bool) -> str | None:
+    """Why these slots run in the Python loop rather than the compiled one (None: they
+    can run compiled; :mod:`master.cosim.compiled`)."""
+    from . import compiled
+
+    return compiled.why_not(slots, series, profile)
+
+
+def _run_compiled(sc: Scenario, slots, plan, rec_idx, cache: list, recorder, observers,
+                  counter: list) -> None:
+    """The ticks in the compiled loop, in chunks that end where the recorder flushes; the
+    observers after each chunk; ``counter[0]``: the ticks done so far."""
+    from . import compiled
+
+    fast = compiled.Plan(slots, plan, rec_idx, cache, sc.rate_hz)
+    rows = np.empty((FLUSH_ROWS, len(rec_idx)))
+    n = 0
+    try:
+        while n < sc.n_ticks:
+            end = min(n + FLUSH_ROWS - n % FLUSH_ROWS, sc.n_ticks)
+            done, failure = fast.run(n, end, rows)
+            recorder.rows.extend(map(tuple, rows[:done].tolist()))
+            n += done
+            counter[0] = n
+            if failure is not None:
+                slot, what, status = failure
+                slot.inst._fail(what, status, slot.inst._t if what == "fmi2DoStep" else None)
+            if n - recorder.flushed >= FLUSH_ROWS:
+                recorder.check()
+            for observe in observers:
+                observe(n, n / sc.rate_hz)
+    finally:
+        cache[:] = fast.cache.tolist()
+
+
 def _run_mode(instances: dict) -> str:
     modes = sorted({inst.mode for inst in instances.values()})
     return "+".join(modes) if modes else "?"
@@ -337,14 +378,16 @@ def _run_mode(instances: dict) -> str:
 
 def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool = False,
         progress=None, sink=None, stop: list | None = None,
-        mode: str | None = None) -> RunResult:
+        mode: str | None = None, loop: str = "auto") -> RunResult:
     """Initialise and step ``instances`` (name -> instance) through the scenario.
 
     ``sink(first_tick, rows)`` receives the recorded rows as the run goes (every
     FLUSH_ROWS ticks; row k is tick k, the t = 0 row first); ``progress(ticks_done)`` is
     called after every tick; ``stop`` is a one-item list a signal handler sets to the
     signal's number: the run then ends at the next tick. ``mode`` names the run in its
-    result (default: the instances' own)."""
+    result (default: the instances' own). ``loop``: ``auto`` runs the ticks compiled
+    where :mod:`master.cosim.compiled` can (same results; progress, the sink and signals
+    are then served every FLUSH_ROWS ticks), ``python`` always in Python."""
     used = _used_outputs(sc)
     # the output cache: every used output of every component, one flat list
     offsets, names, start = {}, [], []
@@ -383,6 +426,8 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         slots.append(_Slot(c, inst, [i for _, i, _ in feeds[c.name]], offsets[c.name],
                            len(outputs), [(k, f) for k, (_, _, f) in enumerate(feeds[c.name])
                                           if f is not None]))
+        slots[-1].binding = (inputs, outputs)
+        slots[-1].latch_offset = sum(len(x.src) for x in slots[:-1])
 
     rec_idx = [index[r] for r in sc.record]
     columns = [f"{a}.{b}" for a, b in sc.record]
@@ -397,6 +442,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     n_done = 0
     reason = None
     interrupted = None
+    slow: str | None = "the run ended before its ticks"
     t0 = t_start = time.perf_counter()
     try:
         _initialise(sc, slots, cache, names)
@@ -419,30 +465,41 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                                   calls[k].get_outputs if s.n_out else None, s.out_offset,
                                   s.out_offset + s.n_out) for k, s in enumerate(slots)],
                         series)
-        period, jacobi = plan.period, plan.jacobi
-        series_at, latches_at, steps_at = plan.series, plan.latches, plan.steps
-        latched: dict[int, tuple] = {}
         clock = time.perf_counter
-        t_start = clock()
-        for n in range(sc.n_ticks):
-            p = n % period
-            for i, values in series_at[p]:
-                cache[i] = values[n]
-            t_next = (n + 1) / rate
-            if jacobi:                   # inputs from the outputs of the previous tick
-                src = list(cache)
-                for st in latches_at[p]:
-                    latched[st.slot] = st.inputs(src)
-            for slot, every, inputs, set_inputs, do_step, get_outputs, lo, hi in steps_at[p]:
-                if inputs is not None:
-                    set_inputs(latched.pop(slot) if jacobi else inputs(cache))
-                t_begin = (n + 1 - every) / rate
-                do_step(t_begin, t_next - t_begin)
-                if get_outputs is not None:
-                    cache[lo:hi] = get_outputs()
-            n_done = n + 1
-            for observe in observers:
-                observe(n_done, t_next)
+        slow = "asked for" if loop == "python" else _compiled_why_not(slots, series, profile)
+        if slow is None:
+            t_start = clock()
+            counter = [0]
+            try:
+                _run_compiled(sc, slots, plan, rec_idx, cache, recorder, observers[1:],
+                              counter)
+            finally:
+                n_done = counter[0]
+        else:
+            period, jacobi = plan.period, plan.jacobi
+            series_at, latches_at, steps_at = plan.series, plan.latches, plan.steps
+            latched: dict[int, tuple] = {}
+            clock = time.perf_counter
+            t_start = clock()
+            for n in range(sc.n_ticks):
+                p = n % period
+                for i, values in series_at[p]:
+                    cache[i] = values[n]
+                t_next = (n + 1) / rate
+                if jacobi:                   # inputs from the outputs of the previous tick
+                    src = list(cache)
+                    for st in latches_at[p]:
+                        latched[st.slot] = st.inputs(src)
+                for slot, every, inputs, set_inputs, do_step, get_outputs, lo, hi in steps_at[p]:
+                    if inputs is not None:
+                        set_inputs(latched.pop(slot) if jacobi else inputs(cache))
+                    t_begin = (n + 1 - every) / rate
+                    do_step(t_begin, t_next - t_begin)
+                    if get_outputs is not None:
+                        cache[lo:hi] = get_outputs()
+                n_done = n + 1
+                for observe in observers:
+                    observe(n_done, t_next)
         wall = clock() - t_start
         recorder.check()
         for s in slots:        # a tunable parameter an FMU reset during the run is caught here
@@ -468,7 +525,8 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
             costs[s.name] = s.cost / steps_of * 1e6
     return RunResult(sc, mode or _run_mode(instances), columns, data[: n_done + 1],
                      reason is None, reason, n_done, wall, setup_time_s, costs,
-                     interrupted=interrupted)
+                     interrupted=interrupted,
+                     loop="compiled" if slow is None else f"python: {slow}")
 
 
 def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,

@@ -46,13 +46,15 @@ def prebuild(kind_names, fmu_dir: Path | None = None, report=None) -> None:
 
 
 def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
-             profile: bool = False, sink=None, stop=None, progress=None, report=None):
+             profile: bool = False, sink=None, stop=None, progress=None, report=None,
+             loop: str = "auto"):
     """Run one checked scenario; returns the :class:`master.cosim.engine.RunResult`.
 
     ``mode``: ``fmu`` (through FMI) or ``in-process`` (a library's model code called
     directly); ``sink``, ``stop`` and ``progress`` are passed to
     :func:`master.cosim.engine.run` (rows as they come, a signal flag, a per-tick
-    callback); ``report(text)`` hears about FMU builds."""
+    callback); ``report(text)`` hears about FMU builds; ``loop``: ``auto`` (the compiled
+    tick loop where it can run, :mod:`master.cosim.compiled`) or ``python``."""
     from . import engine
     from .capture import FmuStdout
 
@@ -69,5 +71,5 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
         instances = engine.make_instances(sc, mode, fmu_dir)
         res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,
-                         sink=sink, stop=stop, progress=progress, mode=mode)
+                         sink=sink, stop=stop, progress=progress, mode=mode, loop=loop)
     return replace(res, fmu_output=cap.text)

@@ -140,14 +140,53 @@ def run_ecos(ssp: Path, step: float, steps: int) -> tuple[list[str], list[list]]
     return [c[0] for c in cols], rows
 
 
+def time_stepping(tool: str, ssp: Path, step: float, steps: int) -> float:
+    """Seconds the tool takes to step the package ``steps`` times, nothing recorded (its
+    own cost per tick, for ``bench``): libcosim's ``simulate_until`` in one call; ecos one
+    ``step(1)`` at a time from Python, as it is driven here."""
+    import time
+
+    if tool == "libcosim":
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+        step_ns = round(step * 1e9)
+        log_output_level(CosimLogLevel.WARNING)
+        ex = CosimExecution.from_ssp_file(str(ssp), step_size=step_ns)
+        t0 = time.perf_counter()
+        if not ex.simulate_until(steps * step_ns):
+            raise RuntimeError("libcosim: the simulation failed")
+        return time.perf_counter() - t0
+    _load_tbb()
+    from ecospy import EcosLib, EcosSimulation
+
+    EcosLib.set_log_level("warn")
+    sim = EcosSimulation(step_size=step, ssp_path=str(ssp))
+    if not sim.init(0.0, "initialValues"):
+        raise RuntimeError("ecos: initialisation failed")
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        sim.step(1)
+    wall = time.perf_counter() - t0
+    sim.terminate()
+    sim.free()
+    return wall
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m master.interop.external")
     ap.add_argument("tool", choices=["libcosim", "ecos"])
     ap.add_argument("ssp", type=Path)
-    ap.add_argument("out", type=Path)
+    ap.add_argument("out", type=Path, help="results.csv to write (with --time: unused)")
     ap.add_argument("--step", type=float, required=True)
     ap.add_argument("--steps", type=int, required=True)
+    ap.add_argument("--time", action="store_true",
+                    help="print the seconds the stepping takes, record nothing")
     a = ap.parse_args(argv)
+    if a.time:
+        print(time_stepping(a.tool, a.ssp, a.step, a.steps))
+        sys.stdout.flush()
+        os._exit(0)
     run = run_libcosim if a.tool == "libcosim" else run_ecos
     names, rows = run(a.ssp, a.step, a.steps)
     a.out.parent.mkdir(parents=True, exist_ok=True)

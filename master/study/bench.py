@@ -111,3 +111,56 @@ def throughput(sc, modes, runs: int, workers: int, fmu_dir: Path) -> dict:
                      "steady_runs_per_s": steady, "runs_s": clock["runs_s"],
                      "cluster_s": clock["cluster_s"]}
     return out
+
+
+def overhead(fmu: Path, ticks: int = 20_000, rate_hz: float = 1000.0, copies: int = 4,
+             repeat: int = 3, work: Path | None = None) -> dict:
+    """A master's own cost per tick: ``copies`` instances of one FMU, no connections, for
+    ``ticks`` ticks at ``rate_hz``, in our master (compiled loop and Python loop) and, when
+    they are installed, in ecos and libcosim on the same system exported as SSP (each in a
+    process of its own, stepping timed without loading). The best of ``repeat`` runs each,
+    in us per tick, interleaved so that a load on the machine hits them alike."""
+    import subprocess
+    import sys
+    import tempfile
+    from importlib.util import find_spec
+
+    import yaml
+
+    from master.cosim import scenario
+    from master.cosim.pipeline import simulate
+    from master.interop import ssp
+
+    work = Path(work or tempfile.mkdtemp(prefix="overhead-"))
+    raw = {"name": f"{copies}x_{Path(fmu).stem}", "stop_time": ticks / rate_hz,
+           "rate_hz": rate_hz, "components": {f"m{i}": {"fmu": str(Path(fmu).resolve())}
+                                              for i in range(copies)}}
+    path = work / "system.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    sc = scenario.load(path)
+    package = ssp.export(sc, work / "system.ssp")
+    tools = [t for t, mod in (("ecos", "ecospy"), ("libcosim", "libcosimpy"))
+             if find_spec(mod) is not None]
+    best: dict[str, float] = {}
+    for _ in range(repeat):
+        for loop in ("auto", "python"):
+            res = simulate(sc, "fmu", loop=loop)
+            if not res.completed:
+                from master.cosim.errors import RunError
+
+                raise RunError(sc.name, res.reason or "run failed", res.steps * sc.step)
+            name = "ours, compiled loop" if res.loop == "compiled" else "ours, Python loop"
+            best[name] = min(best.get(name, float("inf")), res.wall_time_s)
+        for tool in tools:
+            done = subprocess.run([sys.executable, "-m", "master.interop.external", tool,
+                                   str(package), str(work / "unused.csv"), "--step",
+                                   repr(1.0 / rate_hz), "--steps", str(ticks), "--time"],
+                                  capture_output=True, text=True)
+            if done.returncode != 0:
+                best.setdefault(tool, float("nan"))
+                continue
+            best[tool] = min(best.get(tool, float("inf")),
+                             float(done.stdout.strip().splitlines()[-1]))
+    return {"system": sc.name, "ticks": ticks, "rate_hz": rate_hz,
+            "us_per_tick": {k: v / ticks * 1e6 for k, v in best.items()},
+            "missing": [t for t in ("ecos", "libcosim") if t not in tools]}

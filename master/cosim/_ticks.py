@@ -1,0 +1,107 @@
+"""The compiled tick loop of :mod:`master.cosim.compiled` (numba; a module of its own so
+that numba is imported only by runs that take it, and its cache is found again by every
+process).
+
+The FMI functions are called through their addresses with two intrinsics that build the
+indirect call: pointers are passed as 64-bit integers, as the x86-64 and AArch64 calling
+conventions pass them.
+"""
+from __future__ import annotations
+
+import numpy as np
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic
+
+_I64, _I32, _F64 = ir.IntType(64), ir.IntType(32), ir.DoubleType()
+
+
+@intrinsic
+def call_vec(typingctx, fn, c, vr, nvr, values):
+    """fmi2{Set,Get}{Real,Integer,Boolean}(c, vr, nvr, values) through its address."""
+    sig = types.int32(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(_I32, [_I64, _I64, _I64, _I64])
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+    return sig, codegen
+
+
+@intrinsic
+def call_step(typingctx, fn, c, t, h, flag):
+    """fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint) through its address."""
+    sig = types.int32(types.uintp, types.uintp, types.float64, types.float64, types.int32)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(_I32, [_I64, _F64, _F64, _I32])
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+    return sig, codegen
+
+
+@njit(cache=True)
+def ticks(n0, n1, rate, period, jacobi, comp, fns, every, steps, latches, in_vr, in_src,
+          in_pos, in_ptr, out_vr, out_dst, out_ptr, cache, snapshot, latched, real_buf,
+          int_buf, rec, rows, last_t):
+    n_slots = comp.shape[0]
+    rbp = real_buf.ctypes.data
+    ibp = int_buf.ctypes.data
+    vrp = in_vr.ctypes.data
+    ovp = out_vr.ctypes.data
+    for n in range(n0, n1):
+        p = n % period
+        t_next = (n + 1) / rate
+        if jacobi:
+            any_latch = False
+            for j in range(n_slots):
+                if latches[p, j] >= 0:
+                    any_latch = True
+            if any_latch:
+                snapshot[:] = cache
+                for j in range(n_slots):
+                    s = latches[p, j]
+                    if s < 0:
+                        break
+                    for k in range(3):
+                        for e in range(in_ptr[k, s], in_ptr[k, s + 1]):
+                            latched[in_pos[e]] = snapshot[in_src[e]]
+        for j in range(n_slots):
+            s = steps[p, j]
+            if s < 0:
+                break
+            c = comp[s]
+            # inputs: integers, booleans, then reals (FmuInstance.set_inputs's order)
+            for k in (1, 2, 0):
+                lo, hi = in_ptr[k, s], in_ptr[k, s + 1]
+                if hi > lo:
+                    for e in range(lo, hi):
+                        v = latched[in_pos[e]] if jacobi else cache[in_src[e]]
+                        if k == 0:
+                            real_buf[e - lo] = v
+                        else:
+                            int_buf[e - lo] = np.int32(int(v))
+                    buf = rbp if k == 0 else ibp
+                    st = call_vec(fns[s, k], c, vrp + np.uintp(4 * lo), np.uintp(hi - lo),
+                                  buf)
+                    if st > 1:
+                        return n - n0, s, k, st
+            t_begin = (n + 1 - every[s]) / rate
+            last_t[s] = t_begin
+            st = call_step(fns[s, 3], c, t_begin, t_next - t_begin, np.int32(1))
+            if st > 1:
+                return n - n0, s, 3, st
+            # outputs: reals, integers, booleans (FmuInstance.get_outputs's order)
+            for k in range(3):
+                lo, hi = out_ptr[k, s], out_ptr[k, s + 1]
+                if hi > lo:
+                    buf = rbp if k == 0 else ibp
+                    st = call_vec(fns[s, 4 + k], c, ovp + np.uintp(4 * lo), np.uintp(hi - lo),
+                                  buf)
+                    if st > 1:
+                        return n - n0, s, 4 + k, st
+                    for e in range(lo, hi):
+                        cache[out_dst[e]] = real_buf[e - lo] if k == 0 else \
+                            float(int_buf[e - lo])
+        r = n - n0
+        for i in range(rec.shape[0]):
+            rows[r, i] = cache[rec[i]]
+    return n1 - n0, 0, 0, 0

@@ -1,0 +1,138 @@
+"""The tick loop compiled, for systems of FMI 2.0 FMUs: the FMUs' own functions called
+from numba through their addresses.
+
+:func:`plan` prepares, from the engine's slots and schedule, flat arrays: each FMU's
+instance handle and the addresses of its ``fmi2SetReal``, ``fmi2SetInteger``,
+``fmi2SetBoolean``, ``fmi2DoStep``, ``fmi2GetReal``, ``fmi2GetInteger`` and
+``fmi2GetBoolean``; each input's value reference and the cache position of its source;
+each output's value reference and cache position; the phases of the schedule. The ticks
+then run in compiled code (:func:`_ticks`), one chunk of at most ``FLUSH_ROWS`` ticks at a
+time, writing the recorded values of each tick into a buffer. Between chunks the engine's
+observers run as they do after each tick of the Python loop (the recorder checks and hands
+on the rows, progress, the signal flag), so a signal ends the run at the end of a chunk.
+
+The calls and their order are those of :class:`master.cosim.instances.FmuInstance` in the
+Python loop (per step: integers, booleans, then reals set; the step; reals, integers,
+booleans read), on the same doubles, so the results are the same bit for bit. A call that
+returns a status above fmi2Warning stops the chunk there; the instance then raises the
+error the Python loop would have raised, with the FMU's own message.
+
+The loop is used when every instance is an FMI 2.0 FMU loaded in this process and no
+connection has a transform, no input is a series and the run is not profiled; otherwise
+:func:`why_not` says why and the engine runs its Python loop.
+"""
+from __future__ import annotations
+
+import ctypes
+
+import numpy as np
+
+#: the FMI functions a slot's loop calls, in the columns of ``Plan.fns``
+FUNCTIONS = ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2DoStep",
+             "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")
+_SET = (0, 1, 2)        # real, integer, boolean
+_GET = (4, 5, 6)
+_STEP = 3
+#: the value types, in the order of the rows of the input and output tables
+_TYPES = ("Real", "Integer", "Boolean")
+
+
+def _kind(t: str) -> int:
+    return 2 if t == "Boolean" else (0 if t == "Real" else 1)
+
+
+def why_not(slots, series, profile: bool) -> str | None:
+    """Why the compiled loop cannot run these slots (None: it can)."""
+    from .instances import FmuInstance
+
+    if profile:
+        return "a profiled run times each call from Python"
+    if series:
+        return "an input is a series of values"
+    for s in slots:
+        if type(s.inst) is not FmuInstance:
+            return f"{s.name} is not an FMI 2.0 FMU in this process"
+        if s.transforms:
+            return f"a connection into {s.name} has a transform"
+    return None
+
+
+class Plan:
+    """The arrays the compiled loop runs on (see the module docstring)."""
+
+    def __init__(self, slots, schedule, rec_idx, cache, rate: float):
+        n = len(slots)
+        self.slots = slots
+        self.comp = np.array([s.inst.slave.component or 0 for s in slots], dtype=np.uintp)
+        dll = [s.inst.slave.dll for s in slots]
+        self.fns = np.array([[ctypes.cast(getattr(d, f), ctypes.c_void_p).value
+                              for f in FUNCTIONS] for d in dll], dtype=np.uintp)
+        self.every = np.array([s.every for s in slots], dtype=np.int64)
+        # inputs and outputs: for type k and slot i, entries ptr[k, i] .. ptr[k, i + 1]
+        in_vr, in_src, in_ptr = [], [], np.zeros((3, n + 1), dtype=np.int64)
+        out_vr, out_dst, out_ptr = [], [], np.zeros((3, n + 1), dtype=np.int64)
+        in_pos = []          # the position of each input among its slot's inputs
+        for k in range(3):
+            for i, s in enumerate(slots):
+                ins, outs = s.binding
+                in_ptr[k, i] = len(in_vr)
+                for j, (name, vtype) in enumerate(ins):
+                    if _kind(vtype) == k:
+                        in_vr.append(s.inst.vars[name].valueReference)
+                        in_src.append(s.src[j])
+                        in_pos.append(s.latch_offset + j)
+                out_ptr[k, i] = len(out_vr)
+                for j, (name, vtype) in enumerate(outs):
+                    if _kind(vtype) == k:
+                        out_vr.append(s.inst.vars[name].valueReference)
+                        out_dst.append(s.out_offset + j)
+            in_ptr[k, n] = len(in_vr)
+            out_ptr[k, n] = len(out_vr)
+        self.in_vr = np.array(in_vr, dtype=np.uint32)
+        self.in_src = np.array(in_src, dtype=np.int64)
+        self.in_pos = np.array(in_pos, dtype=np.int64)
+        self.in_ptr = in_ptr
+        self.out_vr = np.array(out_vr, dtype=np.uint32)
+        self.out_dst = np.array(out_dst, dtype=np.int64)
+        self.out_ptr = out_ptr
+        self.n_latched = sum(len(s.binding[0]) for s in slots)
+        period = schedule.period
+        self.period = period
+        self.jacobi = schedule.jacobi
+        self.steps = np.full((period, n), -1, dtype=np.int64)
+        self.latches = np.full((period, n), -1, dtype=np.int64)
+        for p in range(period):
+            for j, st in enumerate(schedule.steps[p]):
+                self.steps[p, j] = st.slot
+            for j, st in enumerate(schedule.latches[p]):
+                self.latches[p, j] = st.slot
+        self.rec = np.array(rec_idx, dtype=np.int64)
+        self.cache = np.array([float(v) for v in cache], dtype=np.float64)
+        self.latched = np.zeros(max(self.n_latched, 1), dtype=np.float64)
+        self.snapshot = np.zeros_like(self.cache)
+        width = max(len(self.in_vr), len(self.out_vr), 1)
+        self.real_buf = np.zeros(width, dtype=np.float64)
+        self.int_buf = np.zeros(width, dtype=np.int32)
+        self.last_t = np.zeros(n, dtype=np.float64)
+        self.rate = float(rate)
+
+    def run(self, n0: int, n1: int, rows: np.ndarray):
+        """Ticks n0 .. n1 - 1, their recorded values in ``rows[: n1 - n0]``: returns the
+        ticks done and, for a call that failed, (slot, FMI function, status)."""
+        done, slot, call, status = _ticks(
+            n0, n1, self.rate, self.period, self.jacobi, self.comp, self.fns, self.every,
+            self.steps, self.latches, self.in_vr, self.in_src, self.in_pos, self.in_ptr,
+            self.out_vr, self.out_dst, self.out_ptr, self.cache, self.snapshot, self.latched,
+            self.real_buf, self.int_buf, self.rec, rows, self.last_t)
+        for i, s in enumerate(self.slots):
+            s.inst._t = float(self.last_t[i])
+        if status:
+            return done, (self.slots[slot], FUNCTIONS[call], status)
+        return done, None
+
+
+def _ticks(*args):
+    """The compiled loop (:mod:`master.cosim._ticks`: numba is imported on first use)."""
+    from ._ticks import ticks
+
+    return ticks(*args)

@@ -1,0 +1,117 @@
+"""The compiled tick loop (master.cosim.compiled) against the Python loop: the same results
+bit for bit on every shipped scenario in FMU mode and on systems of foreign C FMUs
+(Gauss-Seidel, Jacobi, components at a half and a quarter of the base rate); the same
+failure, at the same tick, with the same rows kept, when an FMU fails or outputs NaN."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from c_fmus import build_dahlquist, build_probe
+from conftest import SCENARIOS
+from master.cosim import scenario
+from master.cosim.pipeline import simulate
+
+SHIPPED = [p for p in sorted(SCENARIOS.glob("*.yaml"))
+           if not {"grid", "factors"} & set(scenario.read_yaml(p))]
+
+
+def _both(sc, fmu_dir=None):
+    fast = simulate(sc, "fmu", fmu_dir)
+    slow = simulate(sc, "fmu", fmu_dir, loop="python")
+    assert slow.loop == "python: asked for"
+    return fast, slow
+
+
+def _same(fast, slow):
+    assert fast.columns == slow.columns
+    assert (fast.completed, fast.reason, fast.steps) == (slow.completed, slow.reason, slow.steps)
+    assert fast.data.shape == slow.data.shape
+    assert np.array_equal(fast.data, slow.data, equal_nan=True)
+
+
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
+def test_every_shipped_scenario_gives_the_python_loop_s_results_bit_for_bit(path, fmu_dir):
+    sc = scenario.load(path)
+    fast, slow = _both(sc, fmu_dir)
+    assert fast.loop == "compiled", fast.loop
+    _same(fast, slow)
+
+
+@pytest.fixture(scope="module")
+def dahlquist(tmp_path_factory) -> Path:
+    return build_dahlquist(tmp_path_factory.mktemp("dahlquist"))
+
+
+def ring(fmu: Path, root: Path, algorithm: str, rates=(None, None, None, None),
+         stop: float = 2.0) -> scenario.Scenario:
+    """Four c_dahlquist FMUs in a ring (each one's x is the next one's u) at 1 kHz."""
+    comps = {}
+    for i, (name, rate) in enumerate(zip("abcd", rates)):
+        comps[name] = {"fmu": str(fmu), "parameters": {"k": 1.0 + i}}
+        if rate:
+            comps[name]["rate_hz"] = rate
+    raw = {"name": f"ring_{algorithm}", "stop_time": stop, "rate_hz": 1000.0,
+           "algorithm": algorithm, "components": comps,
+           "connections": ["a.x -> b.u", "b.x -> c.u", "c.x -> d.u", "d.x -> a.u"]}
+    path = root / f"ring_{algorithm}.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return scenario.load(path)
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("rates", [(None,) * 4, (None, 500.0, None, 250.0)],
+                         ids=["one rate", "multi-rate"])
+def test_a_ring_of_foreign_c_fmus_gives_the_python_loop_s_results(dahlquist, tmp_path,
+                                                                   algorithm, rates):
+    fast, slow = _both(ring(dahlquist, tmp_path, algorithm, rates))
+    assert fast.loop == "compiled" and fast.completed
+    _same(fast, slow)
+    # and the ring did move: every state left its start and differs from the others
+    last = fast.data[-1, 1:]
+    assert np.all(last != 1.0) and len(set(last.tolist())) == len(last)
+
+
+@pytest.fixture(scope="module")
+def faulty(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("faulty_compiled")
+    return {v: build_probe(root, v) for v in ("plain", "nan", "error")}
+
+
+@pytest.mark.parametrize("variant", ["error", "nan"])
+def test_a_failing_fmu_stops_the_compiled_loop_where_it_stops_the_python_one(faulty, tmp_path,
+                                                                             variant):
+    """The probe fails (fmi2Error with its reason, or a NaN output) in the step that reaches
+    0.5 s of a 3 s run at 1 kHz: the same reason, the same ticks done and the same rows
+    kept, whichever loop ran."""
+    raw = {"name": f"fault_{variant}", "stop_time": 3.0, "rate_hz": 1000.0,
+           "components": {"src": {"fmu": str(faulty["plain"]), "parameters": {"bias": 2.0}},
+                          "p": {"fmu": str(faulty[variant])}},
+           "connections": ["src.y -> p.u"]}
+    path = tmp_path / "fault.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    fast, slow = _both(scenario.load(path))
+    assert fast.loop == "compiled" and not fast.completed
+    assert ("the probe's model failed" if variant == "error" else "nan") in fast.reason.lower()
+    _same(fast, slow)
+
+
+def test_a_system_the_compiled_loop_cannot_run_says_why(fmu_dir):
+    sc = scenario.load(SCENARIOS / "square.yaml")
+    assert simulate(sc, "in-process").loop.startswith("python: plant is not an FMI 2.0 FMU")
+    assert simulate(sc, "fmu", fmu_dir, profile=True).loop == \
+        "python: a profiled run times each call from Python"
+
+
+def test_the_overhead_benchmark_runs_every_master_on_the_same_system(dahlquist, tmp_path):
+    """bench --overhead's measurement (a benchmark: no time is asserted), on a short run:
+    our two loops, ecos and libcosim (test dependencies) each report a cost per tick."""
+    from master.study import bench
+
+    got = bench.overhead(dahlquist, ticks=200, repeat=1, work=tmp_path)
+    assert set(got["us_per_tick"]) == {"ours, compiled loop", "ours, Python loop", "ecos",
+                                       "libcosim"} and not got["missing"]
+    assert all(v > 0 for v in got["us_per_tick"].values()), got
