@@ -79,12 +79,13 @@ def _prebuild(sc, fmu_dir: Path) -> None:
     prebuild(kinds_of([sc]), fmu_dir, lambda text: out.print(text, markup=False))
 
 
-def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop=None):
+def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop=None,
+            loop: str = "auto"):
     """Run through the one pipeline (master.cosim.pipeline.simulate), telling the user of builds."""
     from master.cosim.pipeline import simulate
 
     return simulate(sc, mode, fmu_dir, profile=profile, sink=sink, stop=stop,
-                    report=lambda text: out.print(text, markup=False))
+                    report=lambda text: out.print(text, markup=False), loop=loop)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -445,13 +446,32 @@ def build_cmd(out_dir, force) -> None:
 @click.option("--overhead", "overhead_fmu", type=click.Path(dir_okay=False, exists=True),
               default=None, help="Instead: the master's own cost per tick, 4 instances of "
               "this FMU for 20,000 ticks at 1 kHz, ours against ecos and libcosim.")
+@click.option("--startup", is_flag=True, help="Instead: where the time of one run of SCENARIO "
+              "goes, whole process and phases, warm caches.")
 @fmu_dir_option
-def bench(scenario, repeat, runs, workers, overhead_fmu, fmu_dir) -> None:
+def bench(scenario, repeat, runs, workers, overhead_fmu, startup, fmu_dir) -> None:
     """Measure the real-time factor in FMU, in-process and isolated modes, each step's
     cost, what a run costs besides its loop, and runs per second over Dask workers; or,
     with --overhead FMU, the master's own cost per tick against other masters."""
     from master.study import bench as b
 
+    if startup:
+        try:
+            got = b.startup(Path(scenario), Path(fmu_dir), repeat)
+        except (MasterError, RuntimeError) as exc:
+            err.print(f"error: {exc}", markup=False, soft_wrap=True)
+            sys.exit(2)
+        table = Table(title=f"python -m master run {scenario}: "
+                      f"{got['whole_process_s']:.2f} s, whole process, best of {repeat}",
+                      header_style="bold")
+        table.add_column("phase (one run in a fresh interpreter)")
+        table.add_column("time", justify="right")
+        for name, secs in got["phases"].items():
+            if isinstance(secs, float):
+                table.add_row(name, f"{secs:.3f} s")
+        out.print(table)
+        out.print(f"tick loop: {got['phases']['loop']}")
+        return
     if overhead_fmu:
         try:
             got = b.overhead(Path(overhead_fmu), repeat=repeat)

@@ -20,7 +20,7 @@ SHIPPED = [p for p in sorted(SCENARIOS.glob("*.yaml"))
 
 
 def _both(sc, fmu_dir=None):
-    fast = simulate(sc, "fmu", fmu_dir)
+    fast = simulate(sc, "fmu", fmu_dir, loop="compiled")
     slow = simulate(sc, "fmu", fmu_dir, loop="python")
     assert slow.loop == "python: asked for"
     return fast, slow
@@ -104,6 +104,27 @@ def test_a_system_the_compiled_loop_cannot_run_says_why(fmu_dir):
     assert simulate(sc, "in-process").loop.startswith("python: plant is not an FMI 2.0 FMU")
     assert simulate(sc, "fmu", fmu_dir, profile=True).loop == \
         "python: a profiled run times each call from Python"
+
+
+def test_auto_takes_the_compiled_loop_where_it_repays_its_loading(fmu_dir, dahlquist, tmp_path):
+    """In a fresh process, the square (700 ticks x 4 FMUs) runs in Python with
+    loop="auto", a long ring compiled; once loaded, the compiled loop serves every run."""
+    import subprocess
+    import sys
+
+    sc_ring = ring(dahlquist, tmp_path, "gauss-seidel", stop=6.0)        # 24,000 steps
+    code = ("import sys; from pathlib import Path; from master.cosim import scenario; "
+            "from master.cosim.pipeline import simulate; "
+            "a = simulate(scenario.load(Path(sys.argv[1])), 'fmu', Path(sys.argv[3])); "
+            "b = simulate(scenario.load(Path(sys.argv[2])), 'fmu'); "
+            "c = simulate(scenario.load(Path(sys.argv[1])), 'fmu', Path(sys.argv[3])); "
+            "print(a.loop); print(b.loop); print(c.loop)")
+    done = subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "square.yaml"),
+                           str(sc_ring.path), str(fmu_dir)], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    first, ring_loop, again = done.stdout.strip().splitlines()[-3:]
+    assert first.startswith("python: a short run (2800 component steps)"), first
+    assert ring_loop == "compiled" and again == "compiled"
 
 
 def test_the_overhead_benchmark_runs_every_master_on_the_same_system(dahlquist, tmp_path):

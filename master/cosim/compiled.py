@@ -18,8 +18,9 @@ returns a status above fmi2Warning stops the chunk there; the instance then rais
 error the Python loop would have raised, with the FMU's own message.
 
 The loop is used when every instance is an FMI 2.0 FMU loaded in this process and no
-connection has a transform, no input is a series and the run is not profiled; otherwise
-:func:`why_not` says why and the engine runs its Python loop.
+connection has a transform, no input is a series and the run is not profiled, and (with
+``loop="auto"``) the run is long enough to repay loading the loop or the process has it
+loaded already; otherwise :func:`why_not` says why and the engine runs its Python loop.
 """
 from __future__ import annotations
 
@@ -41,10 +42,28 @@ def _kind(t: str) -> int:
     return 2 if t == "Boolean" else (0 if t == "Real" else 1)
 
 
-def why_not(slots, series, profile: bool) -> str | None:
-    """Why the compiled loop cannot run these slots (None: it can)."""
+#: with ``loop="auto"``, a run of fewer component steps (ticks x components) than this takes
+#: the Python loop unless the compiled one is loaded already: loading it from numba's cache
+#: costs about 70 ms a process, what the Python loop spends on some 20,000 FMU steps
+MIN_STEPS = 20_000
+
+
+def loaded() -> bool:
+    """Whether this process has the compiled loop loaded (called once already)."""
+    import sys
+
+    mod = sys.modules.get(f"{__package__}._ticks")
+    return bool(mod is not None and mod.ticks.signatures)
+
+
+def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") -> str | None:
+    """Why the compiled loop does not run these slots (None: it does). ``loop``:
+    ``python`` never, ``compiled`` wherever it can, ``auto`` also not for a short run
+    (:data:`MIN_STEPS`) in a process that has not loaded it."""
     from .instances import FmuInstance
 
+    if loop == "python":
+        return "asked for"
     if profile:
         return "a profiled run times each call from Python"
     if series:
@@ -54,6 +73,10 @@ def why_not(slots, series, profile: bool) -> str | None:
             return f"{s.name} is not an FMI 2.0 FMU in this process"
         if s.transforms:
             return f"a connection into {s.name} has a transform"
+    steps = n_ticks * len(slots)
+    if loop == "auto" and steps < MIN_STEPS and not loaded():
+        return (f"a short run ({steps} component steps): loading the compiled loop costs "
+                "more than it saves")
     return None
 
 

@@ -336,12 +336,12 @@ def _stopper(flag: list):
     return observe
 
 
-def _compiled_why_not(slots, series, profile: bool) -> str | None:
+def _compiled_why_not(slots, series, profile: bool, n_ticks: int, loop: str) -> str | None:
     """Why these slots run in the Python loop rather than the compiled one (None: they
-    can run compiled; :mod:`master.cosim.compiled`)."""
+    run compiled; :mod:`master.cosim.compiled`)."""
     from . import compiled
 
-    return compiled.why_not(slots, series, profile)
+    return compiled.why_not(slots, series, profile, n_ticks, loop)
 
 
 def _run_compiled(sc: Scenario, slots, plan, rec_idx, cache: list, recorder, observers,
@@ -385,9 +385,10 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     FLUSH_ROWS ticks; row k is tick k, the t = 0 row first); ``progress(ticks_done)`` is
     called after every tick; ``stop`` is a one-item list a signal handler sets to the
     signal's number: the run then ends at the next tick. ``mode`` names the run in its
-    result (default: the instances' own). ``loop``: ``auto`` runs the ticks compiled
+    result (default: the instances' own). ``loop``: ``compiled`` runs the ticks compiled
     where :mod:`master.cosim.compiled` can (same results; progress, the sink and signals
-    are then served every FLUSH_ROWS ticks), ``python`` always in Python."""
+    are then served every FLUSH_ROWS ticks), ``auto`` too unless the run is too short to
+    repay loading it, ``python`` always in Python."""
     used = _used_outputs(sc)
     # the output cache: every used output of every component, one flat list
     offsets, names, start = {}, [], []
@@ -466,7 +467,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                                   s.out_offset + s.n_out) for k, s in enumerate(slots)],
                         series)
         clock = time.perf_counter
-        slow = "asked for" if loop == "python" else _compiled_why_not(slots, series, profile)
+        slow = _compiled_why_not(slots, series, profile, sc.n_ticks, loop)
         if slow is None:
             t_start = clock()
             counter = [0]

@@ -53,8 +53,9 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     ``mode``: ``fmu`` (through FMI) or ``in-process`` (a library's model code called
     directly); ``sink``, ``stop`` and ``progress`` are passed to
     :func:`master.cosim.engine.run` (rows as they come, a signal flag, a per-tick
-    callback); ``report(text)`` hears about FMU builds; ``loop``: ``auto`` (the compiled
-    tick loop where it can run, :mod:`master.cosim.compiled`) or ``python``."""
+    callback); ``report(text)`` hears about FMU builds; ``loop``: ``compiled`` (the
+    compiled tick loop where it can run, :mod:`master.cosim.compiled`), ``auto`` (the same
+    but for short runs in a process that has not loaded it) or ``python``."""
     from . import engine
     from .capture import FmuStdout
 

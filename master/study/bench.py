@@ -23,7 +23,9 @@ def bench(sc, repeat: int, fmu_dir: Path, execute) -> dict:
     best: dict[str, float] = {}
     for _ in range(repeat):
         for name, (scenario, mode) in runs.items():
-            res = execute(scenario, mode, fmu_dir)
+            # FMU mode in the compiled loop, as a sweep's workers run it (a lone short run
+            # takes the Python loop rather than load it: see master.cosim.compiled)
+            res = execute(scenario, mode, fmu_dir, loop="compiled")
             if not res.completed:
                 from master.cosim.errors import RunError
                 raise RunError(name, res.reason or "run failed", res.steps * sc.step)
@@ -143,7 +145,7 @@ def overhead(fmu: Path, ticks: int = 20_000, rate_hz: float = 1000.0, copies: in
              if find_spec(mod) is not None]
     best: dict[str, float] = {}
     for _ in range(repeat):
-        for loop in ("auto", "python"):
+        for loop in ("compiled", "python"):
             res = simulate(sc, "fmu", loop=loop)
             if not res.completed:
                 from master.cosim.errors import RunError
@@ -164,3 +166,72 @@ def overhead(fmu: Path, ticks: int = 20_000, rate_hz: float = 1000.0, copies: in
     return {"system": sc.name, "ticks": ticks, "rate_hz": rate_hz,
             "us_per_tick": {k: v / ticks * 1e6 for k, v in best.items()},
             "missing": [t for t in ("ecos", "libcosim") if t not in tools]}
+
+
+#: the phases of one run, timed in a fresh interpreter by :func:`startup`
+_PHASES = r'''
+import json, sys, time
+t0 = time.perf_counter()
+import master.cli
+from pathlib import Path
+t1 = time.perf_counter()
+from master.cosim import engine, kinds, scenario
+from master.cosim.pipeline import kinds_of, prebuild
+from master.cosim.results import RunFiles
+from master.study import metrics
+sc = scenario.load(Path(sys.argv[1]))
+t2 = time.perf_counter()
+prebuild(kinds_of([sc]), Path(sys.argv[2]))
+import numba
+t3 = time.perf_counter()
+for lib in kinds.libraries():
+    lib.prepare()
+t4 = time.perf_counter()
+files = RunFiles(Path(sys.argv[3]), sc, measure=metrics.accuracy)
+instances = engine.make_instances(sc, "fmu", Path(sys.argv[2]))
+t5 = time.perf_counter()
+res = engine.run(sc, instances, 0.0, sink=files.rows)
+t6 = time.perf_counter()
+files.finish(res)
+t7 = time.perf_counter()
+print(json.dumps({"import the command line": t1 - t0, "read and check the scenario": t2 - t1,
+                  "import numba": t3 - t2, "load the model's compiled kernels": t4 - t3,
+                  "load and instantiate the FMUs": t5 - t4,
+                  "initialise and step (loop %.3f s)" % res.wall_time_s: t6 - t5,
+                  "write the results": t7 - t6, "loop": res.loop}))
+'''
+
+
+def startup(scenario_path: Path, fmu_dir: Path, repeat: int = 3) -> dict:
+    """Where the time of one run goes, warm caches: the whole process of ``python -m master
+    run SCENARIO`` (best of ``repeat``), and the phases of the same run timed inside a
+    fresh interpreter (the run of the best total). Each in a process of its own."""
+    import subprocess
+    import sys
+    import tempfile
+    import time
+
+    import json
+
+    out = Path(tempfile.mkdtemp(prefix="startup-"))
+    whole, phases = [], []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        done = subprocess.run([sys.executable, "-m", "master", "run", str(scenario_path),
+                               "--out", str(out / "run"), "--fmu-dir", str(fmu_dir)],
+                              capture_output=True, text=True)
+        whole.append(time.perf_counter() - t0)
+        if done.returncode not in (0, 1):
+            raise RuntimeError(f"python -m master run {scenario_path}: {done.stderr.strip()}")
+        t0 = time.perf_counter()
+        done = subprocess.run([sys.executable, "-c", _PHASES, str(scenario_path), str(fmu_dir),
+                               str(out / "phases")], capture_output=True, text=True)
+        total = time.perf_counter() - t0
+        if done.returncode != 0:
+            raise RuntimeError(f"the phases of {scenario_path}: "
+                               f"{done.stderr.strip().splitlines()[-1:]}")
+        got = json.loads(done.stdout.strip().splitlines()[-1])
+        got["interpreter start and exit"] = total - sum(v for v in got.values()
+                                                        if isinstance(v, float))
+        phases.append((total, got))
+    return {"whole_process_s": min(whole), "phases": min(phases, key=lambda p: p[0])[1]}
