@@ -16,26 +16,28 @@ from numba.extending import intrinsic
 _I64, _I32, _F64 = ir.IntType(64), ir.IntType(32), ir.DoubleType()
 
 
-@intrinsic
-def call_vec(typingctx, fn, c, vr, nvr, values):
-    """fmi2{Set,Get}{Real,Integer,Boolean}(c, vr, nvr, values) through its address."""
-    sig = types.int32(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp)
+def _indirect(args: tuple, doc: str):
+    """An intrinsic ``f(address, c, a, b, d) -> int32`` calling the C function at
+    ``address`` with the instance handle ``c`` and three more arguments of these numba
+    types (pointers as uintp)."""
+    irtype = {types.uintp: _I64, types.float64: _F64, types.int32: _I32}
 
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(_I32, [_I64, _I64, _I64, _I64])
-        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
-    return sig, codegen
+    def typer(typingctx, fn, c, a, b, d):
+        sig = types.int32(types.uintp, types.uintp, *args)
+
+        def codegen(context, builder, signature, values):
+            fnty = ir.FunctionType(_I32, [_I64, *[irtype[t] for t in args]])
+            return builder.call(builder.inttoptr(values[0], fnty.as_pointer()), values[1:])
+        return sig, codegen
+
+    typer.__doc__ = doc
+    return intrinsic(typer)
 
 
-@intrinsic
-def call_step(typingctx, fn, c, t, h, flag):
-    """fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint) through its address."""
-    sig = types.int32(types.uintp, types.uintp, types.float64, types.float64, types.int32)
-
-    def codegen(context, builder, signature, args):
-        fnty = ir.FunctionType(_I32, [_I64, _F64, _F64, _I32])
-        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
-    return sig, codegen
+#: fmi2{Set,Get}{Real,Integer,Boolean}(c, vr, nvr, values) through its address
+call_vec = _indirect((types.uintp, types.uintp, types.uintp), "fmi2Set*/fmi2Get*")
+#: fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint) through its address
+call_step = _indirect((types.float64, types.float64, types.int32), "fmi2DoStep")
 
 
 @njit(cache=True)
