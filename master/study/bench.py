@@ -175,8 +175,8 @@ t0 = time.perf_counter()
 import master.cli
 from pathlib import Path
 t1 = time.perf_counter()
-from master.cosim import engine, kinds, scenario
-from master.cosim.pipeline import kinds_of, prebuild
+from master.cosim import kinds, scenario
+from master.cosim.pipeline import kinds_of, prebuild, simulate
 from master.cosim.results import RunFiles
 from master.study import metrics
 sc = scenario.load(Path(sys.argv[1]))
@@ -188,17 +188,17 @@ for lib in kinds.libraries():
     lib.prepare()
 t4 = time.perf_counter()
 files = RunFiles(Path(sys.argv[3]), sc, measure=metrics.accuracy)
-instances = engine.make_instances(sc, "fmu", Path(sys.argv[2]))
+res = simulate(sc, "fmu", Path(sys.argv[2]), sink=files.rows)
 t5 = time.perf_counter()
-res = engine.run(sc, instances, 0.0, sink=files.rows)
-t6 = time.perf_counter()
 files.finish(res)
-t7 = time.perf_counter()
+t6 = time.perf_counter()
 print(json.dumps({"import the command line": t1 - t0, "read and check the scenario": t2 - t1,
                   "import numba": t3 - t2, "load the model's compiled kernels": t4 - t3,
-                  "load and instantiate the FMUs": t5 - t4,
-                  "initialise and step (loop %.3f s)" % res.wall_time_s: t6 - t5,
-                  "write the results": t7 - t6, "loop": res.loop}))
+                  "load, instantiate and initialise the FMUs": res.setup_time_s,
+                  "step (the tick loop)": res.wall_time_s,
+                  "rest of the run (results arrays, ending the FMUs)":
+                      t5 - t4 - res.setup_time_s - res.wall_time_s,
+                  "write the results": t6 - t5, "loop": res.loop}))
 '''
 
 
