@@ -52,20 +52,16 @@ def ticks(n0, n1, rate, period, jacobi, comp, fns, every, steps, latches, in_vr,
     for n in range(n0, n1):
         p = n % period
         t_next = (n + 1) / rate
-        if jacobi:
-            any_latch = False
+        # the rows of ``latches`` are packed from the left (-1 after the last slot)
+        if jacobi and latches[p, 0] >= 0:
+            snapshot[:] = cache
             for j in range(n_slots):
-                if latches[p, j] >= 0:
-                    any_latch = True
-            if any_latch:
-                snapshot[:] = cache
-                for j in range(n_slots):
-                    s = latches[p, j]
-                    if s < 0:
-                        break
-                    for k in range(3):
-                        for e in range(in_ptr[k, s], in_ptr[k, s + 1]):
-                            latched[in_pos[e]] = snapshot[in_src[e]]
+                s = latches[p, j]
+                if s < 0:
+                    break
+                for k in range(3):
+                    for e in range(in_ptr[k, s], in_ptr[k, s + 1]):
+                        latched[in_pos[e]] = snapshot[in_src[e]]
         for j in range(n_slots):
             s = steps[p, j]
             if s < 0:

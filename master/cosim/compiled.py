@@ -31,11 +31,6 @@ import numpy as np
 #: the FMI functions a slot's loop calls, in the columns of ``Plan.fns``
 FUNCTIONS = ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2DoStep",
              "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")
-_SET = (0, 1, 2)        # real, integer, boolean
-_GET = (4, 5, 6)
-_STEP = 3
-#: the value types, in the order of the rows of the input and output tables
-_TYPES = ("Real", "Integer", "Boolean")
 
 
 def _kind(t: str) -> int:
@@ -94,7 +89,8 @@ class Plan:
         # inputs and outputs: for type k and slot i, entries ptr[k, i] .. ptr[k, i + 1]
         in_vr, in_src, in_ptr = [], [], np.zeros((3, n + 1), dtype=np.int64)
         out_vr, out_dst, out_ptr = [], [], np.zeros((3, n + 1), dtype=np.int64)
-        in_pos = []          # the position of each input among its slot's inputs
+        in_pos = []          # the position of each input among all slots' inputs
+        first_input = np.cumsum([0] + [len(s.binding[0]) for s in slots])
         for k in range(3):
             for i, s in enumerate(slots):
                 ins, outs = s.binding
@@ -103,7 +99,7 @@ class Plan:
                     if _kind(vtype) == k:
                         in_vr.append(s.inst.vars[name].valueReference)
                         in_src.append(s.src[j])
-                        in_pos.append(s.latch_offset + j)
+                        in_pos.append(int(first_input[i]) + j)
                 out_ptr[k, i] = len(out_vr)
                 for j, (name, vtype) in enumerate(outs):
                     if _kind(vtype) == k:
@@ -118,7 +114,7 @@ class Plan:
         self.out_vr = np.array(out_vr, dtype=np.uint32)
         self.out_dst = np.array(out_dst, dtype=np.int64)
         self.out_ptr = out_ptr
-        self.n_latched = sum(len(s.binding[0]) for s in slots)
+        self.n_latched = int(first_input[-1])
         period = schedule.period
         self.period = period
         self.jacobi = schedule.jacobi

@@ -56,6 +56,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import compiled
 from .errors import Interrupted, RunError
 from .scenario import Scenario
 
@@ -107,7 +108,6 @@ class _Slot:
         self.src = list(src_index)
         self.transforms = tuple(transforms)
         self.binding: tuple[list, list] = ([], [])   # (inputs, outputs): (name, type) pairs
-        self.latch_offset = 0                          # where its inputs start among all
         # a callable giving the inputs from the cache (None without inputs): src_index are
         # the positions of each input's source, transforms the connections' (position,
         # function) pairs
@@ -336,20 +336,10 @@ def _stopper(flag: list):
     return observe
 
 
-def _compiled_why_not(slots, series, profile: bool, n_ticks: int, loop: str) -> str | None:
-    """Why these slots run in the Python loop rather than the compiled one (None: they
-    run compiled; :mod:`master.cosim.compiled`)."""
-    from . import compiled
-
-    return compiled.why_not(slots, series, profile, n_ticks, loop)
-
-
 def _run_compiled(sc: Scenario, slots, plan, rec_idx, cache: list, recorder, observers,
                   counter: list) -> None:
     """The ticks in the compiled loop, in chunks that end where the recorder flushes; the
     observers after each chunk; ``counter[0]``: the ticks done so far."""
-    from . import compiled
-
     fast = compiled.Plan(slots, plan, rec_idx, cache, sc.rate_hz)
     rows = np.empty((FLUSH_ROWS, len(rec_idx)))
     n = 0
@@ -428,7 +418,6 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                            len(outputs), [(k, f) for k, (_, _, f) in enumerate(feeds[c.name])
                                           if f is not None]))
         slots[-1].binding = (inputs, outputs)
-        slots[-1].latch_offset = sum(len(x.src) for x in slots[:-1])
 
     rec_idx = [index[r] for r in sc.record]
     columns = [f"{a}.{b}" for a, b in sc.record]
@@ -467,7 +456,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                                   s.out_offset + s.n_out) for k, s in enumerate(slots)],
                         series)
         clock = time.perf_counter
-        slow = _compiled_why_not(slots, series, profile, sc.n_ticks, loop)
+        slow = compiled.why_not(slots, series, profile, sc.n_ticks, loop)
         if slow is None:
             t_start = clock()
             counter = [0]
@@ -480,7 +469,6 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
             period, jacobi = plan.period, plan.jacobi
             series_at, latches_at, steps_at = plan.series, plan.latches, plan.steps
             latched: dict[int, tuple] = {}
-            clock = time.perf_counter
             t_start = clock()
             for n in range(sc.n_ticks):
                 p = n % period

@@ -52,13 +52,14 @@ def setup_costs(sc, mode: str, fmu_dir: Path, repeat: int = 20) -> dict:
     from master.cosim.pipeline import simulate
     from master.study import metrics
 
-    simulate(sc, mode, fmu_dir)
+    # as a sweep's worker runs them (master.study.sweep.run_one): the compiled loop
+    simulate(sc, mode, fmu_dir, loop="compiled")
     parts: dict[str, list[float]] = {"resolve": [], "setup": [], "loop": [], "metrics": []}
     for _ in range(repeat):
         t0 = time.perf_counter()
         again = scenario.from_dict(sc.spec, sc.path)
         t1 = time.perf_counter()
-        res = simulate(again, mode, fmu_dir)
+        res = simulate(again, mode, fmu_dir, loop="compiled")
         t2 = time.perf_counter()
         metrics.summary(res)
         t3 = time.perf_counter()
