@@ -400,7 +400,8 @@ def _run_points(study: Study, points: list[dict], seeds: int, method: str, store
     """Run every cell at every point (factor -> sample coordinate; {} is the scenarios'
     own values) with seeds 0 .. ``seeds`` - 1, what ``done`` does not hold yet; returns
     the outputs by name (an array over the points, nan where a run failed, the findings
-    as 1.0 / 0.0), their statements, the failures and how many runs were run now."""
+    as 1.0 / 0.0), their statements, the failures ((point, sentence) pairs) and how many
+    runs were run now."""
     spec = study.spec
     todo, keys, queued = [], {}, set()
     for i, point in enumerate(points):
@@ -418,7 +419,7 @@ def _run_points(study: Study, points: list[dict], seeds: int, method: str, store
     fresh = _execute(study, todo, store, done, fmu_dir, scheduler, workers, progress)
 
     Y: dict[str, np.ndarray] = {}
-    failures: list[str] = []
+    failures: list[tuple[int, str]] = []
     for cell in study.cells:
         for o in spec.outputs:
             Y[output_name(cell.label, o)] = np.full(len(points), np.nan)
@@ -427,7 +428,8 @@ def _run_points(study: Study, points: list[dict], seeds: int, method: str, store
             results = [done[keys[(i, cell.label, s)]] for s in range(seeds)]
             bad = [r for r in results if not r.get("completed")]
             if bad:
-                failures.append(f"{cell.label or 'run'} at point {i}: {bad[0].get('reason')}")
+                failures.append((i, f"{cell.label or 'run'} at point {i}: "
+                                    f"{bad[0].get('reason')}"))
                 continue
             for o in spec.outputs:
                 vals = [r.get(o) for r in results]      # as runs.jsonl keeps them
@@ -445,7 +447,8 @@ def _base(study: Study, seeds: int, *args) -> dict:
     """The cells at the scenarios' own values (no factor set): the study's numbers where
     the assumptions are the scenarios', and whether each finding holds there."""
     Y, statements, failures, fresh, n = _run_points(study, [{}], seeds, "base", *args)
-    return {"seeds": seeds, "runs": n, "runs_now": fresh, "failures": failures,
+    return {"seeds": seeds, "runs": n, "runs_now": fresh,
+            "failures": [text for _, text in failures],
             "values": {o: (None if not np.isfinite(y[0]) else float(y[0]))
                        for o, y in Y.items() if o not in statements},
             "findings": {o: (None if not np.isfinite(Y[o][0]) else bool(Y[o][0]))
@@ -470,9 +473,8 @@ def _stage(study: Study, method: str, names: list[str], samples: int, seeds: int
              for name, (statement, holds) in verdicts.items()}
     return {"method": method, "factors": names, "samples": samples, "seeds": seeds,
             "points": len(X), "runs": n, "runs_now": fresh, "runs_reused": n - fresh,
-            "failed_runs": len(failures), "failures": failures[:20],
-            "failed_points": sorted({int(f.rsplit(" at point ", 1)[1].split(":")[0])
-                                     for f in failures}),
+            "failed_runs": len(failures), "failures": [text for _, text in failures[:20]],
+            "failed_points": sorted({i for i, _ in failures}),
             "indices": indices, "spread": spread, "findings": found}
 
 
