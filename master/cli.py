@@ -80,12 +80,12 @@ def _prebuild(sc, fmu_dir: Path) -> None:
 
 
 def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop=None,
-            loop: str = "auto"):
+            loop: str = "auto", many: bool = False):
     """Run through the one pipeline (master.cosim.pipeline.simulate), telling the user of builds."""
     from master.cosim.pipeline import simulate
 
     return simulate(sc, mode, fmu_dir, profile=profile, sink=sink, stop=stop,
-                    report=lambda text: out.print(text, markup=False), loop=loop)
+                    report=lambda text: out.print(text, markup=False), loop=loop, many=many)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -470,7 +470,8 @@ def bench(scenario, repeat, runs, workers, overhead_fmu, startup, fmu_dir) -> No
             if isinstance(secs, float):
                 table.add_row(name, f"{secs:.3f} s")
         out.print(table)
-        out.print(f"tick loop: {got['phases']['loop']}")
+        out.print(f"tick loop: {got['phases']['loop']}", markup=False)
+        out.print(f"kernels: {got['phases']['kernels']}", markup=False)
         return
     if overhead_fmu:
         try:

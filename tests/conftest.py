@@ -25,9 +25,14 @@ def fmu_dir() -> Path:
 
 @pytest.fixture(scope="session", autouse=True)
 def _kernels():
-    from orthoglide import kernels
+    """numba's kernels compiled, their machine code built, and this session's model code
+    on the machine code (as a single run is; tests/test_native_kernels.py checks it
+    against numba's dispatchers)."""
+    from orthoglide import kernel_api, kernels, native
 
     kernels.warm_up()
+    native.build(kernels)
+    assert kernel_api.load("native") == "native", kernel_api.origin()
 
 
 @pytest.fixture(scope="session")

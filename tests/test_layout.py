@@ -142,8 +142,8 @@ class _TinyLibrary:
     def stale(self, kinds_, fmu_dir):
         return []
 
-    def prepare(self):
-        pass
+    def prepare(self, many=False):
+        return None
 
 
 def test_a_library_registered_at_run_time_is_a_kind_like_ours(tmp_path, monkeypatch):

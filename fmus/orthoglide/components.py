@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels as k
+from . import kernel_api as k
 from . import trajectory as traj
 from .control import BackwardDifference, ReferenceHistory, control_options, triple_pole_gains
 from .model import Workspace

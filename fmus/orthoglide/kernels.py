@@ -26,6 +26,7 @@ from numba import njit
 
 from . import numba_cache  # noqa: F401  (installs the content-addressed numba cache)
 from .params import INDEX
+from .status import OK, SINGULAR, STATUS_TEXT, UNREACHABLE  # noqa: F401  (re-exported)
 
 _D41 = INDEX["D4_1"]
 _D42 = INDEX["D4_2"]
@@ -47,13 +48,6 @@ _VC = INDEX["v_coulomb"]
 _GX = INDEX["gx"]
 _GY = INDEX["gy"]
 _GZ = INDEX["gz"]
-
-#: status codes returned by the kernels
-OK = 0
-UNREACHABLE = 1   # a sphere constraint has no solution: |X - B_i| = D4_i impossible
-SINGULAR = 2      # a Delta_i or a determinant fell below its threshold
-STATUS_TEXT = {OK: "ok", UNREACHABLE: "pose unreachable (outside the legs' reach)",
-               SINGULAR: "singular configuration"}
 
 #: Delta_i / D4 below this is treated as a singularity (bar perpendicular to its axis);
 #: D4 is the nominal (mean) bar length
@@ -662,3 +656,8 @@ def warm_up() -> None:
     single_axis_law(*z6, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, np.zeros(3), 0.0, 1.0, 1.0, 1.0, 1.0)
     joint_reference(0.0, 0.0, 0.31, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p)
     pose_from_joints(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p)
+    deltas(0.0, 0.0, 0.31, p)
+    ikm(0.0, 0.0, 0.31, p)
+    forward_dynamics(0.0, 0.0, 0.31, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p)
+    mass_matrix(0.0, 0.0, 0.31, p)
+    _dinv_rows(0.0, 0.0, 0.31, 0.3, 0.3, 0.3, p)

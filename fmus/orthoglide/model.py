@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import kernels as k
+from . import kernel_api as k
 from .params import Params
 
 

@@ -7,26 +7,17 @@ This locator puts the cache of this package's kernels in one user-wide folder na
 the hash of the source text, so every copy of the same source (the repository, an FMU
 unpacked anywhere, by any tool) shares one compiled cache.
 
-The folder is ``$ORTHOGLIDE_CACHE_DIR/numba`` if that variable is set, else
-``$XDG_CACHE_HOME/orthoglide-cosim/numba`` (``~/.cache/orthoglide-cosim/numba``).
+The folder is ``numba/`` under :func:`orthoglide.native.cache_root`.
 If the numba internals it extends change, numba falls back to its own locators.
 """
 from __future__ import annotations
 
 import hashlib
-import os
 from pathlib import Path
 
+from .native import cache_root
+
 _PACKAGE_DIR = Path(__file__).resolve().parent
-
-
-def cache_root() -> Path:
-    """The user-wide cache folder of this project (created on demand)."""
-    env = os.environ.get("ORTHOGLIDE_CACHE_DIR")
-    if env:
-        return Path(env)
-    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(xdg) / "orthoglide-cosim"
 
 
 def _install() -> bool:

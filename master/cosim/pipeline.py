@@ -47,7 +47,7 @@ def prebuild(kind_names, fmu_dir: Path | None = None, report=None) -> None:
 
 def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
              profile: bool = False, sink=None, stop=None, progress=None, report=None,
-             loop: str = "auto"):
+             loop: str = "auto", many: bool = False):
     """Run one checked scenario; returns the :class:`master.cosim.engine.RunResult`.
 
     ``mode``: ``fmu`` (through FMI) or ``in-process`` (a library's model code called
@@ -55,11 +55,15 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     :func:`master.cosim.engine.run` (rows as they come, a signal flag, a per-tick
     callback); ``report(text)`` hears about FMU builds; ``loop``: ``compiled`` (the
     compiled tick loop where it can run, :mod:`master.cosim.compiled`), ``auto`` (the same
-    but for short runs in a process that has not loaded it) or ``python``."""
+    but for short runs in a process that has not loaded it) or ``python``; ``many``: this
+    process makes many runs (a sweep's worker), so code that is slow to load but fast to
+    run pays (the compiled loop, each library's fastest kernels)."""
     from . import engine
     from .capture import FmuStdout
 
     t0 = time.perf_counter()
+    if many and loop == "auto":
+        loop = "compiled"
     used = kinds_of([sc])
     if mode == "fmu":
         prebuild(used, fmu_dir, report)
@@ -68,7 +72,7 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     # master's main thread (first loaded inside an FMU call, numba's state can corrupt
     # the heap at exit: measured on `import` of our SSP export)
     for lib in kinds.libraries():
-        lib.prepare()                    # compile or load kernels before the clock starts
+        lib.prepare(many)                # load or compile kernels before the clock starts
     with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
         instances = engine.make_instances(sc, mode, fmu_dir)
         res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,

@@ -50,10 +50,12 @@ class Orthoglide:
     def stale(self, kinds, fmu_dir: Path) -> list[str]:
         return [k for k in build.SOURCES if k in kinds and not build.is_fresh(k, fmu_dir)]
 
-    def prepare(self) -> None:
-        from orthoglide import kernels
+    def prepare(self, many: bool = False) -> str:
+        from orthoglide import kernel_api
 
-        kernels.warm_up()          # compile, or load from the cache, the numba kernels
+        # few runs: the kernels' machine code (no numba to load); many: numba's
+        # dispatchers (about 1 us faster a call, once numba's 0.5 s of loading is paid)
+        return kernel_api.load("numba" if many else "native")
 
 
 LIBRARY = Orthoglide()

@@ -23,16 +23,17 @@ def bench(sc, repeat: int, fmu_dir: Path, execute) -> dict:
     best: dict[str, float] = {}
     for _ in range(repeat):
         for name, (scenario, mode) in runs.items():
-            # FMU mode in the compiled loop, as a sweep's workers run it (a lone short run
-            # takes the Python loop rather than load it: see master.cosim.compiled)
-            res = execute(scenario, mode, fmu_dir, loop="compiled")
+            # as a sweep's workers run it: the compiled loop and numba's kernels (a lone
+            # short run takes the Python loop and the kernels' machine code rather than
+            # load them: see master.cosim.compiled and orthoglide.kernel_api)
+            res = execute(scenario, mode, fmu_dir, many=True)
             if not res.completed:
                 from master.cosim.errors import RunError
                 raise RunError(name, res.reason or "run failed", res.steps * sc.step)
             best[name] = min(best.get(name, float("inf")), res.wall_time_s)
     sim = sc.n_ticks * sc.step
     modes = {m: {"wall_time_s": w, "real_time_factor": sim / w} for m, w in best.items()}
-    costs = {name: execute(scenario, mode, fmu_dir, profile=True).step_cost_us
+    costs = {name: execute(scenario, mode, fmu_dir, profile=True, many=True).step_cost_us
              for name, (scenario, mode) in runs.items()}
     return {"modes": modes,
             "ratio": best["fmu"] / best["in-process"] if "in-process" in best else None,
@@ -52,14 +53,14 @@ def setup_costs(sc, mode: str, fmu_dir: Path, repeat: int = 20) -> dict:
     from master.cosim.pipeline import simulate
     from master.study import metrics
 
-    # as a sweep's worker runs them (master.study.sweep.run_one): the compiled loop
-    simulate(sc, mode, fmu_dir, loop="compiled")
+    # as a sweep's worker runs them (master.study.sweep.run_one): many runs
+    simulate(sc, mode, fmu_dir, many=True)
     parts: dict[str, list[float]] = {"resolve": [], "setup": [], "loop": [], "metrics": []}
     for _ in range(repeat):
         t0 = time.perf_counter()
         again = scenario.from_dict(sc.spec, sc.path)
         t1 = time.perf_counter()
-        res = simulate(again, mode, fmu_dir, loop="compiled")
+        res = simulate(again, mode, fmu_dir, many=True)
         t2 = time.perf_counter()
         metrics.summary(res)
         t3 = time.perf_counter()
@@ -183,10 +184,8 @@ from master.study import metrics
 sc = scenario.load(Path(sys.argv[1]))
 t2 = time.perf_counter()
 prebuild(kinds_of([sc]), Path(sys.argv[2]))
-import numba
 t3 = time.perf_counter()
-for lib in kinds.libraries():
-    lib.prepare()
+loaded = [lib.prepare() for lib in kinds.libraries()]
 t4 = time.perf_counter()
 files = RunFiles(Path(sys.argv[3]), sc, measure=metrics.accuracy)
 res = simulate(sc, "fmu", Path(sys.argv[2]), sink=files.rows)
@@ -194,12 +193,14 @@ t5 = time.perf_counter()
 files.finish(res)
 t6 = time.perf_counter()
 print(json.dumps({"import the command line": t1 - t0, "read and check the scenario": t2 - t1,
-                  "import numba": t3 - t2, "load the model's compiled kernels": t4 - t3,
+                  "check the FMUs are built": t3 - t2,
+                  "load the model's compiled kernels": t4 - t3,
                   "load, instantiate and initialise the FMUs": res.setup_time_s,
                   "step (the tick loop)": res.wall_time_s,
                   "rest of the run (results arrays, ending the FMUs)":
                       t5 - t4 - res.setup_time_s - res.wall_time_s,
-                  "write the results": t6 - t5, "loop": res.loop}))
+                  "write the results": t6 - t5, "loop": res.loop,
+                  "kernels": "; ".join(str(k) for k in loaded)}))
 '''
 
 

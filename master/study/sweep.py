@@ -222,8 +222,8 @@ def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
     sc = scenario.from_dict(raw, Path(path))
     t0 = time.perf_counter()
     try:
-        # a worker runs many: the compiled loop's loading is paid once
-        res = simulate(sc, mode, Path(fmu_dir), loop="compiled")
+        # a worker runs many: the compiled loop's and numba's loading are paid once
+        res = simulate(sc, mode, Path(fmu_dir), many=True)
     except Exception as exc:  # a run that fails is recorded, the sweep goes on
         return {"completed": False, "reason": f"{type(exc).__name__}: {exc}",
                 "run_wall_s": time.perf_counter() - t0}

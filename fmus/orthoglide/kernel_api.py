@@ -1,0 +1,76 @@
+"""The compiled kernels as the package's Python code calls them.
+
+``from . import kernel_api as k`` then ``k.plant_step(...)``: the first use of a kernel
+picks, once per process, where all of them come from.
+
+- ``native``: their machine code, loaded without numba (:mod:`orthoglide.native`), when it
+  has been built for this source and this machine;
+- ``numba``: numba's dispatchers of :mod:`orthoglide.kernels` (its on-disk cache, or a
+  compilation); that process then writes the machine code for the next ones.
+
+The two give the same results bit for bit. The caller of :func:`load` says which it
+prefers; ``ORTHOGLIDE_KERNELS`` overrides it: ``auto`` (the default: the caller's
+choice, native falling back to numba if it is not built), ``native`` (fail if it cannot
+load) or ``numba``. :func:`origin` says which was taken, and why.
+"""
+from __future__ import annotations
+
+import os
+
+from . import native
+from .status import OK, SINGULAR, STATUS_TEXT, UNREACHABLE  # noqa: F401  (re-exported)
+
+ENV = "ORTHOGLIDE_KERNELS"
+_ORIGIN: list[str] = []
+
+
+def _choose(prefer: str) -> dict:
+    mode = os.environ.get(ENV, "auto").strip().lower() or "auto"
+    if mode not in ("auto", "native", "numba"):
+        raise ValueError(f"{ENV}={mode!r}: expected auto, native or numba")
+    strict = mode != "auto"
+    if not strict:
+        mode = prefer
+    why = f"{ENV}=numba" if strict else "preferred by the caller"
+    if mode == "native":
+        try:
+            fns = native.load()
+            _ORIGIN.append("native")
+            return fns
+        except native.NativeError as e:
+            if strict:
+                raise native.NativeError(f"{ENV}=native: {e}") from None
+            why = str(e)
+    from . import kernels
+    kernels.warm_up()
+    try:
+        native.build(kernels)          # for the next process
+    except native.NativeError as e:
+        why = f"{why}; the machine code cannot be built: {e}"
+    _ORIGIN.append(f"numba ({why})")
+    return {name: getattr(kernels, name) for name in native.ENTRIES}
+
+
+def load(prefer: str = "native") -> str:
+    """Resolve every kernel now (before a run's clock starts) and say where from
+    (:func:`origin`). ``prefer``: ``native`` (the default: no numba to load, for a process
+    that runs little) or ``numba`` (calls about 1 us faster, for a process that runs
+    many); ``ORTHOGLIDE_KERNELS``, when set to other than auto, overrides it. Only the
+    first call of a process chooses."""
+    if prefer not in ("native", "numba"):
+        raise ValueError(f"prefer={prefer!r}: expected native or numba")
+    if not _ORIGIN:
+        globals().update(_choose(prefer))
+    return _ORIGIN[0]
+
+
+def origin() -> str | None:
+    """``native``, or ``numba (why not native)``, or None before the first use."""
+    return _ORIGIN[0] if _ORIGIN else None
+
+
+def __getattr__(name: str):
+    if name in native.ENTRIES:
+        load()
+        return globals()[name]
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

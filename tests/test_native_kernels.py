@@ -1,0 +1,164 @@
+"""The kernels' machine code loaded without numba (orthoglide.native) against numba's own
+dispatchers: every kernel bit for bit on random arguments, the same exception on the
+error path, every shipped scenario's results bit for bit, a run that loads neither numba
+nor scipy, and the refusals (a wrong argument, a source that changed, a strict choice
+that cannot be honoured)."""
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from conftest import REPO, SCENARIOS
+from master.cosim import scenario
+from orthoglide import kernel_api, kernels, native
+from orthoglide.params import Params
+
+SHIPPED = [p for p in sorted(SCENARIOS.glob("*.yaml"))
+           if not {"grid", "factors"} & set(scenario.read_yaml(p))]
+
+
+@pytest.fixture(scope="module")
+def machine_code():
+    return native.load()
+
+
+def _arguments(rng, name: str, args: list[str]):
+    """Random arguments for kernel ``name``, by the names of its parameters: floats in
+    [-0.05, 0.05] (+0.31 for z, a pose's height), 4 substeps, the parameter vector for
+    ``p``, a perturbed pose and velocity for ``state``, zeros for the vectors a kernel
+    writes (``integral``, ``joints``, ``out``)."""
+    import inspect
+
+    names = list(inspect.signature(getattr(kernels, name).py_func).parameters)
+    assert len(names) == len(args), name
+    out = []
+    for param, kind in zip(names, args):
+        if kind == "i":
+            out.append(4)
+        elif kind == "f":
+            out.append(float(rng.uniform(-0.05, 0.05)) + (0.31 if param == "z" else 0.0))
+        elif param == "p":
+            out.append(Params().to_array())
+        elif param == "state":
+            out.append(np.array([0.01, -0.02, 0.31, 0.01, 0.02, -0.01])
+                       + rng.uniform(-1e-3, 1e-3, 6))
+        else:
+            assert param in ("integral", "joints", "out"), (name, param)
+            out.append(np.zeros(3 if param == "integral" else 6))
+    return out
+
+
+def test_every_kernel_gives_numbas_results_bit_for_bit(machine_code):
+    import json
+
+    manifest = json.loads((native.folder() / "manifest.json").read_text())
+    rng = np.random.default_rng(7)
+    for name, entry in manifest["entries"].items():
+        for _ in range(50):
+            args = _arguments(rng, name, entry["args"])
+            mine = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
+            want = getattr(kernels, name)(*args)
+            got = machine_code[name](*mine)
+            assert got == want, (name, got, want)
+            assert type(got) is type(want)
+            for a, b in zip(args, mine):        # what a kernel writes in place
+                if isinstance(a, np.ndarray):
+                    assert np.array_equal(a, b, equal_nan=True), name
+
+
+def test_a_kernel_that_raises_raises_numbas_exception(machine_code):
+    p = Params().to_array()
+    with pytest.raises(ZeroDivisionError) as want:
+        kernels._dinv_rows(0.0, 0.0, 0.31, 0.0, 0.3, 0.3, p)
+    with pytest.raises(ZeroDivisionError) as got:
+        machine_code["_dinv_rows"](0.0, 0.0, 0.31, 0.0, 0.3, 0.3, p)
+    assert str(got.value) == str(want.value)
+    # and the next call is clean
+    assert machine_code["_dinv_rows"](0.0, 0.0, 0.31, 0.1, 0.3, 0.3, p) == \
+        kernels._dinv_rows(0.0, 0.0, 0.31, 0.1, 0.3, 0.3, p)
+
+
+def test_a_wrong_argument_is_refused_not_read_as_memory(machine_code):
+    fkm = machine_code["fkm"]
+    with pytest.raises(TypeError, match="argument 3 must be a writeable C-contiguous float64"):
+        fkm(0.0, 0.0, 0.0, np.zeros(23, dtype=np.float32))
+    with pytest.raises(TypeError, match="argument 3"):
+        fkm(0.0, 0.0, 0.0, list(Params().to_array()))
+    frozen = Params().to_array()
+    frozen.flags.writeable = False
+    with pytest.raises(TypeError, match="writeable"):
+        fkm(0.0, 0.0, 0.0, frozen)
+    with pytest.raises(TypeError, match="takes 4 arguments, 3 given"):
+        fkm(0.0, 0.0, 0.0)
+
+
+def test_machine_code_of_another_source_text_is_not_loaded(tmp_path, monkeypatch):
+    pkg = tmp_path / "orthoglide"
+    shutil.copytree(Path(native.__file__).parent, pkg,
+                    ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(native, "_PACKAGE_DIR", pkg)
+    assert native.folder() == native.folder()
+    same = native.folder()
+    (pkg / "kernels.py").write_text((pkg / "kernels.py").read_text() + "\n# edited\n")
+    assert native.folder() != same
+    with pytest.raises(native.NativeError, match="no machine code built yet"):
+        native.load()
+
+
+def test_a_strict_choice_that_cannot_be_honoured_is_an_error(tmp_path, monkeypatch):
+    monkeypatch.setattr(kernel_api, "_ORIGIN", [])
+    monkeypatch.setenv("ORTHOGLIDE_CACHE_DIR", str(tmp_path))
+    monkeypatch.setenv(kernel_api.ENV, "native")
+    with pytest.raises(native.NativeError, match="ORTHOGLIDE_KERNELS=native: no machine code"):
+        kernel_api._choose("numba")
+    monkeypatch.setenv(kernel_api.ENV, "fast")
+    with pytest.raises(ValueError, match="ORTHOGLIDE_KERNELS='fast': expected auto, native"):
+        kernel_api._choose("native")
+
+
+_RUN_ALL = r'''
+import sys, numpy as np
+from pathlib import Path
+from master.cosim import scenario
+from master.cosim.pipeline import simulate
+from orthoglide import kernel_api
+arrays = {}
+for path in sys.argv[3:]:
+    res = simulate(scenario.load(Path(path)), "in-process")
+    arrays[Path(path).stem] = res.data
+square = simulate(scenario.load(Path(sys.argv[3]).with_name("square.yaml")), "fmu",
+                  Path(sys.argv[2]))
+arrays["square, FMU mode"] = square.data
+np.savez(sys.argv[1], **arrays)
+print(kernel_api.origin())
+print(sorted(m for m in ("numba", "scipy") if m in sys.modules))
+'''
+
+
+def _run_all(out: Path, fmu_dir: Path, kernels_env: str) -> list[str]:
+    env = {**os.environ, kernel_api.ENV: kernels_env}
+    done = subprocess.run([sys.executable, "-c", _RUN_ALL, str(out), str(fmu_dir),
+                           *map(str, SHIPPED)],
+                          capture_output=True, text=True, cwd=REPO, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return done.stdout.strip().splitlines()[-2:]
+
+
+def test_every_shipped_scenario_gives_numbas_results_bit_for_bit_and_loads_no_numba(
+        tmp_path, fmu_dir):
+    """In-process, and the square in FMU mode too (our FMUs' Python on the machine code)."""
+    origin, modules = _run_all(tmp_path / "native.npz", fmu_dir, "native")
+    assert origin == "native"
+    assert modules == "[]", f"a run on the machine code imported {modules}"
+    origin, modules = _run_all(tmp_path / "numba.npz", fmu_dir, "numba")
+    assert origin.startswith("numba"), origin
+    a, b = np.load(tmp_path / "native.npz"), np.load(tmp_path / "numba.npz")
+    assert sorted(a.files) == sorted([p.stem for p in SHIPPED] + ["square, FMU mode"])
+    for name in a.files:
+        assert np.array_equal(a[name], b[name], equal_nan=True), name
