@@ -9,6 +9,7 @@ exits 2; a component failing during a run writes the results so far, says why an
 """
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -86,6 +87,41 @@ def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop
 
     return simulate(sc, mode, fmu_dir, profile=profile, sink=sink, stop=stop,
                     report=lambda text: out.print(text, markup=False), loop=loop, many=many)
+
+
+def end_process(exc: SystemExit) -> None:
+    """End the process with a command's exit, without tearing the interpreter down.
+
+    Once a command has returned (its files written and closed), Python's exit handlers run
+    (logging, temporary folders, child processes: everything ``atexit`` holds), the Python
+    and C output buffers are flushed, and the process exits with the command's code.
+    Freeing every module and the native libraries' static objects one by one took 0.14 s
+    (min of 10) to 0.2 s (median) of a 0.6 to 0.9 s run of the square, measured against
+    Python's normal exit; the operating system frees the memory at once. A thread still
+    running, or a platform other than POSIX, takes Python's normal exit (``exc`` raised).
+    """
+    import atexit
+    import threading
+
+    if os.name != "posix" or threading.active_count() > 1:
+        raise exc
+    if exc.code is None:
+        code = 0
+    elif isinstance(exc.code, int):
+        code = exc.code
+    else:                                # sys.exit("message"), as Python prints it
+        print(exc.code, file=sys.stderr)
+        code = 1
+    atexit._run_exitfuncs()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):    # a closed pipe (| head): nothing more to write
+            pass
+    import ctypes
+
+    ctypes.CDLL(None).fflush(None)       # what C code printed
+    os._exit(code)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})

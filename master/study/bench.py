@@ -201,6 +201,8 @@ print(json.dumps({"import the command line": t1 - t0, "read and check the scenar
                       t5 - t4 - res.setup_time_s - res.wall_time_s,
                   "write the results": t6 - t5, "loop": res.loop,
                   "kernels": "; ".join(str(k) for k in loaded)}))
+sys.stdout.flush()
+master.cli.end_process(SystemExit(0))     # as python -m master ends
 '''
 
 
