@@ -107,24 +107,31 @@ def test_a_system_the_compiled_loop_cannot_run_says_why(fmu_dir):
 
 
 def test_auto_takes_the_compiled_loop_where_it_repays_its_loading(fmu_dir, dahlquist, tmp_path):
-    """In a fresh process, the square (700 ticks x 4 FMUs) runs in Python with
-    loop="auto", a long ring compiled; once loaded, the compiled loop serves every run."""
+    """In a fresh process (numba not imported: the model's kernels load without it), the
+    square (700 ticks x 4 FMUs) and a ring of 24,000 steps run in Python with
+    loop="auto", a ring of 180,000 steps compiled; once loaded, the compiled loop serves
+    every run."""
     import subprocess
     import sys
 
-    sc_ring = ring(dahlquist, tmp_path, "gauss-seidel", stop=6.0)        # 24,000 steps
+    (tmp_path / "short").mkdir()
+    (tmp_path / "long").mkdir()
+    short = ring(dahlquist, tmp_path / "short", "gauss-seidel", stop=6.0)    # 24,000 steps
+    long = ring(dahlquist, tmp_path / "long", "gauss-seidel", stop=45.0)     # 180,000 steps
     code = ("import sys; from pathlib import Path; from master.cosim import scenario; "
             "from master.cosim.pipeline import simulate; "
-            "a = simulate(scenario.load(Path(sys.argv[1])), 'fmu', Path(sys.argv[3])); "
-            "b = simulate(scenario.load(Path(sys.argv[2])), 'fmu'); "
-            "c = simulate(scenario.load(Path(sys.argv[1])), 'fmu', Path(sys.argv[3])); "
-            "print(a.loop); print(b.loop); print(c.loop)")
+            "run = lambda p, *d: print(simulate(scenario.load(Path(p)), 'fmu', *d).loop); "
+            "run(sys.argv[1], Path(sys.argv[4])); run(sys.argv[2]); "
+            "print('numba' in sys.modules); run(sys.argv[3]); run(sys.argv[2])")
     done = subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "square.yaml"),
-                           str(sc_ring.path), str(fmu_dir)], capture_output=True, text=True)
+                           str(short.path), str(long.path), str(fmu_dir)],
+                          capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
-    first, ring_loop, again = done.stdout.strip().splitlines()[-3:]
-    assert first.startswith("python: a short run (2800 component steps)"), first
-    assert ring_loop == "compiled" and again == "compiled"
+    square, short_cold, numba, long_loop, short_warm = done.stdout.strip().splitlines()[-5:]
+    assert square.startswith("python: a short run (2800 component steps)"), square
+    assert short_cold.startswith("python: a short run (24000 component steps)"), short_cold
+    assert numba == "False"
+    assert long_loop == "compiled" and short_warm == "compiled"
 
 
 def test_the_overhead_benchmark_runs_every_master_on_the_same_system(dahlquist, tmp_path):

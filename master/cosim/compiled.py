@@ -39,8 +39,14 @@ def _kind(t: str) -> int:
 
 #: with ``loop="auto"``, a run of fewer component steps (ticks x components) than this takes
 #: the Python loop unless the compiled one is loaded already: loading it from numba's cache
-#: costs about 70 ms a process, what the Python loop spends on some 20,000 FMU steps
+#: costs about 70 ms in a process that has numba imported, what the Python loop spends on
+#: some 20,000 FMU steps (about 3.6 us each more than the compiled loop's) ...
 MIN_STEPS = 20_000
+#: ... and about 0.6 s, numba's import and its type registries included, in a process that
+#: has not (a single run's: the model's kernels load without numba), some 160,000 FMU
+#: steps: measured on 4 C FMUs in fresh processes, 40,000 ticks took 0.52 s compiled and
+#: 0.74 s in the Python loop, 5,000 ticks 0.63 s and 0.07 s
+MIN_STEPS_COLD = 160_000
 
 
 def loaded() -> bool:
@@ -54,7 +60,8 @@ def loaded() -> bool:
 def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") -> str | None:
     """Why the compiled loop does not run these slots (None: it does). ``loop``:
     ``python`` never, ``compiled`` wherever it can, ``auto`` also not for a short run
-    (:data:`MIN_STEPS`) in a process that has not loaded it."""
+    (:data:`MIN_STEPS`, or :data:`MIN_STEPS_COLD` without numba imported) in a process
+    that has not loaded it."""
     from .instances import FmuInstance
 
     if loop == "python":
@@ -69,9 +76,12 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
         if s.transforms:
             return f"a connection into {s.name} has a transform"
     steps = n_ticks * len(slots)
-    if loop == "auto" and steps < MIN_STEPS and not loaded():
-        return (f"a short run ({steps} component steps): loading the compiled loop costs "
-                "more than it saves")
+    if loop == "auto" and not loaded():
+        import sys
+
+        if steps < (MIN_STEPS if "numba" in sys.modules else MIN_STEPS_COLD):
+            return (f"a short run ({steps} component steps): loading the compiled loop costs "
+                    "more than it saves")
     return None
 
 
