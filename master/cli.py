@@ -521,9 +521,10 @@ def bench(scenario, repeat, runs, workers, overhead_fmu, startup, fmu_dir) -> No
         table.add_column("us per tick", justify="right")
         table.add_column("real-time factor", justify="right")
         for name, us in got["us_per_tick"].items():
-            rtf = 1e6 / got["rate_hz"] / us if us == us and us > 0 else float("nan")
-            table.add_row(name, f"{us:.2f}", f"{rtf:,.0f}x")
+            table.add_row(name, f"{us:.2f}", f"{1e6 / got['rate_hz'] / us:,.0f}x")
         out.print(table)
+        for tool, why in got["failed"].items():
+            out.print(f"{tool} could not run the system: {why}", markup=False)
         if got["missing"]:
             out.print(f"not installed: {', '.join(got['missing'])} (pip install -e '.[test]')")
         return

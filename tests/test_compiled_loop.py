@@ -46,17 +46,24 @@ def dahlquist(tmp_path_factory) -> Path:
     return build_dahlquist(tmp_path_factory.mktemp("dahlquist"))
 
 
-def ring(fmu: Path, root: Path, algorithm: str, rates=(None, None, None, None),
-         stop: float = 2.0) -> scenario.Scenario:
-    """Four c_dahlquist FMUs in a ring (each one's x is the next one's u) at 1 kHz."""
+def ring(fmu, root: Path, algorithm: str, rates=(None, None, None, None),
+         stop: float = 2.0, parameters: dict | None = None,
+         record: list | None = None) -> scenario.Scenario:
+    """Four c_dahlquist FMUs in a ring (each one's x is the next one's u) at 1 kHz; ``fmu``
+    one FMU for all four or a list of four (FMI 2.0 and 3.0 twins may mix);
+    ``parameters``: more parameters by component; ``record``: what to record (default:
+    each one's x)."""
+    fmus = fmu if isinstance(fmu, (list, tuple)) else [fmu] * 4
     comps = {}
     for i, (name, rate) in enumerate(zip("abcd", rates)):
-        comps[name] = {"fmu": str(fmu), "parameters": {"k": 1.0 + i}}
+        comps[name] = {"fmu": str(fmus[i]),
+                       "parameters": {"k": 1.0 + i, **(parameters or {}).get(name, {})}}
         if rate:
             comps[name]["rate_hz"] = rate
     raw = {"name": f"ring_{algorithm}", "stop_time": stop, "rate_hz": 1000.0,
            "algorithm": algorithm, "components": comps,
-           "connections": ["a.x -> b.u", "b.x -> c.u", "c.x -> d.u", "d.x -> a.u"]}
+           "connections": ["a.x -> b.u", "b.x -> c.u", "c.x -> d.u", "d.x -> a.u"],
+           "record": record or [f"{n}.x" for n in "abcd"]}
     path = root / f"ring_{algorithm}.yaml"
     path.write_text(yaml.safe_dump(raw))
     return scenario.load(path)
@@ -73,6 +80,49 @@ def test_a_ring_of_foreign_c_fmus_gives_the_python_loop_s_results(dahlquist, tmp
     # and the ring did move: every state left its start and differs from the others
     last = fast.data[-1, 1:]
     assert np.all(last != 1.0) and len(set(last.tolist())) == len(last)
+
+
+@pytest.fixture(scope="module")
+def dahlquist3(tmp_path_factory) -> Path:
+    return build_dahlquist(tmp_path_factory.mktemp("dahlquist3"), fmi3=True)
+
+
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("rates", [(None,) * 4, (None, 500.0, None, 250.0)],
+                         ids=["one rate", "multi-rate"])
+@pytest.mark.parametrize("versions", ["3.0", "2.0 and 3.0"])
+def test_a_ring_of_fmi3_c_fmus_gives_the_python_loop_s_results(dahlquist, dahlquist3,
+                                                               tmp_path, algorithm, rates,
+                                                               versions):
+    """FMI 3.0 (fmi3SetFloat64, fmi3DoStep, fmi3GetFloat64 called compiled), alone or
+    alternating with the FMI 2.0 twin in the ring: the Python loop's results bit for bit,
+    and the twins' results equal each other's."""
+    fmus = [dahlquist3] * 4 if versions == "3.0" else [dahlquist3, dahlquist] * 2
+    fast, slow = _both(ring(fmus, tmp_path, algorithm, rates))
+    assert fast.loop == "compiled" and fast.completed
+    _same(fast, slow)
+    twin, _ = _both(ring(dahlquist, tmp_path, algorithm, rates))
+    assert np.array_equal(fast.data, twin.data)
+
+
+def test_an_fmi3_step_that_asks_to_terminate_ends_both_loops_alike(dahlquist3, tmp_path):
+    """c's step that would pass t_end = 0.5 s sets terminateSimulation: the run ends there
+    with the same reason, ticks and rows, whichever loop ran."""
+    fast, slow = _both(ring(dahlquist3, tmp_path, "gauss-seidel", stop=3.0,
+                            parameters={"c": {"t_end": 0.5}}))
+    assert fast.loop == "compiled" and not fast.completed
+    assert "terminateSimulation" in fast.reason, fast.reason
+    assert fast.steps == 500, fast.steps
+    _same(fast, slow)
+
+
+def test_an_fmi3_fmu_exchanging_other_than_float64_runs_in_the_python_loop(dahlquist3,
+                                                                            tmp_path):
+    sc = ring(dahlquist3, tmp_path, "gauss-seidel", record=["a.x", "b.steps"])
+    got = simulate(sc, "fmu", loop="compiled")
+    assert got.loop == ("python: b is an FMI 3.0 FMU exchanging Int32 (the compiled loop "
+                        "passes FMI 3.0 Float64 values only)"), got.loop
+    assert got.completed and got.data[-1, 2] == 2000       # b.steps after 2,000 ticks
 
 
 @pytest.fixture(scope="module")
@@ -101,7 +151,8 @@ def test_a_failing_fmu_stops_the_compiled_loop_where_it_stops_the_python_one(fau
 
 def test_a_system_the_compiled_loop_cannot_run_says_why(fmu_dir):
     sc = scenario.load(SCENARIOS / "square.yaml")
-    assert simulate(sc, "in-process").loop.startswith("python: plant is not an FMI 2.0 FMU")
+    assert simulate(sc, "in-process").loop.startswith("python: plant is not an FMI 2.0 or 3.0 "
+                                                        "FMU")
     assert simulate(sc, "fmu", fmu_dir, profile=True).loop == \
         "python: a profiled run times each call from Python"
 
@@ -141,5 +192,5 @@ def test_the_overhead_benchmark_runs_every_master_on_the_same_system(dahlquist, 
 
     got = bench.overhead(dahlquist, ticks=200, repeat=1, work=tmp_path)
     assert set(got["us_per_tick"]) == {"ours, compiled loop", "ours, Python loop", "ecos",
-                                       "libcosim"} and not got["missing"]
+                                       "libcosim"} and not got["missing"] and not got["failed"]
     assert all(v > 0 for v in got["us_per_tick"].values()), got

@@ -345,6 +345,8 @@ _ENGINES: list = []    # the JIT engines stay alive as long as the process
 def load() -> dict[str, Kernel]:
     """The kernels of :data:`ENTRIES` from their machine code. Raises :class:`NativeError`
     if it is not built for this source and machine, or cannot be linked here."""
+    if os.name != "posix":
+        raise NativeError("the machine code is linked in process on POSIX systems only")
     target = folder()
     path = target / "manifest.json"
     if not path.is_file():

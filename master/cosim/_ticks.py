@@ -2,9 +2,10 @@
 that numba is imported only by runs that take it, and its cache is found again by every
 process).
 
-The FMI functions are called through their addresses with two intrinsics that build the
-indirect call: pointers are passed as 64-bit integers, as the x86-64 and AArch64 calling
-conventions pass them.
+The FMI functions are called through their addresses with intrinsics that build the
+indirect call (one per FMI signature: FMI 2.0's value and step functions, FMI 3.0's
+Float64 value functions and fmi3DoStep): pointers are passed as 64-bit integers, as the
+x86-64 and AArch64 calling conventions pass them.
 """
 from __future__ import annotations
 
@@ -17,19 +18,26 @@ _I64, _I32, _F64 = ir.IntType(64), ir.IntType(32), ir.DoubleType()
 
 
 def _indirect(args: tuple, doc: str):
-    """An intrinsic ``f(address, c, a, b, d) -> int32`` calling the C function at
-    ``address`` with the instance handle ``c`` and three more arguments of these numba
-    types (pointers as uintp)."""
+    """An intrinsic ``f(address, c, *args) -> int32`` calling the C function at ``address``
+    with the instance handle ``c`` and arguments of these numba types (pointers as uintp;
+    three, four or seven of them)."""
     irtype = {types.uintp: _I64, types.float64: _F64, types.int32: _I32}
+    sig = types.int32(types.uintp, types.uintp, *args)
 
-    def typer(typingctx, fn, c, a, b, d):
-        sig = types.int32(types.uintp, types.uintp, *args)
+    def codegen(context, builder, signature, values):
+        fnty = ir.FunctionType(_I32, [_I64, *[irtype[t] for t in args]])
+        return builder.call(builder.inttoptr(values[0], fnty.as_pointer()), values[1:])
 
-        def codegen(context, builder, signature, values):
-            fnty = ir.FunctionType(_I32, [_I64, *[irtype[t] for t in args]])
-            return builder.call(builder.inttoptr(values[0], fnty.as_pointer()), values[1:])
-        return sig, codegen
-
+    # numba's intrinsic needs the typer's parameters spelt out
+    if len(args) == 3:
+        def typer(typingctx, fn, c, a1, a2, a3):
+            return sig, codegen
+    elif len(args) == 4:
+        def typer(typingctx, fn, c, a1, a2, a3, a4):
+            return sig, codegen
+    else:
+        def typer(typingctx, fn, c, a1, a2, a3, a4, a5, a6, a7):
+            return sig, codegen
     typer.__doc__ = doc
     return intrinsic(typer)
 
@@ -38,17 +46,30 @@ def _indirect(args: tuple, doc: str):
 call_vec = _indirect((types.uintp, types.uintp, types.uintp), "fmi2Set*/fmi2Get*")
 #: fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint) through its address
 call_step = _indirect((types.float64, types.float64, types.int32), "fmi2DoStep")
+#: fmi3{Set,Get}Float64(c, vr, nvr, values, nValues) through its address
+call_vec3 = _indirect((types.uintp, types.uintp, types.uintp, types.uintp),
+                      "fmi3SetFloat64/fmi3GetFloat64")
+#: fmi3DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint, &eventHandlingNeeded,
+#: &terminateSimulation, &earlyReturn, &lastSuccessfulTime) through its address (the
+#: fmi3Boolean argument passed as a zero-extended int32, as C passes a bool)
+call_step3 = _indirect((types.float64, types.float64, types.int32, types.uintp, types.uintp,
+                        types.uintp, types.uintp), "fmi3DoStep")
+
+#: the code ``ticks`` returns, as the FMI function, for an FMI 3.0 step that asked to end
+TERMINATE = 7
 
 
 @njit(cache=True)
-def ticks(n0, n1, rate, period, jacobi, comp, fns, every, steps, latches, in_vr, in_src,
-          in_pos, in_ptr, out_vr, out_dst, out_ptr, cache, snapshot, latched, real_buf,
-          int_buf, rec, rows, last_t):
+def ticks(n0, n1, rate, period, jacobi, comp, fns, fmi3, every, steps, latches, in_vr,
+          in_src, in_pos, in_ptr, out_vr, out_dst, out_ptr, cache, snapshot, latched,
+          real_buf, int_buf, flags, last_ok, rec, rows, last_t):
     n_slots = comp.shape[0]
     rbp = real_buf.ctypes.data
     ibp = int_buf.ctypes.data
     vrp = in_vr.ctypes.data
     ovp = out_vr.ctypes.data
+    fp = flags.ctypes.data
+    lp = last_ok.ctypes.data
     for n in range(n0, n1):
         p = n % period
         t_next = (n + 1) / rate
@@ -78,22 +99,39 @@ def ticks(n0, n1, rate, period, jacobi, comp, fns, every, steps, latches, in_vr,
                         else:
                             int_buf[e - lo] = np.int32(int(v))
                     buf = rbp if k == 0 else ibp
-                    st = call_vec(fns[s, k], c, vrp + np.uintp(4 * lo), np.uintp(hi - lo),
-                                  buf)
+                    if fmi3[s]:             # Float64 only (compiled.why_not)
+                        st = call_vec3(fns[s, k], c, vrp + np.uintp(4 * lo),
+                                       np.uintp(hi - lo), buf, np.uintp(hi - lo))
+                    else:
+                        st = call_vec(fns[s, k], c, vrp + np.uintp(4 * lo),
+                                      np.uintp(hi - lo), buf)
                     if st > 1:
                         return n - n0, s, k, st
             t_begin = (n + 1 - every[s]) / rate
             last_t[s] = t_begin
-            st = call_step(fns[s, 3], c, t_begin, t_next - t_begin, np.int32(1))
-            if st > 1:
-                return n - n0, s, 3, st
+            if fmi3[s]:
+                flags[:] = 0
+                st = call_step3(fns[s, 3], c, t_begin, t_next - t_begin, np.int32(1), fp,
+                                fp + np.uintp(1), fp + np.uintp(2), lp)
+                if st > 1:
+                    return n - n0, s, 3, st
+                if flags[1]:
+                    return n - n0, s, TERMINATE, 3
+            else:
+                st = call_step(fns[s, 3], c, t_begin, t_next - t_begin, np.int32(1))
+                if st > 1:
+                    return n - n0, s, 3, st
             # outputs: reals, integers, booleans (FmuInstance.get_outputs's order)
             for k in range(3):
                 lo, hi = out_ptr[k, s], out_ptr[k, s + 1]
                 if hi > lo:
                     buf = rbp if k == 0 else ibp
-                    st = call_vec(fns[s, 4 + k], c, ovp + np.uintp(4 * lo), np.uintp(hi - lo),
-                                  buf)
+                    if fmi3[s]:
+                        st = call_vec3(fns[s, 4 + k], c, ovp + np.uintp(4 * lo),
+                                       np.uintp(hi - lo), buf, np.uintp(hi - lo))
+                    else:
+                        st = call_vec(fns[s, 4 + k], c, ovp + np.uintp(4 * lo),
+                                      np.uintp(hi - lo), buf)
                     if st > 1:
                         return n - n0, s, 4 + k, st
                     for e in range(lo, hi):

@@ -1,23 +1,26 @@
-"""The tick loop compiled, for systems of FMI 2.0 FMUs: the FMUs' own functions called
-from numba through their addresses.
+"""The tick loop compiled, for systems of FMI 2.0 and 3.0 FMUs: the FMUs' own functions
+called from numba through their addresses.
 
 :func:`plan` prepares, from the engine's slots and schedule, flat arrays: each FMU's
 instance handle and the addresses of its ``fmi2SetReal``, ``fmi2SetInteger``,
 ``fmi2SetBoolean``, ``fmi2DoStep``, ``fmi2GetReal``, ``fmi2GetInteger`` and
-``fmi2GetBoolean``; each input's value reference and the cache position of its source;
-each output's value reference and cache position; the phases of the schedule. The ticks
+``fmi2GetBoolean`` (for an FMI 3.0 FMU, whose exchanged values must all be Float64:
+``fmi3SetFloat64``, ``fmi3DoStep`` and ``fmi3GetFloat64``); each input's value reference
+and the cache position of its source; each output's value reference and cache position;
+the phases of the schedule. The ticks
 then run in compiled code (:func:`_ticks`), one chunk of at most ``FLUSH_ROWS`` ticks at a
 time, writing the recorded values of each tick into a buffer. Between chunks the engine's
 observers run as they do after each tick of the Python loop (the recorder checks and hands
 on the rows, progress, the signal flag), so a signal ends the run at the end of a chunk.
 
-The calls and their order are those of :class:`master.cosim.instances.FmuInstance` in the
-Python loop (per step: integers, booleans, then reals set; the step; reals, integers,
-booleans read), on the same doubles, so the results are the same bit for bit. A call that
-returns a status above fmi2Warning stops the chunk there; the instance then raises the
-error the Python loop would have raised, with the FMU's own message.
+The calls and their order are those of :class:`master.cosim.instances.FmuInstance` (and
+``FmuInstance3``) in the Python loop (per step: integers, booleans, then reals set; the
+step; reals, integers, booleans read), on the same doubles, so the results are the same
+bit for bit. A call that returns a status above Warning, or an FMI 3.0 step that sets
+terminateSimulation, stops the chunk there; the instance then raises the error the
+Python loop would have raised, with the FMU's own message.
 
-The loop is used when every instance is an FMI 2.0 FMU loaded in this process and no
+The loop is used when every instance is an FMI 2.0 or 3.0 FMU loaded in this process and no
 connection has a transform, no input is a series and the run is not profiled, and (with
 ``loop="auto"``) the run is long enough to repay loading the loop or the process has it
 loaded already; otherwise :func:`why_not` says why and the engine runs its Python loop.
@@ -31,10 +34,15 @@ import numpy as np
 #: the FMI functions a slot's loop calls, in the columns of ``Plan.fns``
 FUNCTIONS = ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2DoStep",
              "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")
+#: an FMI 3.0 slot's, Float64 only: the C functions in the same columns (0 where unused),
+#: and the names its instance reports a failure with (as in the Python loop); code 7 is a
+#: step that asked to terminate
+FUNCTIONS3 = ("fmi3SetFloat64", None, None, "fmi3DoStep", "fmi3GetFloat64", None, None)
+FAILURES3 = {0: "fmi3Set", 3: "fmi3DoStep", 4: "fmi3Get", 7: "fmi3DoStep (terminateSimulation)"}
 
 
 def _kind(t: str) -> int:
-    return 2 if t == "Boolean" else (0 if t == "Real" else 1)
+    return 2 if t == "Boolean" else (0 if t in ("Real", "Float64") else 1)
 
 
 #: with ``loop="auto"``, a run of fewer component steps (ticks x components) than this takes
@@ -62,7 +70,7 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
     ``python`` never, ``compiled`` wherever it can, ``auto`` also not for a short run
     (:data:`MIN_STEPS`, or :data:`MIN_STEPS_COLD` without numba imported) in a process
     that has not loaded it."""
-    from .instances import FmuInstance
+    from .instances import FmuInstance, FmuInstance3
 
     if loop == "python":
         return "asked for"
@@ -71,8 +79,14 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
     if series:
         return "an input is a series of values"
     for s in slots:
-        if type(s.inst) is not FmuInstance:
-            return f"{s.name} is not an FMI 2.0 FMU in this process"
+        if type(s.inst) is FmuInstance3:
+            odd = sorted({s.inst.vars[n].type for n, _ in s.binding[0] + s.binding[1]}
+                         - {"Float64"})
+            if odd:
+                return (f"{s.name} is an FMI 3.0 FMU exchanging {', '.join(odd)} (the "
+                        "compiled loop passes FMI 3.0 Float64 values only)")
+        elif type(s.inst) is not FmuInstance:
+            return f"{s.name} is not an FMI 2.0 or 3.0 FMU in this process"
         if s.transforms:
             return f"a connection into {s.name} has a transform"
     steps = n_ticks * len(slots)
@@ -89,12 +103,16 @@ class Plan:
     """The arrays the compiled loop runs on (see the module docstring)."""
 
     def __init__(self, slots, schedule, rec_idx, cache, rate: float):
+        from .instances import FmuInstance3
+
         n = len(slots)
         self.slots = slots
         self.comp = np.array([s.inst.slave.component or 0 for s in slots], dtype=np.uintp)
-        dll = [s.inst.slave.dll for s in slots]
-        self.fns = np.array([[ctypes.cast(getattr(d, f), ctypes.c_void_p).value
-                              for f in FUNCTIONS] for d in dll], dtype=np.uintp)
+        self.fmi3 = np.array([type(s.inst) is FmuInstance3 for s in slots], dtype=np.int64)
+        self.fns = np.array([[0 if f is None else
+                              ctypes.cast(getattr(s.inst.slave.dll, f), ctypes.c_void_p).value
+                              for f in (FUNCTIONS3 if v3 else FUNCTIONS)]
+                             for s, v3 in zip(slots, self.fmi3)], dtype=np.uintp)
         self.every = np.array([s.every for s in slots], dtype=np.int64)
         # inputs and outputs: for type k and slot i, entries ptr[k, i] .. ptr[k, i + 1]
         in_vr, in_src, in_ptr = [], [], np.zeros((3, n + 1), dtype=np.int64)
@@ -142,6 +160,8 @@ class Plan:
         width = max(len(self.in_vr), len(self.out_vr), 1)
         self.real_buf = np.zeros(width, dtype=np.float64)
         self.int_buf = np.zeros(width, dtype=np.int32)
+        self.flags = np.zeros(3, dtype=np.uint8)       # fmi3DoStep's three fmi3Booleans
+        self.last_ok = np.zeros(1, dtype=np.float64)   # and its lastSuccessfulTime
         self.last_t = np.zeros(n, dtype=np.float64)
         self.rate = float(rate)
 
@@ -149,14 +169,16 @@ class Plan:
         """Ticks n0 .. n1 - 1, their recorded values in ``rows[: n1 - n0]``: returns the
         ticks done and, for a call that failed, (slot, FMI function, status)."""
         done, slot, call, status = _ticks(
-            n0, n1, self.rate, self.period, self.jacobi, self.comp, self.fns, self.every,
-            self.steps, self.latches, self.in_vr, self.in_src, self.in_pos, self.in_ptr,
-            self.out_vr, self.out_dst, self.out_ptr, self.cache, self.snapshot, self.latched,
-            self.real_buf, self.int_buf, self.rec, rows, self.last_t)
+            n0, n1, self.rate, self.period, self.jacobi, self.comp, self.fns, self.fmi3,
+            self.every, self.steps, self.latches, self.in_vr, self.in_src, self.in_pos,
+            self.in_ptr, self.out_vr, self.out_dst, self.out_ptr, self.cache, self.snapshot,
+            self.latched, self.real_buf, self.int_buf, self.flags, self.last_ok, self.rec,
+            rows, self.last_t)
         for i, s in enumerate(self.slots):
             s.inst._t = float(self.last_t[i])
         if status:
-            return done, (self.slots[slot], FUNCTIONS[call], status)
+            name = FAILURES3[call] if self.fmi3[slot] else FUNCTIONS[call]
+            return done, (self.slots[slot], name, status)
         return done, None
 
 

@@ -352,7 +352,10 @@ def _run_compiled(sc: Scenario, slots, plan, rec_idx, cache: list, recorder, obs
             counter[0] = n
             if failure is not None:
                 slot, what, status = failure
-                slot.inst._fail(what, status, slot.inst._t if what == "fmi2DoStep" else None)
+                if what == "fmi2DoStep":
+                    slot.inst._fail(what, status, slot.inst._t)
+                else:                        # as each instance reports it in the Python loop
+                    slot.inst._fail(what, status)
             if n - recorder.flushed >= FLUSH_ROWS:
                 recorder.check()
             for observe in observers:

@@ -146,6 +146,7 @@ def overhead(fmu: Path, ticks: int = 20_000, rate_hz: float = 1000.0, copies: in
     tools = [t for t, mod in (("ecos", "ecospy"), ("libcosim", "libcosimpy"))
              if find_spec(mod) is not None]
     best: dict[str, float] = {}
+    failed: dict[str, str] = {}          # tool -> why it could not run the system
     for _ in range(repeat):
         for loop in ("compiled", "python"):
             res = simulate(sc, "fmu", loop=loop)
@@ -161,13 +162,15 @@ def overhead(fmu: Path, ticks: int = 20_000, rate_hz: float = 1000.0, copies: in
                                    repr(1.0 / rate_hz), "--steps", str(ticks), "--time"],
                                   capture_output=True, text=True)
             if done.returncode != 0:
-                best.setdefault(tool, float("nan"))
+                lines = (done.stderr or done.stdout).strip().splitlines()
+                failed[tool] = lines[-1] if lines else f"exit status {done.returncode}"
                 continue
             best[tool] = min(best.get(tool, float("inf")),
                              float(done.stdout.strip().splitlines()[-1]))
     return {"system": sc.name, "ticks": ticks, "rate_hz": rate_hz,
             "us_per_tick": {k: v / ticks * 1e6 for k, v in best.items()},
-            "missing": [t for t in ("ecos", "libcosim") if t not in tools]}
+            "missing": [t for t in ("ecos", "libcosim") if t not in tools],
+            "failed": {t: why for t, why in failed.items() if t not in best}}
 
 
 #: the phases of one run, timed in a fresh interpreter by :func:`startup`

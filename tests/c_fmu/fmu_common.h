@@ -74,7 +74,7 @@ static void vlog(FmuBase *m, fmi2Status status, const char *category, const char
     m->cb.logger(m->cb.componentEnvironment, m->name, status, category, "%s", buf);
 }
 
-static fmi2Status error(FmuBase *m, const char *fmt, ...) {
+__attribute__((unused)) static fmi2Status error(FmuBase *m, const char *fmt, ...) {
     va_list ap;
     va_start(ap, fmt);
     vlog(m, fmi2Error, "logStatusError", fmt, ap);
