@@ -123,5 +123,8 @@ def build_dahlquist(root: Path, fmi3: bool = False) -> Path:
 
 
 if __name__ == "__main__":
-    # python tests/c_fmus.py DIR: build c_dahlquist.fmu in DIR (for bench --overhead)
-    print(build_dahlquist(Path(sys.argv[1] if len(sys.argv) > 1 else ".")))
+    # python tests/c_fmus.py DIR: build c_dahlquist.fmu and its FMI 3.0 twin
+    # c_dahlquist3.fmu in DIR (for bench --overhead)
+    root = Path(sys.argv[1] if len(sys.argv) > 1 else ".")
+    print(build_dahlquist(root))
+    print(build_dahlquist(root, fmi3=True))

@@ -162,3 +162,39 @@ def test_every_shipped_scenario_gives_numbas_results_bit_for_bit_and_loads_no_nu
     assert sorted(a.files) == sorted([p.stem for p in SHIPPED] + ["square, FMU mode"])
     for name in a.files:
         assert np.array_equal(a[name], b[name], equal_nan=True), name
+
+
+def test_damaged_machine_code_is_refused_and_built_again(tmp_path, monkeypatch):
+    """An object file whose bytes changed (a disk error, a partial copy) is not linked
+    (linking it would crash the process): load says so, and build writes it again."""
+    monkeypatch.setenv("ORTHOGLIDE_CACHE_DIR", str(tmp_path))
+    target = native.build(kernels)
+    good = native.load()
+    (target / "fkm.o").write_bytes(b"\0garbage" * 64)
+    with pytest.raises(native.NativeError, match=r"damaged \(fkm.o does not match its hash\)"):
+        native.load()
+    (target / "manifest.json").write_text("{not json")
+    with pytest.raises(native.NativeError, match="damaged"):
+        native.load()
+    assert native.build(kernels) == target
+    again = native.load()
+    p = Params().to_array()
+    assert again["fkm"](0.01, 0.02, 0.03, p) == good["fkm"](0.01, 0.02, 0.03, p)
+
+
+def test_calls_from_many_threads_at_once_get_their_own_results(machine_code):
+    """The kernels' buffers are shared: calls from threads at once (as libcosim steps
+    FMUs) must not mix their arguments or results."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    p = Params().to_array()
+    points = [(0.001 * i, -0.0005 * i, 0.0002 * i) for i in range(2000)]
+    want = [kernels.fkm(*q, p) for q in points]
+    interval = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)          # threads switch between any two bytecodes
+    try:
+        with ThreadPoolExecutor(8) as pool:
+            got = list(pool.map(lambda q: machine_code["fkm"](*q, p), points))
+    finally:
+        sys.setswitchinterval(interval)
+    assert got == want

@@ -37,6 +37,7 @@ import os
 import pickle
 import struct
 import sys
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -165,7 +166,12 @@ def build(kernels=None) -> Path:
     cannot have a wrapper."""
     target = folder()
     if (target / "manifest.json").is_file():
-        return target
+        try:
+            _read(target)
+            return target
+        except NativeError:              # damaged: built again
+            import shutil
+            shutil.rmtree(target, ignore_errors=True)
     llvm = _llvm()
     from numba import carray, cfunc, types
     if kernels is None:
@@ -204,7 +210,8 @@ def build(kernels=None) -> Path:
                 manifest["data"].add(gv.name)
         objects[name] = lib.serialize_using_object_code()[2][0]
         manifest["entries"][name] = {"symbol": wrapper.native_name, "args": args, "ret": ret,
-                                     "object": f"{name}.o"}
+                                     "object": f"{name}.o",
+                                     "sha256": hashlib.sha256(objects[name]).hexdigest()}
     for key in ("stubs", "data", "libc"):
         manifest[key] = sorted(manifest[key])
     tmp = target.with_name(f"{target.name}.tmp-{os.getpid()}")
@@ -246,6 +253,11 @@ def _stub_module(stubs: list[str], data: list[str]) -> str:
     return "\n".join(out) + "\n"
 
 
+#: one kernel call at a time in a process: a kernel's buffers and the error record are
+#: shared, and threads of one process may step FMUs of ours at once (as libcosim does)
+_CALLS = threading.Lock()
+
+
 class Kernel:
     """One kernel's machine code, called like the numba dispatcher it was built from.
 
@@ -261,7 +273,6 @@ class Kernel:
         self._nargs = len(args)
         self._ret = ret
         self._error = error
-        self._flag = error[0]
         scalars = [i for i, k in enumerate(args) if k != "a"]
         self._arrays = [i for i, k in enumerate(args) if k == "a"]
         self._pick = (lambda a: ()) if not scalars else (
@@ -276,6 +287,7 @@ class Kernel:
         self._out = ctypes.create_string_buffer(max(8, 8 * len(leaves)))
         self._ptrs = (base, base + 8 * (ns + na), base + 8 * ns, ctypes.addressof(self._out))
         self._flat = not isinstance(ret, str) and all(isinstance(r, str) for r in ret)
+        self._lock = _CALLS
 
     def _pointer(self, a, i: int) -> tuple:
         if not (isinstance(a, np.ndarray) and a.dtype == np.float64 and a.ndim == 1
@@ -301,13 +313,14 @@ class Kernel:
                 hit = self._pointer(a, i)
             ptrs.append(hit[1])
             lens.append(hit[2])
-        struct.pack_into(self._fmt, self._in, 0, *self._pick(args), *ptrs, *lens)
-        r = self._fn(*self._ptrs)
-        if self._flag.value:
-            self._raise()
-        if self._ret == "i":
-            return r
-        out = struct.unpack_from(self._out_fmt, self._out)
+        with self._lock:
+            struct.pack_into(self._fmt, self._in, 0, *self._pick(args), *ptrs, *lens)
+            r = self._fn(*self._ptrs)
+            if self._error[0].value:
+                self._raise()
+            if self._ret == "i":
+                return r
+            out = struct.unpack_from(self._out_fmt, self._out)
         if self._flat:
             return out
         return _rebuild(iter(out), self._ret)
@@ -342,18 +355,43 @@ def _rebuild(leaves, ret):
 _ENGINES: list = []    # the JIT engines stay alive as long as the process
 
 
-def load() -> dict[str, Kernel]:
-    """The kernels of :data:`ENTRIES` from their machine code. Raises :class:`NativeError`
-    if it is not built for this source and machine, or cannot be linked here."""
-    if os.name != "posix":
-        raise NativeError("the machine code is linked in process on POSIX systems only")
-    target = folder()
+def _read(target: Path) -> tuple[dict, dict[str, bytes]]:
+    """The manifest and the object code of each entry, checked against the hashes the
+    manifest holds (linking damaged object code would crash the process)."""
     path = target / "manifest.json"
     if not path.is_file():
         raise NativeError(f"no machine code built yet in {target}")
-    manifest = json.loads(path.read_text())
-    if sorted(manifest["entries"]) != sorted(ENTRIES):
-        raise NativeError(f"{path}: the kernels listed differ from ENTRIES")
+    try:
+        manifest = json.loads(path.read_text())
+        entries = manifest["entries"]
+        if sorted(entries) != sorted(ENTRIES):
+            raise ValueError("the kernels listed differ from this source's")
+        code = {}
+        for name, entry in entries.items():
+            code[name] = (target / entry["object"]).read_bytes()
+            if hashlib.sha256(code[name]).hexdigest() != entry["sha256"]:
+                raise ValueError(f"{entry['object']} does not match its hash")
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise NativeError(f"the machine code in {target} is damaged ({e}); the next run "
+                          "that loads numba builds it again") from None
+    return manifest, code
+
+
+def load() -> dict[str, Kernel]:
+    """The kernels of :data:`ENTRIES` from their machine code. Raises :class:`NativeError`
+    if it is not built for this source and machine, is damaged, or cannot be linked here."""
+    if os.name != "posix":
+        raise NativeError("the machine code is linked in process on POSIX systems only")
+    target = folder()
+    manifest, code = _read(target)
+    try:
+        return _link(manifest, code)
+    except RuntimeError as e:           # llvmlite's errors
+        raise NativeError(f"the machine code in {target} cannot be linked here: {e}") \
+            from None
+
+
+def _link(manifest: dict, code: dict[str, bytes]) -> dict[str, Kernel]:
     llvm = _llvm()
     process = ctypes.CDLL(None)
     for name in manifest["libc"]:
@@ -364,9 +402,8 @@ def load() -> dict[str, Kernel]:
     tm = llvm.Target.from_default_triple().create_target_machine(jit=True)
     stubs = llvm.parse_assembly(_stub_module(manifest["stubs"], manifest["data"]))
     engine = llvm.create_mcjit_compiler(stubs, tm)
-    for entry in manifest["entries"].values():
-        engine.add_object_file(llvm.ObjectFileRef.from_data((target / entry["object"])
-                                                            .read_bytes()))
+    for name in manifest["entries"]:
+        engine.add_object_file(llvm.ObjectFileRef.from_data(code[name]))
     engine.finalize_object()
     _ENGINES.append(engine)
     error = (ctypes.c_int32.from_address(engine.get_global_value_address("orthoglide_error")),
@@ -377,7 +414,7 @@ def load() -> dict[str, Kernel]:
     for name, entry in manifest["entries"].items():
         address = engine.get_function_address(entry["symbol"])
         if not address:
-            raise NativeError(f"{path}: symbol of {name} not found after linking")
+            raise RuntimeError(f"the symbol of {name} is not found after linking")
         ret = entry["ret"] if isinstance(entry["ret"], str) else list(entry["ret"])
         out[name] = Kernel(name, address, entry["args"], ret, error)
     return out
