@@ -168,8 +168,12 @@ def test_damaged_machine_code_is_refused_and_built_again(tmp_path, monkeypatch):
     """An object file whose bytes changed (a disk error, a partial copy) is not linked
     (linking it would crash the process): load says so, and build writes it again."""
     monkeypatch.setenv("ORTHOGLIDE_CACHE_DIR", str(tmp_path))
+    # integers where floats go compile another signature; the wrappers keep the floats
+    kernels.inverse_dynamics(0, 0, 0.31, 0, 0, 0, 0, 0, 0, Params().to_array())
     target = native.build(kernels)
     good = native.load()
+    assert good["fkm"](0.011, 0.0, 0.0, Params().to_array()) == \
+        kernels.fkm(0.011, 0.0, 0.0, Params().to_array())
     (target / "fkm.o").write_bytes(b"\0garbage" * 64)
     with pytest.raises(native.NativeError, match=r"damaged \(fkm.o does not match its hash\)"):
         native.load()

@@ -160,6 +160,25 @@ def _wrapper_source(args: list[str], ret) -> str:
     return "def w(s, n, a, out):\n" + "".join(f"    {line}\n" for line in lines)
 
 
+#: the kernels' parameters that are float64 vectors, and those that are integers (every
+#: other parameter is a float64 scalar); a kernel's types are read from these names, not
+#: from what numba compiled in this process (a call with an int where a float goes
+#: compiles another signature)
+ARRAY_PARAMS = frozenset({"p", "state", "joints", "out", "integral"})
+INT_PARAMS = frozenset({"n_sub"})
+
+
+def _argument_types(disp, name: str) -> tuple:
+    import inspect
+
+    from numba import types
+    out = []
+    for param in inspect.signature(disp.py_func).parameters:
+        out.append(types.float64[::1] if param in ARRAY_PARAMS else
+                   types.int64 if param in INT_PARAMS else types.float64)
+    return tuple(out)
+
+
 def build(kernels=None) -> Path:
     """Compile the wrappers of :data:`ENTRIES` with numba and write their machine code to
     :func:`folder` (nothing to do if it is there). Raises :class:`NativeError` if a kernel
@@ -184,10 +203,9 @@ def build(kernels=None) -> Path:
     objects = {}
     for name in ENTRIES:
         disp = getattr(kernels, name)
-        if len(disp.nopython_signatures) != 1:
-            raise NativeError(f"kernel {name}: {len(disp.nopython_signatures)} compiled "
-                              f"signatures after warm_up (one expected)")
-        nsig = disp.nopython_signatures[0]
+        argtypes = _argument_types(disp, name)
+        disp.compile(argtypes)           # (from numba's cache) whatever else was compiled
+        nsig = disp.overloads[argtypes].signature
         args = [_kind(t, f"kernel {name}, argument {i}") for i, t in enumerate(nsig.args)]
         ret = _result_spec(nsig.return_type, f"kernel {name}, result")
         scope = {"K": disp, "carray": carray, "np": np}
