@@ -157,32 +157,66 @@ def test_a_system_the_compiled_loop_cannot_run_says_why(fmu_dir):
         "python: a profiled run times each call from Python"
 
 
-def test_auto_takes_the_compiled_loop_where_it_repays_its_loading(fmu_dir, dahlquist, tmp_path):
-    """In a fresh process (numba not imported: the model's kernels load without it), the
-    square (700 ticks x 4 FMUs) and a ring of 24,000 steps run in Python with
-    loop="auto", a ring of 180,000 steps compiled; once loaded, the compiled loop serves
-    every run."""
+_AUTO = ("import sys; from pathlib import Path; from master.cosim import compiled, scenario; "
+         "from master.cosim.pipeline import simulate\n"
+         "for p in sys.argv[1:]:\n"
+         "    print(simulate(scenario.load(Path(p)), 'fmu').loop, compiled.origin(), "
+         "'numba' in sys.modules)")
+
+
+def _auto(cache: Path, *paths: Path) -> list[str]:
+    import os
     import subprocess
     import sys
 
+    env = {**os.environ, "ORTHOGLIDE_CACHE_DIR": str(cache)}
+    done = subprocess.run([sys.executable, "-c", _AUTO, *map(str, paths)], env=env,
+                          capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    return done.stdout.strip().splitlines()[-len(paths):]
+
+
+def test_auto_takes_the_compiled_loop_where_it_repays_its_loading(fmu_dir, dahlquist, tmp_path):
+    """loop="auto" in fresh processes. With nothing built and numba not imported, a ring
+    of 24,000 FMU steps runs in Python (loading numba would cost more than it saves), one
+    of 180,000 compiled, which builds the loop's machine code; once loaded, the loop
+    serves every run. In a later process that code loads without numba: the short ring
+    runs compiled; the square (700 ticks x 4 FMUs, 2,800 steps) still in Python."""
     (tmp_path / "short").mkdir()
     (tmp_path / "long").mkdir()
     short = ring(dahlquist, tmp_path / "short", "gauss-seidel", stop=6.0)    # 24,000 steps
     long = ring(dahlquist, tmp_path / "long", "gauss-seidel", stop=45.0)     # 180,000 steps
-    code = ("import sys; from pathlib import Path; from master.cosim import scenario; "
-            "from master.cosim.pipeline import simulate; "
-            "run = lambda p, *d: print(simulate(scenario.load(Path(p)), 'fmu', *d).loop); "
-            "run(sys.argv[1], Path(sys.argv[4])); run(sys.argv[2]); "
-            "print('numba' in sys.modules); run(sys.argv[3]); run(sys.argv[2])")
-    done = subprocess.run([sys.executable, "-c", code, str(SCENARIOS / "square.yaml"),
-                           str(short.path), str(long.path), str(fmu_dir)],
-                          capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    square, short_cold, numba, long_loop, short_warm = done.stdout.strip().splitlines()[-5:]
-    assert square.startswith("python: a short run (2800 component steps)"), square
-    assert short_cold.startswith("python: a short run (24000 component steps)"), short_cold
-    assert numba == "False"
-    assert long_loop == "compiled" and short_warm == "compiled"
+    import shutil
+
+    from orthoglide import native
+
+    # a cache with the model kernels' machine code (every run prepares them) and not
+    # the loop's
+    cache = tmp_path / "cache"
+    shutil.copytree(native.folder(), cache / "native" / native.folder().name)
+    first = _auto(cache, short.path, long.path, short.path)
+    assert first[0].startswith("python: a short run (24000 component steps)") \
+        and first[0].endswith("None False"), first[0]
+    assert first[1] == "compiled native True", first[1]        # numba imported to build
+    assert first[2] == "compiled native True", first[2]
+    later = _auto(cache, SCENARIOS / "square.yaml", short.path)
+    assert later[0].startswith("python: a short run (2800 component steps)"), later[0]
+    assert later[1] == "compiled native False", later[1]
+
+
+def test_the_loop_s_machine_code_gives_numbas_results(dahlquist, dahlquist3, tmp_path,
+                                                      monkeypatch):
+    """The loop run from its machine code (loaded without numba) and from numba's
+    dispatcher: the same rows, on a multi-rate Jacobi ring of FMI 2.0 and 3.0 FMUs."""
+    from master.cosim import _ticks, compiled
+
+    sc = ring([dahlquist3, dahlquist] * 2, tmp_path, "jacobi", (None, 500.0, None, 250.0))
+    fast = simulate(sc, "fmu", loop="compiled")
+    assert compiled.origin() == "native", compiled.origin()
+    monkeypatch.setitem(compiled._LOADED, "fn", _ticks.ticks)
+    slow = simulate(sc, "fmu", loop="compiled")
+    assert _ticks.ticks.signatures          # numba's dispatcher ran
+    _same(fast, slow)
 
 
 def test_the_overhead_benchmark_runs_every_master_on_the_same_system(dahlquist, tmp_path):

@@ -39,7 +39,7 @@ def _arguments(rng, name: str, args: list[str]):
     assert len(names) == len(args), name
     out = []
     for param, kind in zip(names, args):
-        if kind == "i":
+        if kind == "int64":
             out.append(4)
         elif kind == "f":
             out.append(float(rng.uniform(-0.05, 0.05)) + (0.31 if param == "z" else 0.0))
@@ -86,7 +86,7 @@ def test_a_kernel_that_raises_raises_numbas_exception(machine_code):
 
 def test_a_wrong_argument_is_refused_not_read_as_memory(machine_code):
     fkm = machine_code["fkm"]
-    with pytest.raises(TypeError, match="argument 3 must be a writeable C-contiguous float64"):
+    with pytest.raises(TypeError, match="argument 3 must be a writeable C-contiguous 1-D float64"):
         fkm(0.0, 0.0, 0.0, np.zeros(23, dtype=np.float32))
     with pytest.raises(TypeError, match="argument 3"):
         fkm(0.0, 0.0, 0.0, list(Params().to_array()))

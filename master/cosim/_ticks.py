@@ -1,6 +1,6 @@
 """The compiled tick loop of :mod:`master.cosim.compiled` (numba; a module of its own so
-that numba is imported only by runs that take it, and its cache is found again by every
-process).
+that numba is imported only by a process that compiles it: the others load its machine
+code, :mod:`native_code`).
 
 The FMI functions are called through their addresses with intrinsics that build the
 indirect call (one per FMI signature: FMI 2.0's value and step functions, FMI 3.0's
@@ -58,6 +58,16 @@ call_step3 = _indirect((types.float64, types.float64, types.int32, types.uintp, 
 #: the code ``ticks`` returns, as the FMI function, for an FMI 3.0 step that asked to end
 TERMINATE = 7
 
+#: the types of ``ticks``'s arguments (those :class:`master.cosim.compiled.Plan` passes),
+#: which its machine code is built for (:mod:`native_code`)
+ARGTYPES = (types.int64, types.int64, types.float64, types.int64, types.boolean,
+            types.uintp[::1], types.uintp[:, ::1], types.int64[::1], types.int64[::1],
+            types.int64[:, ::1], types.int64[:, ::1], types.uint32[::1], types.int64[::1],
+            types.int64[::1], types.int64[:, ::1], types.uint32[::1], types.int64[::1],
+            types.int64[:, ::1], types.float64[::1], types.float64[::1], types.float64[::1],
+            types.float64[::1], types.int32[::1], types.uint8[::1], types.float64[::1],
+            types.int64[::1], types.float64[:, ::1], types.float64[::1])
+
 
 @njit(cache=True)
 def ticks(n0, n1, rate, period, jacobi, comp, fns, fmi3, every, steps, latches, in_vr,
@@ -75,7 +85,8 @@ def ticks(n0, n1, rate, period, jacobi, comp, fns, fmi3, every, steps, latches, 
         t_next = (n + 1) / rate
         # the rows of ``latches`` are packed from the left (-1 after the last slot)
         if jacobi and latches[p, 0] >= 0:
-            snapshot[:] = cache
+            for i in range(cache.shape[0]):     # (a slice copy would allocate)
+                snapshot[i] = cache[i]
             for j in range(n_slots):
                 s = latches[p, j]
                 if s < 0:
@@ -110,7 +121,7 @@ def ticks(n0, n1, rate, period, jacobi, comp, fns, fmi3, every, steps, latches, 
             t_begin = (n + 1 - every[s]) / rate
             last_t[s] = t_begin
             if fmi3[s]:
-                flags[:] = 0
+                flags[0] = flags[1] = flags[2] = 0
                 st = call_step3(fns[s, 3], c, t_begin, t_next - t_begin, np.int32(1), fp,
                                 fp + np.uintp(1), fp + np.uintp(2), lp)
                 if st > 1:

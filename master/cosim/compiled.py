@@ -57,19 +57,74 @@ MIN_STEPS = 20_000
 MIN_STEPS_COLD = 160_000
 
 
+#: with ``loop="auto"``, and the loop's machine code built (:mod:`native_code`): loading
+#: it costs about 10 ms, what the Python loop spends on some 3,000 FMU steps
+MIN_STEPS_NATIVE = 3_000
+
+_LOADED: dict = {}     # "fn": the tick loop this process calls; "origin": where from
+
+
 def loaded() -> bool:
     """Whether this process has the compiled loop loaded (called once already)."""
+    return "fn" in _LOADED
+
+
+def origin() -> str | None:
+    """``native`` (its machine code, loaded without numba) or ``numba (why)``; None
+    before the loop is loaded."""
+    return _LOADED.get("origin")
+
+
+def _target():
+    import native_code
+    from pathlib import Path
+
+    return native_code.folder("ticks", [Path(__file__).with_name("_ticks.py")])
+
+
+def _machine_code_built() -> bool:
+    import native_code
+
+    try:
+        return native_code.built(_target())
+    except native_code.NativeError:
+        return False
+
+
+def _worth_loading(steps: int) -> bool:
+    """Whether a run of ``steps`` FMU steps repays loading the compiled loop."""
     import sys
 
-    mod = sys.modules.get(f"{__package__}._ticks")
-    return bool(mod is not None and mod.ticks.signatures)
+    if steps < MIN_STEPS_NATIVE:
+        return False
+    if steps >= MIN_STEPS_COLD or (steps >= MIN_STEPS and "numba" in sys.modules):
+        return True
+    return _machine_code_built()
+
+
+def _load():
+    """The tick loop: its machine code, built first (with numba) if it is not."""
+    import native_code
+
+    target = _target()
+    try:
+        fn, where = native_code.load(target, ("ticks",))["ticks"], "native"
+    except native_code.NativeError:
+        from ._ticks import ARGTYPES, ticks
+        try:
+            native_code.build(target, {"ticks": (ticks, ARGTYPES)})
+            fn, where = native_code.load(target, ("ticks",))["ticks"], "native"
+        except native_code.NativeError as e:
+            fn, where = ticks, f"numba ({e})"
+    _LOADED.update(fn=fn, origin=where)
+    return fn
 
 
 def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") -> str | None:
     """Why the compiled loop does not run these slots (None: it does). ``loop``:
-    ``python`` never, ``compiled`` wherever it can, ``auto`` also not for a short run
-    (:data:`MIN_STEPS`, or :data:`MIN_STEPS_COLD` without numba imported) in a process
-    that has not loaded it."""
+    ``python`` never, ``compiled`` wherever it can, ``auto`` also not for a short run in a
+    process that has not loaded it (:data:`MIN_STEPS_NATIVE` where its machine code is
+    built, else :data:`MIN_STEPS` with numba imported, :data:`MIN_STEPS_COLD` without)."""
     from .instances import FmuInstance, FmuInstance3
 
     if loop == "python":
@@ -90,12 +145,9 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
         if s.transforms:
             return f"a connection into {s.name} has a transform"
     steps = n_ticks * len(slots)
-    if loop == "auto" and not loaded():
-        import sys
-
-        if steps < (MIN_STEPS if "numba" in sys.modules else MIN_STEPS_COLD):
-            return (f"a short run ({steps} component steps): loading the compiled loop costs "
-                    "more than it saves")
+    if loop == "auto" and not loaded() and not _worth_loading(steps):
+        return (f"a short run ({steps} component steps): loading the compiled loop costs "
+                "more than it saves")
     return None
 
 
@@ -183,7 +235,6 @@ class Plan:
 
 
 def _ticks(*args):
-    """The compiled loop (:mod:`master.cosim._ticks`: numba is imported on first use)."""
-    from ._ticks import ticks
-
-    return ticks(*args)
+    """The compiled loop (:mod:`master.cosim._ticks`), loaded on first use."""
+    fn = _LOADED.get("fn") or _load()
+    return fn(*args)

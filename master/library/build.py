@@ -1,7 +1,7 @@
 """Build the component FMUs from ``fmus/``, rebuilding only those whose sources changed.
 
-Each FMU embeds its slave script and the whole model package ``fmus/orthoglide`` (under
-``resources/orthoglide``). Its cache key is the SHA-256 of those sources and of the
+Each FMU embeds its slave script, the whole model package ``fmus/orthoglide`` (under
+``resources/orthoglide``) and the loader of its machine code ``fmus/native_code``. Its cache key is the SHA-256 of those sources and of the
 pythonfmu version; ``<out>/<kind>.fmu.sha256`` records the key it was built from, so a
 fresh clone builds once and later runs reuse the files.
 """
@@ -13,9 +13,13 @@ import sys
 from dataclasses import dataclass
 from pathlib import Path
 
+import native_code
 import orthoglide
 
 MODEL_DIR = Path(orthoglide.__file__).resolve().parent
+NATIVE_DIR = Path(native_code.__file__).resolve().parent
+#: the packages every FMU embeds beside its slave script
+PACKAGES = (MODEL_DIR, NATIVE_DIR)
 FMUS_DIR = MODEL_DIR.parent
 REPO_DIR = FMUS_DIR.parent
 DEFAULT_OUT = REPO_DIR / "build" / "fmus"
@@ -54,8 +58,8 @@ def source_hash(src: FmuSource) -> str:
 
     h = hashlib.sha256()
     h.update(f"{tool.__name__} {tool.__version__}\n".encode())
-    for f in [src.script, *sorted(MODEL_DIR.glob("*.py"))]:
-        h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
+    for f in [src.script, *[p for d in PACKAGES for p in sorted(d.glob("*.py"))]]:
+        h.update(f"{f.parent.name}/{f.name}".encode() + b"\0" + f.read_bytes() + b"\0")
     return h.hexdigest()
 
 
@@ -91,10 +95,10 @@ def build(kind: str, out: Path = DEFAULT_OUT, force: bool = False) -> tuple[Path
             import tempfile
 
             with tempfile.TemporaryDirectory(dir=out) as d:
-                made = FmuBuilder.build_FMU(src.script, dest=d, project_files=[MODEL_DIR])
+                made = FmuBuilder.build_FMU(src.script, dest=d, project_files=list(PACKAGES))
                 os.replace(made, tmp)
         else:
-            FmuBuilder.build_FMU(src.script, dest=tmp, project_files=[MODEL_DIR])
+            FmuBuilder.build_FMU(src.script, dest=tmp, project_files=list(PACKAGES))
     finally:
         # the builder leaves the script's folder on sys.path; take it back off
         while added in sys.path:

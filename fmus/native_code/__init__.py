@@ -1,0 +1,438 @@
+"""numba functions as machine code written once and loaded without numba.
+
+Using numba's own cache takes numba itself: importing it (about 0.2 s) and, at the first
+call, building its type registries (about 0.25 s, scipy's import included). A process
+that runs little spends more time there than running. This package keeps, for chosen
+numba functions, the machine code of one C-callable wrapper each (a numba ``cfunc`` that
+calls the function): :func:`build` compiles and writes it, in a process that has numba;
+:func:`load` links it in process with llvmlite's JIT linker alone and returns callables
+that take and return what the numba function does, in tens of milliseconds.
+
+The code is numba's: the object code numba produced for the wrapper, for this machine's
+CPU, so results are bit for bit those of the numba function. A wrapper's C signature is
+``int64 w(double *s, int64 *n, void **a, double *out)``: the float arguments in ``s``,
+the integer and boolean ones and every array's shape in ``n`` (in argument order), the
+arrays' data pointers in ``a``, the results in ``out`` (integers as int64 in their
+slots); an integer result is the return value itself.
+
+The error path numba compiles into every wrapper (the function raising, e.g. dividing by
+zero) calls numba's runtime helpers; here they are small functions defined in the same JIT
+engine that record the error and the pickled exception numba would have raised, which the
+Python side raises after the call. A function that allocates memory (it would need
+numba's allocator) is refused by :func:`build`.
+
+Used by the Orthoglide model (:mod:`orthoglide.native`, its kernels) and by the master's
+compiled tick loop; embedded in our FMUs beside the model package.
+"""
+from __future__ import annotations
+
+import ctypes
+import hashlib
+import json
+import operator
+import os
+import pickle
+import struct
+import sys
+import threading
+from pathlib import Path
+
+import numpy as np
+
+#: runtime helpers a wrapper may reference only on its error path (stubbed, see above)
+_ERROR_PATH_PREFIXES = ("numba_", "NRT_", "Py", "_Py")
+#: helpers that mean the function allocates memory: refused
+_ALLOCATING = ("NRT_MemInfo_alloc", "NRT_MemInfo_new", "NRT_Allocate", "NRT_MemInfo_varsize")
+#: the array element types a wrapper passes
+DTYPES = ("float64", "int64", "uint64", "int32", "uint32", "uint8")
+
+
+class NativeError(RuntimeError):
+    """The machine code cannot be built, found or loaded here (use numba instead)."""
+
+
+def cache_root() -> Path:
+    """The user-wide cache folder of this project: ``$ORTHOGLIDE_CACHE_DIR`` if set, else
+    ``$XDG_CACHE_HOME/orthoglide-cosim`` (``~/.cache/orthoglide-cosim``)."""
+    env = os.environ.get("ORTHOGLIDE_CACHE_DIR")
+    if env:
+        return Path(env)
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(xdg) / "orthoglide-cosim"
+
+
+def _llvm():
+    import llvmlite.binding as llvm
+    llvm.initialize_native_target()
+    llvm.initialize_native_asmprinter()
+    return llvm
+
+
+def _version(dist: str) -> str:
+    """A hash of a distribution's ``_version.py`` (found without importing the package)."""
+    import importlib.util
+    spec = importlib.util.find_spec(dist)
+    if spec is None or not spec.submodule_search_locations:
+        raise NativeError(f"{dist} is not installed")
+    path = Path(next(iter(spec.submodule_search_locations))) / "_version.py"
+    text = path.read_text() if path.is_file() else ""
+    return hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def folder(name: str, sources) -> Path:
+    """Where the machine code named ``name`` lives for these source files (their text),
+    this package, the installed numba and llvmlite, and this machine's CPU."""
+    llvm = _llvm()
+    h = hashlib.sha256()
+    for path in (*sources, Path(__file__)):
+        h.update(Path(path).read_bytes())
+    for part in (_version("numba"), _version("llvmlite"), llvm.get_host_cpu_name(),
+                 llvm.get_host_cpu_features().flatten(), sys.platform):
+        h.update(part.encode())
+    return cache_root() / "native" / f"{name}-{h.hexdigest()[:24]}"
+
+
+def built(target: Path) -> bool:
+    """Whether :func:`build` has written ``target`` (not whether it is sound)."""
+    return (Path(target) / "manifest.json").is_file()
+
+
+# --- building (needs numba) -------------------------------------------------------------
+
+def _kind(t, what: str, result: bool = False) -> str:
+    """An argument's or a result's kind: f (float64), b (boolean), an integer's dtype
+    (``int64``; ``i`` for any integer result), or an array ``dtype[ndim]``."""
+    from numba import types
+    t = types.unliteral(t)
+    if t == types.float64:
+        return "f"
+    if isinstance(t, types.Integer):
+        return "i" if result else str(t)
+    if isinstance(t, types.Boolean):
+        return "b"
+    if isinstance(t, types.Array) and str(t.dtype) in DTYPES and t.layout == "C" \
+            and t.mutable:
+        return f"{t.dtype}[{t.ndim}]"
+    raise NativeError(f"{what}: type {t} has no native wrapper (float64, an integer, a "
+                      f"boolean, or a C-contiguous array of {', '.join(DTYPES)})")
+
+
+def _leaves(ret, path=""):
+    """(index expression, kind) of each scalar of a result spec, in order."""
+    if isinstance(ret, str):
+        return [(path, ret)]
+    return [leaf for j, r in enumerate(ret) for leaf in _leaves(r, f"{path}[{j}]")]
+
+
+def _result_spec(t, what: str):
+    """A result type as a spec: "f", "i", "b", or a (nested) list of them."""
+    from numba import types
+    if isinstance(t, types.BaseTuple):
+        return [_result_spec(e, f"{what}[{j}]") for j, e in enumerate(t)]
+    kind = _kind(t, what, result=True)
+    if "[" in kind:
+        raise NativeError(f"{what} is an array")
+    return kind
+
+
+def _ndim(kind: str) -> int:
+    return int(kind[kind.index("[") + 1:-1])
+
+
+def _wrapper_source(args: list[str], ret) -> str:
+    """The Python text of the cfunc that calls the function (called K in it)."""
+    s = n = a = 0
+    call = []
+    for kind in args:
+        if kind == "f":
+            call.append(f"s[{s}]")
+            s += 1
+        elif "[" not in kind:           # an integer of its own type, or a boolean
+            call.append(f"n[{n}] != 0" if kind == "b" else f"np.{kind}(n[{n}])")
+            n += 1
+        else:
+            dtype, ndim = kind[:kind.index("[")], _ndim(kind)
+            shape = ", ".join(f"n[{n + d}]" for d in range(ndim))
+            call.append(f"carray(a[{a}], ({shape},), np.{dtype})")
+            n += ndim
+            a += 1
+    lines = [f"r = K({', '.join(call)})"]
+    if ret == "i":
+        lines.append("return r")
+    else:
+        leaves = _leaves(ret)
+        # an integer result goes to its slot as an int64 (iout is out seen as int64)
+        lines.append(f"iout = carray(out, ({len(leaves)},)).view(np.int64)")
+        lines += [f"{'out' if kind == 'f' else 'iout'}[{j}] = r{path}"
+                  for j, (path, kind) in enumerate(leaves)]
+        lines.append("return 0")
+    return "def w(s, n, a, out):\n" + "".join(f"    {line}\n" for line in lines)
+
+
+def build(target: Path, functions: dict) -> Path:
+    """Compile a wrapper of each numba function of ``functions`` (name -> (dispatcher,
+    tuple of numba argument types)) and write their machine code to ``target`` (nothing
+    to do if it is there and sound). Raises :class:`NativeError` if a function cannot
+    have a wrapper."""
+    target = Path(target)
+    if built(target):
+        try:
+            _read(target, functions)
+            return target
+        except NativeError:              # damaged: built again
+            import shutil
+            shutil.rmtree(target, ignore_errors=True)
+    llvm = _llvm()
+    from numba import carray, cfunc, types
+    sig = types.int64(types.CPointer(types.float64), types.CPointer(types.int64),
+                      types.CPointer(types.voidptr), types.CPointer(types.float64))
+    manifest = {"entries": {}, "stubs": set(), "data": set(), "libc": set()}
+    objects = {}
+    for name, (disp, argtypes) in functions.items():
+        argtypes = tuple(argtypes)
+        disp.compile(argtypes)           # (from numba's cache) whatever else was compiled
+        nsig = disp.overloads[argtypes].signature
+        args = [_kind(t, f"{name}, argument {i}") for i, t in enumerate(nsig.args)]
+        ret = _result_spec(nsig.return_type, f"{name}, result")
+        scope = {"K": disp, "carray": carray, "np": np}
+        exec(compile(_wrapper_source(args, ret), f"<native wrapper of {name}>", "exec"),
+             scope)
+        wrapper = cfunc(sig, cache=False)(scope["w"])
+        lib = wrapper._library
+        module = llvm.parse_assembly(lib.get_llvm_str())
+        for fn in module.functions:
+            if not fn.is_declaration or fn.name.startswith("llvm."):
+                continue
+            if fn.name.startswith(_ALLOCATING):
+                raise NativeError(f"{name} allocates memory ({fn.name})")
+            (manifest["stubs"] if fn.name.startswith(_ERROR_PATH_PREFIXES)
+             else manifest["libc"]).add(fn.name)
+        for gv in module.global_variables:
+            if gv.is_declaration:
+                if not gv.name.startswith(_ERROR_PATH_PREFIXES):
+                    raise NativeError(f"{name} refers to the external data {gv.name}")
+                manifest["data"].add(gv.name)
+        objects[name] = lib.serialize_using_object_code()[2][0]
+        manifest["entries"][name] = {"symbol": wrapper.native_name, "args": args, "ret": ret,
+                                     "object": f"{name}.o",
+                                     "sha256": hashlib.sha256(objects[name]).hexdigest()}
+    for key in ("stubs", "data", "libc"):
+        manifest[key] = sorted(manifest[key])
+    tmp = target.with_name(f"{target.name}.tmp-{os.getpid()}")
+    tmp.mkdir(parents=True, exist_ok=True)
+    for name, code in objects.items():
+        (tmp / f"{name}.o").write_bytes(code)
+    (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    try:
+        os.rename(tmp, target)
+    except OSError:  # another process wrote it first
+        import shutil
+        shutil.rmtree(tmp, ignore_errors=True)
+    return target
+
+
+# --- loading (no numba) -----------------------------------------------------------------
+
+_PROTO = ctypes.PYFUNCTYPE(ctypes.c_int64, ctypes.c_void_p, ctypes.c_void_p,
+                           ctypes.c_void_p, ctypes.c_void_p)
+
+
+
+def _stub_module(stubs: list[str], data: list[str]) -> str:
+    """LLVM IR of the error-path helpers: each records that it ran; numba_unpickle also
+    keeps the pickled exception it was given."""
+    out = ["@native_code_error = global i32 0",
+           "@native_code_pickle = global i8* null",
+           "@native_code_pickle_len = global i32 0"]
+    for name in stubs:
+        if name == "numba_unpickle":
+            out.append("define i8* @numba_unpickle(i8* %d, i32 %n, i8* %h) {\n"
+                       "  store i32 1, i32* @native_code_error\n"
+                       "  store i8* %d, i8** @native_code_pickle\n"
+                       "  store i32 %n, i32* @native_code_pickle_len\n"
+                       "  ret i8* null\n}")
+        else:
+            out.append(f"define i8* @{name}(...) {{\n  store i32 1, i32* @native_code_error\n"
+                       f"  ret i8* null\n}}")
+    out += [f"@{name} = global [64 x i8] zeroinitializer" for name in data]
+    return "\n".join(out) + "\n"
+
+
+class Function:
+    """One function's machine code, called like the numba dispatcher it was built from.
+
+    A call packs the floats, the integers and shapes, and the arrays' pointers into one
+    buffer (one ``struct.pack_into``), calls the wrapper, and reads the results from a
+    second buffer in one ``struct.unpack_from``."""
+
+    _ARRAYS: dict[int, tuple] = {}   # id(array) -> (array, pointer, shape)
+
+    def __init__(self, name: str, address: int, args: list[str], ret, error, lock):
+        self.__name__ = name
+        self._lock = lock
+        self._fn = _PROTO(address)
+        self._nargs = len(args)
+        self._ret = ret
+        self._error = error
+        floats = [i for i, k in enumerate(args) if k == "f"]
+        self._pick = (lambda a: ()) if not floats else (
+            (lambda a, i=floats[0]: (a[i],)) if len(floats) == 1
+            else operator.itemgetter(*floats))
+        # the other arguments in order: (position, kind, dtype and ndim of an array)
+        self._others = [(i, k, None, 0) if "[" not in k else
+                        (i, k, np.dtype(k[:k.index("[")]), _ndim(k))
+                        for i, k in enumerate(args) if k != "f"]
+        n_ints = sum(1 if "[" not in k else _ndim(k) for k in args if k != "f")
+        n_ptrs = sum(1 for k in args if "[" in k)
+        self._fmt = f"={len(floats)}d{n_ints}q{n_ptrs}Q"
+        self._in = ctypes.create_string_buffer(max(8, struct.calcsize(self._fmt)))
+        base = ctypes.addressof(self._in)
+        leaves = _leaves(ret)
+        self._out_fmt = "=" + "".join("d" if kind == "f" else "q" for _, kind in leaves)
+        self._out = ctypes.create_string_buffer(max(8, 8 * len(leaves)))
+        self._ptrs = (base, base + 8 * len(floats), base + 8 * (len(floats) + n_ints),
+                      ctypes.addressof(self._out))
+        self._bools = [j for j, (_, kind) in enumerate(leaves) if kind == "b"]
+        self._flat = not isinstance(ret, str) and all(isinstance(r, str) for r in ret)
+
+    def _array(self, a, i: int, dtype, ndim: int) -> tuple:
+        if not (isinstance(a, np.ndarray) and a.dtype == dtype and a.ndim == ndim
+                and a.flags.c_contiguous and a.flags.writeable):
+            got = type(a).__name__ + (f" {a.dtype}{a.shape}" if isinstance(a, np.ndarray)
+                                      else "")
+            raise TypeError(f"{self.__name__}: argument {i} must be a writeable "
+                            f"C-contiguous {ndim}-D {dtype} array, got {got}")
+        if len(self._ARRAYS) > 256:
+            self._ARRAYS.clear()
+        hit = self._ARRAYS[id(a)] = (a, a.ctypes.data, a.shape)
+        return hit
+
+    def __call__(self, *args):
+        if len(args) != self._nargs:
+            raise TypeError(f"{self.__name__}() takes {self._nargs} arguments, "
+                            f"{len(args)} given")
+        ints, ptrs = [], []
+        for i, kind, dtype, ndim in self._others:
+            a = args[i]
+            if dtype is None:
+                ints.append((1 if a else 0) if kind == "b" else operator.index(a))
+                continue
+            hit = self._ARRAYS.get(id(a))
+            if hit is None or hit[0] is not a:
+                hit = self._array(a, i, dtype, ndim)
+            ptrs.append(hit[1])
+            ints.extend(hit[2])
+        with self._lock:
+            struct.pack_into(self._fmt, self._in, 0, *self._pick(args), *ints, *ptrs)
+            r = self._fn(*self._ptrs)
+            if self._error[0].value:
+                self._raise()
+            if self._ret == "i":
+                return r
+            out = struct.unpack_from(self._out_fmt, self._out)
+        if self._bools:
+            out = list(out)
+            for j in self._bools:
+                out[j] = bool(out[j])
+        if self._flat:
+            return tuple(out)
+        return _rebuild(iter(out), self._ret)
+
+    def _raise(self):
+        flag, data, size = self._error
+        flag.value = 0
+        exc = None
+        if data.value and size.value > 0:
+            try:
+                got = pickle.loads(ctypes.string_at(data.value, size.value))
+                cls, exc_args = got[0], got[1]
+                if isinstance(cls, type) and issubclass(cls, BaseException):
+                    exc = cls(*exc_args)
+            except Exception:  # noqa: BLE001 - fall back to the generic error below
+                exc = None
+            data.value = None
+            size.value = 0
+        if exc is None:
+            exc = RuntimeError(f"{self.__name__}: the compiled code raised an error (its "
+                               f"numba version gives the message)")
+        raise exc
+
+
+def _rebuild(leaves, ret):
+    """The (nested) tuple of spec ``ret`` from an iterator over its leaves."""
+    if isinstance(ret, str):
+        return next(leaves)
+    return tuple(_rebuild(leaves, r) for r in ret)
+
+
+_ENGINES: list = []    # the JIT engines stay alive as long as the process
+
+
+def _read(target: Path, names) -> tuple[dict, dict[str, bytes]]:
+    """The manifest and the object code of each entry, checked against the hashes the
+    manifest holds (linking damaged object code would crash the process)."""
+    path = target / "manifest.json"
+    if not path.is_file():
+        raise NativeError(f"no machine code built yet in {target}")
+    try:
+        manifest = json.loads(path.read_text())
+        entries = manifest["entries"]
+        if sorted(entries) != sorted(names):
+            raise ValueError(f"it holds {', '.join(sorted(entries))}, not "
+                             f"{', '.join(sorted(names))}")
+        code = {}
+        for name, entry in entries.items():
+            code[name] = (target / entry["object"]).read_bytes()
+            if hashlib.sha256(code[name]).hexdigest() != entry["sha256"]:
+                raise ValueError(f"{entry['object']} does not match its hash")
+    except (OSError, ValueError, KeyError, TypeError) as e:
+        raise NativeError(f"the machine code in {target} is damaged ({e}); the next run "
+                          "that loads numba builds it again") from None
+    return manifest, code
+
+
+def load(target: Path, names) -> dict[str, Function]:
+    """The functions ``names`` from their machine code in ``target``. Raises
+    :class:`NativeError` if it is not built, is damaged, or cannot be linked here."""
+    if os.name != "posix":
+        raise NativeError("the machine code is linked in process on POSIX systems only")
+    target = Path(target)
+    manifest, code = _read(target, names)
+    try:
+        return _link(manifest, code)
+    except RuntimeError as e:           # llvmlite's errors
+        raise NativeError(f"the machine code in {target} cannot be linked here: {e}") \
+            from None
+
+
+def _link(manifest: dict, code: dict[str, bytes]) -> dict[str, Function]:
+    llvm = _llvm()
+    process = ctypes.CDLL(None)
+    for name in manifest["libc"]:
+        try:
+            llvm.add_symbol(name, ctypes.cast(getattr(process, name), ctypes.c_void_p).value)
+        except AttributeError:
+            raise NativeError(f"the C library symbol {name} is not in this process") from None
+    tm = llvm.Target.from_default_triple().create_target_machine(jit=True)
+    stubs = llvm.parse_assembly(_stub_module(manifest["stubs"], manifest["data"]))
+    engine = llvm.create_mcjit_compiler(stubs, tm)
+    for name in manifest["entries"]:
+        engine.add_object_file(llvm.ObjectFileRef.from_data(code[name]))
+    engine.finalize_object()
+    _ENGINES.append(engine)
+    error = (ctypes.c_int32.from_address(engine.get_global_value_address("native_code_error")),
+             ctypes.c_void_p.from_address(engine.get_global_value_address("native_code_pickle")),
+             ctypes.c_int32.from_address(
+                 engine.get_global_value_address("native_code_pickle_len")))
+    # one call at a time into this engine's functions: their buffers and the error record
+    # are shared, and threads of one process may step FMUs of ours at once (as libcosim
+    # does); reentrant, as one of them may call, through an FMU, another's
+    lock = threading.RLock()
+    out = {}
+    for name, entry in manifest["entries"].items():
+        address = engine.get_function_address(entry["symbol"])
+        if not address:
+            raise RuntimeError(f"the symbol of {name} is not found after linking")
+        ret = entry["ret"] if isinstance(entry["ret"], str) else list(entry["ret"])
+        out[name] = Function(name, address, entry["args"], ret, error, lock)
+    return out
