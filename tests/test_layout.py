@@ -142,7 +142,7 @@ class _TinyLibrary:
     def stale(self, kinds_, fmu_dir):
         return []
 
-    def prepare(self, many=False):
+    def prepare(self, many=False, report=None):
         return None
 
 

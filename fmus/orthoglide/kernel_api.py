@@ -24,7 +24,7 @@ ENV = "ORTHOGLIDE_KERNELS"
 _ORIGIN: list[str] = []
 
 
-def _choose(prefer: str) -> dict:
+def _choose(prefer: str, report=None) -> dict:
     mode = os.environ.get(ENV, "auto").strip().lower() or "auto"
     if mode not in ("auto", "native", "numba"):
         raise ValueError(f"{ENV}={mode!r}: expected auto, native or numba")
@@ -41,6 +41,9 @@ def _choose(prefer: str) -> dict:
             if strict:
                 raise native.NativeError(f"{ENV}=native: {e}") from None
             why = str(e)
+    if report is not None and not strict:
+        report("loading the model's kernels with numba, and writing their machine code for "
+               "the next runs (the first run also compiles them: about 15 s, once) ...")
     from . import kernels
     kernels.warm_up()
     try:
@@ -51,16 +54,16 @@ def _choose(prefer: str) -> dict:
     return {name: getattr(kernels, name) for name in native.ENTRIES}
 
 
-def load(prefer: str = "native") -> str:
+def load(prefer: str = "native", report=None) -> str:
     """Resolve every kernel now (before a run's clock starts) and say where from
     (:func:`origin`). ``prefer``: ``native`` (the default: no numba to load, for a process
     that runs little) or ``numba`` (calls about 1 us faster, for a process that runs
     many); ``ORTHOGLIDE_KERNELS``, when set to other than auto, overrides it. Only the
-    first call of a process chooses."""
+    first call of a process chooses. ``report(text)`` hears of a slow load (numba's)."""
     if prefer not in ("native", "numba"):
         raise ValueError(f"prefer={prefer!r}: expected native or numba")
     if not _ORIGIN:
-        globals().update(_choose(prefer))
+        globals().update(_choose(prefer, report))
     return _ORIGIN[0]
 
 

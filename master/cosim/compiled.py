@@ -45,21 +45,20 @@ def _kind(t: str) -> int:
     return 2 if t == "Boolean" else (0 if t in ("Real", "Float64") else 1)
 
 
-#: with ``loop="auto"``, a run of fewer component steps (ticks x components) than this takes
-#: the Python loop unless the compiled one is loaded already: loading it from numba's cache
-#: costs about 70 ms in a process that has numba imported, what the Python loop spends on
-#: some 20,000 FMU steps (about 3.6 us each more than the compiled loop's) ...
-MIN_STEPS = 20_000
-#: ... and about 0.6 s, numba's import and its type registries included, in a process that
-#: has not (a single run's: the model's kernels load without numba), some 160,000 FMU
-#: steps: measured on 4 C FMUs in fresh processes, 40,000 ticks took 0.52 s compiled and
-#: 0.74 s in the Python loop, 5,000 ticks 0.63 s and 0.07 s
-MIN_STEPS_COLD = 160_000
-
-
-#: with ``loop="auto"``, and the loop's machine code built (:mod:`native_code`): loading
-#: it costs about 10 ms, what the Python loop spends on some 3,000 FMU steps
+#: with ``loop="auto"``, a run of fewer component steps (ticks x components) than these
+#: takes the Python loop unless the compiled one is loaded already. Where its machine code
+#: is built (:mod:`native_code`, the usual case), loading it costs about 10 ms, what the
+#: Python loop spends on some 3,000 FMU steps (about 3.6 us each more than the compiled
+#: loop's): measured on 4 C FMUs in fresh processes, 2,000 ticks took 0.019 s compiled,
+#: loading included, and 0.032 s in Python, 500 ticks 0.012 s and 0.008 s ...
 MIN_STEPS_NATIVE = 3_000
+#: ... where it is not, numba compiles it and builds that code: about 70 ms in a process
+#: that has numba imported, some 20,000 FMU steps ...
+MIN_STEPS = 20_000
+#: ... and about 0.6 s, numba's import and its type registries included, in one that has
+#: not, some 160,000 FMU steps (40,000 ticks of 4 C FMUs took 0.52 s that way and 0.74 s
+#: in Python, 5,000 ticks 0.63 s and 0.07 s)
+MIN_STEPS_COLD = 160_000
 
 _LOADED: dict = {}     # "fn": the tick loop this process calls; "origin": where from
 

@@ -65,10 +65,11 @@ class Library(Protocol):
     def stale(self, kinds: Sequence[str], fmu_dir: Path) -> list[str]:
         """Those of ``kinds`` whose FMU in ``fmu_dir`` is missing or out of date."""
 
-    def prepare(self, many: bool = False) -> str | None:
+    def prepare(self, many: bool = False, report=None) -> str | None:
         """Work done once per process before a run's clock starts (loading or compiling
         kernels); ``many``: this process will make many runs (a sweep's worker), so the
-        fastest code is worth more than the quickest to load. Says what it loaded."""
+        fastest code is worth more than the quickest to load; ``report(text)`` hears of
+        slow work. Says what it loaded."""
 
 
 _libraries: list | None = None

@@ -72,7 +72,7 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     # master's main thread (first loaded inside an FMU call, numba's state can corrupt
     # the heap at exit: measured on `import` of our SSP export)
     for lib in kinds.libraries():
-        lib.prepare(many)                # load or compile kernels before the clock starts
+        lib.prepare(many, report)        # load or compile kernels before the clock starts
     with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
         instances = engine.make_instances(sc, mode, fmu_dir)
         res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,

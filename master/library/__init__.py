@@ -50,12 +50,12 @@ class Orthoglide:
     def stale(self, kinds, fmu_dir: Path) -> list[str]:
         return [k for k in build.SOURCES if k in kinds and not build.is_fresh(k, fmu_dir)]
 
-    def prepare(self, many: bool = False) -> str:
+    def prepare(self, many: bool = False, report=None) -> str:
         from orthoglide import kernel_api
 
         # few runs: the kernels' machine code (no numba to load); many: numba's
         # dispatchers (about 1 us faster a call, once numba's 0.5 s of loading is paid)
-        return kernel_api.load("numba" if many else "native")
+        return kernel_api.load("numba" if many else "native", None if many else report)
 
 
 LIBRARY = Orthoglide()
