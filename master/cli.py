@@ -89,6 +89,18 @@ def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop
                     report=lambda text: out.print(text, markup=False), loop=loop, many=many)
 
 
+def output_failed(exc: OSError) -> SystemExit:
+    """A write that failed outside a command's own checks (stdout on a full disk, a device
+    error): one line on stderr with the system's reason, exit status 1, no traceback."""
+    # a write to an open file (stdout, a results file) does not say which file it was
+    what = f"cannot write {exc.filename}" if exc.filename else "a write failed"
+    try:
+        print(f"error: {what}: {exc.strerror or exc}", file=sys.stderr, flush=True)
+    except OSError:
+        pass
+    return SystemExit(1)
+
+
 def end_process(exc: SystemExit) -> None:
     """End the process with a command's exit, without tearing the interpreter down.
 

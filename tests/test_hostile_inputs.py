@@ -411,3 +411,22 @@ def test_mutated_scenarios_are_run_or_refused_in_one_line(tmp_path_factory, wher
     except S.ScenarioError as exc:
         for line in str(exc).splitlines():
             assert line.startswith(str(path)), line
+
+
+@pytest.mark.skipif(not Path("/dev/full").exists(), reason="no /dev/full here")
+def test_an_output_that_cannot_be_written_is_one_line_not_a_traceback(tmp_path):
+    """Standard output on a full device: one line on stderr with the reason, exit status 1."""
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    with open("/dev/full", "w") as full:
+        done = subprocess.run([sys.executable, "-m", "master", "run",
+                               str(SCENARIOS / "square.yaml"), "--out", str(tmp_path / "r")],
+                              stdout=full, stderr=subprocess.PIPE, text=True, cwd=REPO,
+                              timeout=300)
+    assert done.returncode == 1, done.stderr
+    assert "Traceback" not in done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert lines == ["error: a write failed: No space left on device"], lines
