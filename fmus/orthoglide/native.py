@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import native_code
-from native_code import NativeError, cache_root  # noqa: F401  (re-exported)
+from native_code import NativeError  # noqa: F401  (re-exported)
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -51,10 +51,10 @@ def _argument_types(disp) -> tuple:
 
 def build(kernels=None) -> Path:
     """Compile the wrappers of :data:`ENTRIES` with numba and write their machine code to
-    :func:`folder` (nothing to do if it is there and sound)."""
+    :func:`folder` (nothing to do if it is there and sound). Each kernel is compiled, or
+    loaded from numba's cache, for its wrapper's argument types there."""
     if kernels is None:
         from . import kernels
-    kernels.warm_up()
     return native_code.build(folder(), {name: (getattr(kernels, name),
                                                _argument_types(getattr(kernels, name)))
                                         for name in ENTRIES})

@@ -7,7 +7,7 @@ This locator puts the cache of this package's kernels in one user-wide folder na
 the hash of the source text, so every copy of the same source (the repository, an FMU
 unpacked anywhere, by any tool) shares one compiled cache.
 
-The folder is ``numba/`` under :func:`orthoglide.native.cache_root`.
+The folder is ``numba/`` under :func:`native_code.cache_root`.
 If the numba internals it extends change, numba falls back to its own locators.
 """
 from __future__ import annotations
@@ -15,7 +15,7 @@ from __future__ import annotations
 import hashlib
 from pathlib import Path
 
-from .native import cache_root
+from native_code import cache_root
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 

@@ -7,9 +7,9 @@ instance handle and the addresses of its ``fmi2SetReal``, ``fmi2SetInteger``,
 ``fmi2GetBoolean`` (for an FMI 3.0 FMU, whose exchanged values must all be Float64:
 ``fmi3SetFloat64``, ``fmi3DoStep`` and ``fmi3GetFloat64``); each input's value reference
 and the cache position of its source; each output's value reference and cache position;
-the phases of the schedule. The ticks
-then run in compiled code (:func:`_ticks`), one chunk of at most ``FLUSH_ROWS`` ticks at a
-time, writing the recorded values of each tick into a buffer. Between chunks the engine's
+the phases of the schedule. The ticks then run in compiled code (:func:`_ticks`), one
+chunk of at most ``FLUSH_ROWS`` ticks at a time, writing the recorded values of each tick
+into a buffer. Between chunks the engine's
 observers run as they do after each tick of the Python loop (the recorder checks and hands
 on the rows, progress, the signal flag), so a signal ends the run at the end of a chunk.
 

@@ -1,9 +1,10 @@
 """Build the component FMUs from ``fmus/``, rebuilding only those whose sources changed.
 
 Each FMU embeds its slave script, the whole model package ``fmus/orthoglide`` (under
-``resources/orthoglide``) and the loader of its machine code ``fmus/native_code``. Its cache key is the SHA-256 of those sources and of the
-pythonfmu version; ``<out>/<kind>.fmu.sha256`` records the key it was built from, so a
-fresh clone builds once and later runs reuse the files.
+``resources/orthoglide``) and the loader of its machine code ``fmus/native_code``. Its
+cache key is the SHA-256 of those sources and of the pythonfmu version;
+``<out>/<kind>.fmu.sha256`` records the key it was built from, so a fresh clone builds
+once and later runs reuse the files.
 """
 from __future__ import annotations
 
