@@ -31,7 +31,7 @@ def _kernels():
     from orthoglide import kernel_api, kernels, native
 
     kernels.warm_up()
-    native.build(kernels)
+    native.build()
     assert kernel_api.load("native") == "native", kernel_api.origin()
 
 

@@ -145,7 +145,7 @@ def test_our_fmu_failing_its_initialisation_stops_cleanly(tmp_path, fmu_dir):
     out = tmp_path / "out"
     proc = run_cli("run", str(path), "--out", str(out))
     assert proc.returncode == 1, (proc.returncode, proc.stderr)
-    assert "encoders failed during initialisation: resolution = 0.0" in proc.stderr
+    assert "encoders failed during initialisation: resolution = 0: expected a value > 0 m" in proc.stderr
     assert (out / "summary.json").is_file()
 
 

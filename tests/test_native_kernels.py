@@ -59,7 +59,8 @@ def test_every_kernel_gives_numbas_results_bit_for_bit(machine_code):
 
     manifest = json.loads((native.folder() / "manifest.json").read_text())
     rng = np.random.default_rng(7)
-    for name, entry in manifest["entries"].items():
+    for name in native.KERNELS:
+        entry = manifest["entries"][name]
         for _ in range(50):
             args = _arguments(rng, name, entry["args"])
             mine = [a.copy() if isinstance(a, np.ndarray) else a for a in args]
@@ -70,6 +71,39 @@ def test_every_kernel_gives_numbas_results_bit_for_bit(machine_code):
             for a, b in zip(args, mine):        # what a kernel writes in place
                 if isinstance(a, np.ndarray):
                     assert np.array_equal(a, b, equal_nan=True), name
+
+
+def test_every_compiled_step_gives_numbas_results_bit_for_bit(machine_code):
+    """Each component's step, initialised from its start values, then stepped 200 times on
+    random inputs near them: the machine code and numba write the same states and outputs
+    and return the same statuses."""
+    from orthoglide import interface, layout, steps
+
+    rng = np.random.default_rng(11)
+    for kind, entry in layout.ENTRIES.items():
+        variables = interface.VARIABLES[kind]
+        p = np.array([float(v.choices.index(v.start)) if v.type == "String" else float(v.start)
+                      for v in variables if v.causality == "parameter"])
+        u0 = np.array([float(v.start) for v in variables if v.causality == "input"] or [0.0])
+        n_y = max(1, len([v for v in variables if v.causality == "output"]))
+        runs = []
+        seed = int(rng.integers(2 ** 31))
+        for fn in (getattr(steps, entry), machine_code[f"step_{entry}"]):
+            r = np.random.default_rng(seed)
+            x, y, u = np.zeros(layout.N_STATE[entry]), np.zeros(n_y), u0.copy()
+            out = [fn(layout.INIT, p, x, u, y, 0.0, 0.0)]
+            for n in range(200):
+                u[:] = u0 + r.normal(0.0, 1e-3, u0.shape)
+                if kind == "vision_ctc":
+                    u[12] = n * 0.0025            # t_frame: a frame per step
+                out.append(fn(layout.STEP, p, x, u, y, n * 0.0025, 0.0025))
+                out.append(y.copy())
+            runs.append((out, x))
+        (a, xa), (b, xb) = runs
+        assert a[0] == b[0] == 0, kind
+        assert all(np.array_equal(i, j) if isinstance(i, np.ndarray) else i == j
+                   for i, j in zip(a, b)), kind
+        assert np.array_equal(xa, xb, equal_nan=True), kind
 
 
 def test_a_kernel_that_raises_raises_numbas_exception(machine_code):
@@ -170,7 +204,7 @@ def test_damaged_machine_code_is_refused_and_built_again(tmp_path, monkeypatch):
     monkeypatch.setenv("ORTHOGLIDE_CACHE_DIR", str(tmp_path))
     # integers where floats go compile another signature; the wrappers keep the floats
     kernels.inverse_dynamics(0, 0, 0.31, 0, 0, 0, 0, 0, 0, Params().to_array())
-    target = native.build(kernels)
+    target = native.build()
     good = native.load()
     assert good["fkm"](0.011, 0.0, 0.0, Params().to_array()) == \
         kernels.fkm(0.011, 0.0, 0.0, Params().to_array())
@@ -180,7 +214,7 @@ def test_damaged_machine_code_is_refused_and_built_again(tmp_path, monkeypatch):
     (target / "manifest.json").write_text("{not json")
     with pytest.raises(native.NativeError, match="damaged"):
         native.load()
-    assert native.build(kernels) == target
+    assert native.build() == target
     again = native.load()
     p = Params().to_array()
     assert again["fkm"](0.01, 0.02, 0.03, p) == good["fkm"](0.01, 0.02, 0.03, p)

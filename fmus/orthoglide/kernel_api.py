@@ -47,11 +47,11 @@ def _choose(prefer: str, report=None) -> dict:
     from . import kernels
     kernels.warm_up()
     try:
-        native.build(kernels)          # for the next process
+        native.build()                 # for the next process
     except native.NativeError as e:
         why = f"{why}; the machine code cannot be built: {e}"
     _ORIGIN.append(f"numba ({why})")
-    return {name: getattr(kernels, name) for name in native.ENTRIES}
+    return native.dispatchers()
 
 
 def load(prefer: str = "native", report=None) -> str:

@@ -21,13 +21,18 @@ from native_code import NativeError  # noqa: F401  (re-exported)
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
-#: the kernels Python code calls (components, model); each becomes one wrapper
-ENTRIES = ("plant_step", "joint_state", "integrate", "ctc_law", "joint_ctc_law",
+#: the kernels Python code calls (model, tests); each becomes one wrapper
+KERNELS = ("plant_step", "joint_state", "integrate", "ctc_law", "joint_ctc_law",
            "single_axis_law", "joint_reference", "pose_from_joints", "fkm", "ikm", "deltas",
            "inverse_dynamics", "forward_dynamics", "mass_matrix", "_dinv_rows")
+#: the components' compiled steps (:mod:`orthoglide.steps`), called as ``step_<name>``
+STEPS = ("plant", "encoders", "camera", "trajectory", "single_axis", "joint_ctc",
+         "cartesian_ctc", "vision_ctc")
+ENTRIES = KERNELS + tuple(f"step_{name}" for name in STEPS)
 
 #: the source files whose text the machine code depends on
-_SOURCES = ("kernels.py", "params.py", "status.py", "native.py")
+_SOURCES = ("kernels.py", "params.py", "status.py", "native.py", "steps.py", "noise.py",
+            "interface.py", "trajectory.py", "control.py", "model.py")
 
 #: the kernels' parameters that are float64 vectors, and those that are integers (every
 #: other parameter is a float64 scalar)
@@ -49,15 +54,29 @@ def _argument_types(disp) -> tuple:
                  for param in inspect.signature(disp.py_func).parameters)
 
 
-def build(kernels=None) -> Path:
+def step_argument_types() -> tuple:
+    """The argument types of every compiled step: (op, p, x, u, y, t, h)."""
+    from numba import types
+    v = types.float64[::1]
+    return (types.int64, v, v, v, v, types.float64, types.float64)
+
+
+def dispatchers() -> dict:
+    """Each entry of :data:`ENTRIES` as its numba dispatcher (this imports numba)."""
+    from . import kernels, steps
+    out = {name: getattr(kernels, name) for name in KERNELS}
+    out.update({f"step_{name}": getattr(steps, name) for name in STEPS})
+    return out
+
+
+def build() -> Path:
     """Compile the wrappers of :data:`ENTRIES` with numba and write their machine code to
     :func:`folder` (nothing to do if it is there and sound). Each kernel is compiled, or
     loaded from numba's cache, for its wrapper's argument types there."""
-    if kernels is None:
-        from . import kernels
-    return native_code.build(folder(), {name: (getattr(kernels, name),
-                                               _argument_types(getattr(kernels, name)))
-                                        for name in ENTRIES})
+    fns = dispatchers()
+    return native_code.build(folder(), {
+        name: (fn, step_argument_types() if name.startswith("step_") else _argument_types(fn))
+        for name, fn in fns.items()})
 
 
 def load() -> dict:

@@ -1,0 +1,238 @@
+"""Where each value of a compiled step lives, and the messages of its failures.
+
+The compiled steps (:mod:`orthoglide.steps`) run on four float64 vectors: the parameters
+``p``, the state ``x``, the inputs ``u`` and the outputs ``y``. The order of ``p``, ``u``
+and ``y`` is that of the kind's variables (:mod:`orthoglide.interface`); this module says
+where each part of a state is, how long it is (:data:`N_STATE`), and what each failure
+code means (:data:`MESSAGES`). It imports no compiler, so that the components' Python
+shells, the FMU builder and the master read it without loading numba; the steps read
+its constants as compile-time ones.
+
+The first :data:`REPORT` values of every state hold the report of a failure: the code,
+then the values its message prints (printf conversions, so that the C layer of the
+standalone FMUs prints the same sentence).
+"""
+from __future__ import annotations
+
+import math
+
+from . import interface as I
+from .control import LAWS
+from .model import Workspace
+from .params import FIELDS, INDEX
+from .trajectory import SHAPES, circle_accel_factor
+
+#: ``op`` of a step: set the state and the outputs at the start, or advance
+INIT = 0
+STEP = 1
+#: the report of a failure at the start of every state: the code, then up to 9 values
+REPORT = 10
+
+TOL = Workspace.TOL
+A = INDEX["a"]
+TWO_PI = 2.0 * math.pi
+#: G of a full circle, the peak total acceleration over L / T^2 (trajectory.circle_duration)
+CIRCLE_G = circle_accel_factor()
+
+for _vars in (I.PLANT, I.VISION_CTC, I.ENCODER_CONTROLLER):   # the kernels read p[:20]
+    assert I.names(_vars, "parameter")[:len(FIELDS)] == FIELDS
+
+# -- the plant ----------------------------------------------------------------------------
+_pp = I.index(I.PLANT, "parameter")
+P_X0, P_Y0, P_Z0 = _pp["x0"], _pp["y0"], _pp["z0"]
+P_NSUB = _pp["n_substeps"]
+P_WLOW, P_WHIGH = _pp["workspace_low"], _pp["workspace_high"]
+PLANT_STATE = REPORT            # (x, y, z, vx, vy, vz)
+PLANT_JOINTS = REPORT + 6       # (q1..3, qd1..3)
+PLANT_N = REPORT + 12
+
+PLANT_NSUB = 1
+PLANT_INIT_BOX = 2              # + 0, 1, 2: x, y, z outside the box
+PLANT_INIT_STATUS = 5           # + status - 1
+PLANT_STEP_STATUS = 7           # + status - 1
+PLANT_STEP_BOX = 9              # + axis
+
+_BOX = "{} = %+.3f mm from the isotropic pose is outside the workspace [%+.0f, %+.0f] mm"
+PLANT_MESSAGES = {
+    PLANT_NSUB: "n_substeps = %g: expected an integer >= 1",
+    **{PLANT_INIT_BOX + i: "initial pose: " + _BOX.format(n) for i, n in enumerate("xyz")},
+    PLANT_INIT_STATUS: "initial pose: pose unreachable (outside the legs' reach)",
+    PLANT_INIT_STATUS + 1: "initial pose: singular configuration",
+    PLANT_STEP_STATUS: "plant at t = %.6g s: pose unreachable (outside the legs' reach) near "
+                       "X = (%.3f, %.3f, %.3f) mm",
+    PLANT_STEP_STATUS + 1: "plant at t = %.6g s: singular configuration near "
+                           "X = (%.3f, %.3f, %.3f) mm",
+    **{PLANT_STEP_BOX + i: "plant at t = %.6g s: " + _BOX.format(n) for i, n in enumerate("xyz")},
+}
+
+# -- the encoders -------------------------------------------------------------------------
+ENCODERS_N = REPORT
+ENCODERS_RESOLUTION = 1
+ENCODERS_MESSAGES = {ENCODERS_RESOLUTION: "resolution = %g: expected a value > 0 m"}
+
+# -- the camera ---------------------------------------------------------------------------
+_cp = I.index(I.CAMERA, "parameter")
+C_SIGMA, C_LAT, C_RATE, C_SEED = (_cp[n] for n in ("sigma", "latency", "frame_rate", "seed"))
+C_PERIOD = REPORT
+C_EPS = REPORT + 1
+C_NEXT = REPORT + 2             # the next frame's index
+C_CHECKED = REPORT + 3          # the step size the frame timing was checked for (NaN: none)
+C_HEAD = REPORT + 4             # the queue of frames taken, not yet delivered: its first,
+C_COUNT = REPORT + 5            # how many it holds,
+C_QUEUE = REPORT + 6            # and (t_capture, x, y, z) each
+C_CAPACITY = I.CAMERA_QUEUE + 4
+CAMERA_N = C_QUEUE + 4 * C_CAPACITY
+
+CAMERA_RATE = 1
+CAMERA_LATENCY = 2
+CAMERA_SIGMA = 3
+CAMERA_QUEUE = 4
+CAMERA_TIMING = 5
+CAMERA_STEP = 6
+CAMERA_MESSAGES = {
+    CAMERA_RATE: "frame_rate: expected a value > 0 Hz instead of %g",
+    CAMERA_LATENCY: "latency: expected a value >= 0 s instead of %g",
+    CAMERA_SIGMA: "sigma: expected a value >= 0 m instead of %g",
+    CAMERA_QUEUE: f"latency: %g s is more than {I.CAMERA_QUEUE} frame periods at %g Hz",
+    CAMERA_TIMING: "frame_rate: frames at %g Hz fall between the camera's steps at %g Hz (a "
+                   "frame would be stamped with an instant whose pose it never saw); use a "
+                   "frame rate of %g Hz divided by a whole number (%.6g, %.6g, %.6g, %.6g, "
+                   "... Hz), or step the camera at a whole multiple of %g Hz",
+    CAMERA_STEP: "a step of %g s: expected a step size > 0 s",
+}
+
+# -- the trajectory -----------------------------------------------------------------------
+_tp = I.index(I.TRAJECTORY, "parameter")
+T_SHAPE, T_SIZE, T_ACCEL, T_VMAX = (_tp[n] for n in ("shape", "size", "peak_accel",
+                                                     "max_speed"))
+T_X0, T_Y0, T_Z0, T_START = (_tp[n] for n in ("x0", "y0", "z0", "t_start"))
+SQUARE, CIRCLE, STEP_SHAPE, LINE = (SHAPES.index(n) for n in ("square", "circle", "step",
+                                                              "line"))
+N_SHAPES = len(SHAPES)
+T_NPOINTS = REPORT              # way-points of the segments (square, line)
+T_POINTS = REPORT + 1           # 5 way-points, 3 coordinates each
+T_DURATIONS = REPORT + 16       # the 4 segments' durations
+T_RADIUS = REPORT + 20          # the circle: radius, duration, arc length, centre (3)
+T_DURATION = REPORT + 21
+T_LENGTH = REPORT + 22
+T_CENTRE = REPORT + 23
+TRAJECTORY_N = REPORT + 26
+
+TRAJECTORY_SHAPE = 1
+TRAJECTORY_SIZE = 2
+TRAJECTORY_ACCEL = 3
+TRAJECTORY_VMAX = 4
+TRAJECTORY_EQUAL = 5
+TRAJECTORY_MESSAGES = {
+    TRAJECTORY_SHAPE: f"shape: expected one of {', '.join(SHAPES)} (index %g)",
+    TRAJECTORY_SIZE: "size: expected a value > 0 instead of %g",
+    TRAJECTORY_ACCEL: "peak_accel: expected a value > 0 instead of %g",
+    TRAJECTORY_VMAX: "max_speed: expected a value >= 0 (0 = no limit)",
+    TRAJECTORY_EQUAL: "trajectory: two consecutive way-points are equal",
+}
+
+# -- the controllers ----------------------------------------------------------------------
+_kp = I.index(I.ENCODER_CONTROLLER, "parameter")
+assert _kp == I.index(I.VISION_CTC, "parameter")
+K_BANDWIDTH, K_FMAX, K_CUTOFF, K_LAW, K_DC, K_FC, K_CD = (
+    _kp[n] for n in ("bandwidth_hz", "f_max", "velocity_cutoff_hz", "law",
+                     "delay_compensation", "friction_compensation", "computation_delay"))
+N_LAWS = len(LAWS)
+IMPROVED = LAWS.index("improved")
+#: the inputs: the references (x_ref..az_ref) first, then the measurement at 9..11 (camera
+#: x_m, y_m, z_m or encoders q1_m..q3_m), then the vision scheme's t_frame
+_ku = I.index(I.VISION_CTC, "input")
+assert [_ku[n] for n in ("x_ref", "vx_ref", "ax_ref", "x_m", "t_frame")] == [0, 3, 6, 9, 12]
+assert I.index(I.ENCODER_CONTROLLER, "input")["q1_m"] == 9
+U_TFRAME = 12
+
+GAINS = REPORT                  # kp, ki, kd
+FMAX = REPORT + 3
+COMPENSATE = REPORT + 4         # delay compensation on (1) or off
+FRICTION = REPORT + 5           # 0 none, 1 at the reference joint velocities, 2 at estimates
+DELAYED = REPORT + 6            # computation delay on (1) or off
+INTEGRAL = REPORT + 7           # the integral (3)
+V_TPREV = REPORT + 10           # the velocity estimator: the last sample's time,
+V_TEST = REPORT + 11            # the instant of the estimate,
+V_XPREV = REPORT + 12           # the last sample (3),
+V_V = REPORT + 15               # the estimate (3)
+HELD = REPORT + 18              # the force held with a computation delay (3)
+MASS = REPORT + 21              # the single-axis scheme's axis masses (3)
+H_HEAD = REPORT + 24            # the reference history: its oldest entry,
+H_COUNT = REPORT + 25           # how many it holds,
+H_ENTRIES = REPORT + 26         # and (t, x, y, z, vx, vy, vz) each
+#: the references a controller keeps to read back at a past instant (delay compensation)
+HISTORY = 4096
+CONTROLLER_N = H_ENTRIES + 7 * HISTORY
+
+VISION, CARTESIAN, JOINT, SINGLE = 0, 1, 2, 3
+
+CONTROLLER_BANDWIDTH = 1
+CONTROLLER_FMAX = 2
+CONTROLLER_LAW = 3
+CONTROLLER_DC = 4
+CONTROLLER_FC = 5
+CONTROLLER_CD = 6
+CONTROLLER_MEASURED = 7
+CONTROLLER_REFERENCE = 8
+CONTROLLER_FKM = 9              # + status - 1
+CONTROLLER_ISOTROPIC = 11
+
+
+def _controller_messages(name: str) -> dict[int, str]:
+    return {
+        CONTROLLER_BANDWIDTH: "bandwidth_hz: expected a value > 0 Hz instead of %g",
+        CONTROLLER_FMAX: "f_max: expected a value > 0 N instead of %g",
+        CONTROLLER_LAW: f"law: expected one of {', '.join(LAWS)} (index %g)",
+        CONTROLLER_DC: "delay_compensation: expected -1 (as the law), 0 or 1 instead of %g",
+        CONTROLLER_FC: "friction_compensation: expected -1 (as the law), 0 (none), 1 "
+                       "(reference velocities) or 2 (estimated velocities) instead of %g",
+        CONTROLLER_CD: "computation_delay: expected 0 or 1 instead of %g",
+        CONTROLLER_MEASURED: f"{name} at t = %.6g s: the measured state (%.3f, %.3f, %.3f) mm "
+                             "is unreachable for its model",
+        CONTROLLER_REFERENCE: f"{name} at t = %.6g s: the reference pose is unreachable for "
+                              "its model",
+        CONTROLLER_FKM: f"{name} at t = %.6g s: forward kinematics of the joints "
+                        "(%.3f, %.3f, %.3f) mm: pose unreachable (outside the legs' reach)",
+        CONTROLLER_FKM + 1: f"{name} at t = %.6g s: forward kinematics of the joints "
+                            "(%.3f, %.3f, %.3f) mm: singular configuration",
+        CONTROLLER_ISOTROPIC: f"{name}: the isotropic pose is unreachable or singular for its "
+                              "model",
+    }
+
+
+# -- the table of every compiled kind -----------------------------------------------------
+#: kind -> the name of its step in :mod:`orthoglide.steps`
+ENTRIES: dict[str, str] = {
+    "plant": "plant", "encoders": "encoders", "encoders_fmi3": "encoders",
+    "camera": "camera", "trajectory": "trajectory", "single_axis": "single_axis",
+    "joint_ctc": "joint_ctc", "cartesian_ctc": "cartesian_ctc", "vision_ctc": "vision_ctc",
+}
+#: the size of each step's state ``x``
+N_STATE: dict[str, int] = {
+    "plant": PLANT_N, "encoders": ENCODERS_N, "camera": CAMERA_N, "trajectory": TRAJECTORY_N,
+    "single_axis": CONTROLLER_N, "joint_ctc": CONTROLLER_N, "cartesian_ctc": CONTROLLER_N,
+    "vision_ctc": CONTROLLER_N,
+}
+#: each step's failure messages by code (printf-style; the values from the report)
+MESSAGES: dict[str, dict[int, str]] = {
+    "plant": PLANT_MESSAGES, "encoders": ENCODERS_MESSAGES, "camera": CAMERA_MESSAGES,
+    "trajectory": TRAJECTORY_MESSAGES, "vision_ctc": _controller_messages("VisionCTC"),
+    "cartesian_ctc": _controller_messages("CartesianCTC"),
+    "joint_ctc": _controller_messages("JointCTC"),
+    "single_axis": _controller_messages("SingleAxisPID"),
+}
+
+
+def conversions(template: str) -> int:
+    """How many values a message prints (its printf conversions; ``%%`` is none)."""
+    return template.replace("%%", "").count("%")
+
+
+def message(entry: str, x) -> str:
+    """The sentence of the failure reported in state ``x`` of step ``entry``."""
+    code = int(x[0])
+    template = MESSAGES[entry].get(code)
+    if template is None:
+        return f"{entry}: failure {code}"
+    return template % tuple(float(v) for v in x[1:1 + conversions(template)])

@@ -1,0 +1,610 @@
+"""Each component's step as one compiled function over explicit state.
+
+Every component kind with a compiled step has one entry point,
+``entry(op, p, x, u, y, t, h) -> status``, a numba function over four float64 vectors:
+
+- ``p``: its parameters, in the order of its variables (:mod:`orthoglide.interface`); an
+  Integer as its value, a String as its index among the variable's ``choices``;
+- ``x``: its state, :data:`orthoglide.layout.N_STATE` values, of which the first
+  :data:`orthoglide.layout.REPORT` hold the report of a failure (the code, then the values
+  its message prints); :mod:`orthoglide.layout` says where each part of it is;
+- ``u``: its inputs, ``y``: its outputs (an Integer output as its value), in the order of
+  its variables.
+
+``op`` is :data:`INIT` (set the state from the parameters and the inputs and compute the
+outputs at the start time; it may be called again, as FMI's initialisation mode does,
+and starts over each time) or :data:`STEP` (advance over [t, t + h], reading the inputs as
+the values held over the step, or at its end for the samplers and controllers, and set
+the outputs for t + h). The status is 0 (:data:`OK`) or the code of a failure whose
+message is ``layout.MESSAGES[kind][code] % values``, ``values`` the first ``n`` entries of
+``x[1:REPORT]`` (``n`` the number of conversions in the message, printf-style, so that a C
+FMI layer prints the same sentence). No step allocates memory, makes a Python object or
+raises: the same machine code runs inside Python (the components of
+:mod:`orthoglide.components`, the in-process mode) and in the standalone FMUs.
+
+What each step does is what the components did in Python before it (the docstrings of
+:mod:`orthoglide.components` say it in words), operation for operation, so the results
+are the same to the last bit; the camera's noise alone was redrawn, from the
+counter-based generator of :mod:`orthoglide.noise`.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from . import kernels as K
+from . import noise
+from . import numba_cache  # noqa: F401  (installs the content-addressed numba cache)
+from .interface import CAMERA_QUEUE as CAMERA_QUEUE_FRAMES
+from .layout import *  # noqa: F403  (the layout's constants are the steps' compile-time ones)
+from .layout import INIT, STEP  # noqa: F401  (re-exported)
+from .status import OK, UNREACHABLE
+from .trajectory import PEAK_ACCEL_FACTOR, PEAK_SPEED_FACTOR
+
+@njit(cache=True)
+def _fail(x, code, a, b, c, d, e, f, g, hh, i):
+    x[0] = code
+    x[1] = a
+    x[2] = b
+    x[3] = c
+    x[4] = d
+    x[5] = e
+    x[6] = f
+    x[7] = g
+    x[8] = hh
+    x[9] = i
+    return code
+
+
+@njit(cache=True)
+def _fail1(x, code, a):
+    return _fail(x, code, a, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+@njit(cache=True)
+def _fail4(x, code, a, b, c, d):
+    return _fail(x, code, a, b, c, d, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+
+# -- the plant ----------------------------------------------------------------------------
+@njit(cache=True)
+def _outside(v, low, high):
+    return not (low - TOL <= v <= high + TOL)
+
+
+@njit(cache=True)
+def _plant_publish(x, y):
+    for i in range(6):
+        y[i] = x[PLANT_STATE + i]
+        y[6 + i] = x[PLANT_JOINTS + i]
+
+
+@njit(cache=True)
+def plant(op, p, x, u, y, t, h):
+    """The Orthoglide (:class:`orthoglide.components.Plant`): RK4 over [t, t + h] under
+    the forces u held, then the joints; the pose must stay in the workspace box."""
+    state = x[PLANT_STATE:PLANT_STATE + 6]
+    joints = x[PLANT_JOINTS:PLANT_JOINTS + 6]
+    low = p[P_WLOW]
+    high = p[P_WHIGH]
+    if op == INIT:
+        if int(p[P_NSUB]) < 1:
+            return _fail1(x, PLANT_NSUB, p[P_NSUB])
+        state[0] = p[P_X0]
+        state[1] = p[P_Y0]
+        state[2] = p[P_Z0]
+        state[3] = 0.0
+        state[4] = 0.0
+        state[5] = 0.0
+        rel = (state[0] - 0.0, state[1] - 0.0, state[2] - p[A])
+        for i in range(3):
+            if _outside(rel[i], low, high):
+                return _fail(x, PLANT_INIT_BOX + i, rel[i] * 1e3, low * 1e3, high * 1e3,
+                             0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        _, _, _, st = K.deltas(state[0], state[1], state[2], p)
+        if st != OK:
+            return _fail1(x, PLANT_INIT_STATUS + st - 1, 0.0)
+        K.joint_state(state, p, joints)
+        _plant_publish(x, y)
+        return OK
+    st = K.plant_step(state, joints, u[0], u[1], u[2], h, int(p[P_NSUB]), p)
+    if st != OK:
+        return _fail4(x, PLANT_STEP_STATUS + st - 1, t + h, state[0] * 1e3, state[1] * 1e3,
+                      state[2] * 1e3)
+    _plant_publish(x, y)
+    rel = (state[0] - 0.0, state[1] - 0.0, state[2] - p[A])
+    for i in range(3):
+        if _outside(rel[i], low, high):
+            return _fail4(x, PLANT_STEP_BOX + i, t + h, rel[i] * 1e3, low * 1e3, high * 1e3)
+    return OK
+
+
+# -- the encoders -------------------------------------------------------------------------
+@njit(cache=True)
+def encoders(op, p, x, u, y, t, h):
+    """Joint encoders (:class:`orthoglide.components.Encoders`): the count nearest each
+    joint position (ties to even), times the resolution. The count is an integer, so a
+    count of zero reads +0.0 (``+ 0.0`` turns rint's -0.0 into it)."""
+    r = p[0]
+    if op == INIT and not r > 0.0:
+        return _fail1(x, ENCODERS_RESOLUTION, r)
+    y[0] = (np.rint(u[0] / r) + 0.0) * r
+    y[1] = (np.rint(u[1] / r) + 0.0) * r
+    y[2] = (np.rint(u[2] / r) + 0.0) * r
+    return OK
+
+
+# -- the camera ---------------------------------------------------------------------------
+@njit(cache=True)
+def _camera_capture(p, x, u, now):
+    period = x[C_PERIOD]
+    s = p[C_SIGMA]
+    while x[C_NEXT] * period <= now + x[C_EPS]:
+        k = x[C_NEXT]
+        if x[C_COUNT] >= C_CAPACITY:
+            return _fail4(x, CAMERA_QUEUE, p[C_LAT], p[C_RATE], 0.0, 0.0)
+        n0, n1, n2, _ = noise.normals(p[C_SEED], noise.CAMERA_NOISE, k + 1.0, 0.0)
+        e = C_QUEUE + 4 * int((x[C_HEAD] + x[C_COUNT]) % C_CAPACITY)
+        x[e] = k * period
+        x[e + 1] = u[0] + s * n0
+        x[e + 2] = u[1] + s * n1
+        x[e + 3] = u[2] + s * n2
+        x[C_COUNT] += 1.0
+        x[C_NEXT] = k + 1.0
+    return OK
+
+
+@njit(cache=True)
+def _camera_deliver(p, x, y, now):
+    lat = p[C_LAT]
+    while x[C_COUNT] > 0.0:
+        e = C_QUEUE + 4 * int(x[C_HEAD])
+        if not x[e] + lat <= now + x[C_EPS]:
+            break
+        y[3] = x[e]
+        y[0] = x[e + 1]
+        y[1] = x[e + 2]
+        y[2] = x[e + 3]
+        y[4] += 1.0
+        x[C_HEAD] = (x[C_HEAD] + 1.0) % C_CAPACITY
+        x[C_COUNT] -= 1.0
+
+
+@njit(cache=True)
+def camera(op, p, x, u, y, t, h):
+    """The camera (:class:`orthoglide.components.Camera`): frames at k / frame_rate with
+    Gaussian noise (draw k + 1 of the seed's camera stream; draw 0 is the frame of the
+    initial pose, dated one period before the start), each delivered at the first step end
+    at or after its capture plus the latency, held until the next."""
+    rate = p[C_RATE]
+    if op == INIT:
+        if not rate > 0.0:
+            return _fail1(x, CAMERA_RATE, rate)
+        if p[C_LAT] < 0.0:
+            return _fail1(x, CAMERA_LATENCY, p[C_LAT])
+        if p[C_SIGMA] < 0.0:
+            return _fail1(x, CAMERA_SIGMA, p[C_SIGMA])
+        if p[C_LAT] * rate > CAMERA_QUEUE_FRAMES:
+            return _fail4(x, CAMERA_QUEUE, p[C_LAT], rate, 0.0, 0.0)
+        period = 1.0 / rate
+        x[C_PERIOD] = period
+        x[C_EPS] = 1e-9 * period
+        x[C_NEXT] = 0.0
+        x[C_CHECKED] = np.nan
+        x[C_HEAD] = 0.0
+        x[C_COUNT] = 0.0
+        s = p[C_SIGMA]
+        n0, n1, n2, _ = noise.normals(p[C_SEED], noise.CAMERA_NOISE, 0.0, 0.0)
+        y[0] = u[0] + s * n0
+        y[1] = u[1] + s * n1
+        y[2] = u[2] + s * n2
+        y[3] = -period
+        y[4] = 0.0
+        st = _camera_capture(p, x, u, 0.0)
+        if st != OK:
+            return st
+        _camera_deliver(p, x, y, 0.0)
+        return OK
+    if not h > 0.0:
+        return _fail1(x, CAMERA_STEP, h)
+    now = t + h
+    checked = x[C_CHECKED]
+    if checked != checked or abs(h - checked) > 1e-9 * checked:
+        step_hz = 1.0 / h
+        ratio = step_hz / rate
+        n = np.rint(ratio)
+        if not (n >= 1.0 and abs(ratio - n) <= 1e-9 * ratio):
+            return _fail(x, CAMERA_TIMING, rate, step_hz, step_hz, step_hz / 1.0,
+                         step_hz / 2.0, step_hz / 3.0, step_hz / 4.0, rate, 0.0)
+        x[C_CHECKED] = h
+    st = _camera_capture(p, x, u, now)
+    if st != OK:
+        return st
+    _camera_deliver(p, x, y, now)
+    return OK
+
+
+# -- the trajectory -----------------------------------------------------------------------
+@njit(cache=True)
+def _profile(u):
+    """s(u), s'(u), s''(u) of the normalised quintic (trajectory._profile)."""
+    u2 = u * u
+    return (u2 * u * (10.0 - 15.0 * u + 6.0 * u2), 30.0 * u2 * (1.0 - 2.0 * u + u2),
+            60.0 * u * (1.0 - 3.0 * u + 2.0 * u2))
+
+
+@njit(cache=True)
+def _segment_duration(length, peak_accel, max_speed):
+    T = math.sqrt(PEAK_ACCEL_FACTOR * length / peak_accel)
+    if max_speed > 0.0:
+        T = max(T, PEAK_SPEED_FACTOR * length / max_speed)
+    return T
+
+
+@njit(cache=True)
+def _trajectory_eval(p, x, y, t):
+    shape = int(p[T_SHAPE])
+    if shape == CIRCLE:
+        T = x[T_DURATION]
+        u = min(max((t - p[T_START]) / T, 0.0), 1.0)
+        s, sd, sdd = _profile(u)
+        R = x[T_RADIUS]
+        L = x[T_LENGTH]
+        s *= L
+        sd *= L / T
+        sdd *= L / (T * T)
+        th = math.pi + s / R
+        c = math.cos(th)
+        si = math.sin(th)
+        cen = sd * sd / R
+        y[0] = x[T_CENTRE] + R * c
+        y[1] = x[T_CENTRE + 1] + R * si
+        y[2] = x[T_CENTRE + 2]
+        y[3] = -sd * si
+        y[4] = sd * c
+        y[5] = 0.0
+        y[6] = -sdd * si - cen * c
+        y[7] = sdd * c - cen * si
+        y[8] = 0.0
+        return
+    for i in range(3, 9):
+        y[i] = 0.0
+    if shape == STEP_SHAPE:
+        y[0] = p[T_X0]
+        y[1] = p[T_Y0]
+        y[2] = p[T_Z0]
+        if t >= p[T_START]:
+            y[0] += p[T_SIZE]
+        return
+    tau = t - p[T_START]
+    n = int(x[T_NPOINTS])
+    if tau <= 0.0:
+        for i in range(3):
+            y[i] = x[T_POINTS + i]
+        return
+    for j in range(n - 1):
+        T = x[T_DURATIONS + j]
+        if tau < T:
+            s, sd, sdd = _profile(tau / T)
+            sd /= T
+            sdd /= T * T
+            a = T_POINTS + 3 * j
+            for i in range(3):
+                d = x[a + 3 + i] - x[a + i]
+                y[i] = x[a + i] + s * d
+                y[3 + i] = sd * d
+                y[6 + i] = sdd * d
+            return
+        tau -= T
+    last = T_POINTS + 3 * (n - 1)
+    for i in range(3):
+        y[i] = x[last + i]
+
+
+@njit(cache=True)
+def trajectory(op, p, x, u, y, t, h):
+    """The reference (:class:`orthoglide.components.TrajectorySource` and
+    :func:`orthoglide.trajectory.make`): the pose, velocity and acceleration at t + h."""
+    if op == STEP:
+        _trajectory_eval(p, x, y, t + h)
+        return OK
+    shape = int(p[T_SHAPE])
+    size = p[T_SIZE]
+    accel = p[T_ACCEL]
+    vmax = p[T_VMAX]
+    if shape < 0 or shape >= N_SHAPES:
+        return _fail1(x, TRAJECTORY_SHAPE, p[T_SHAPE])
+    if not size > 0.0:
+        return _fail1(x, TRAJECTORY_SIZE, size)
+    if not accel > 0.0:
+        return _fail1(x, TRAJECTORY_ACCEL, accel)
+    if vmax < 0.0:
+        return _fail1(x, TRAJECTORY_VMAX, vmax)
+    x0, y0, z0 = p[T_X0], p[T_Y0], p[T_Z0]
+    t_start = p[T_START]
+    if shape == CIRCLE:
+        R = 0.5 * size
+        L = TWO_PI * R
+        T = math.sqrt(L * CIRCLE_G / accel)
+        if vmax > 0.0:
+            T = max(T, PEAK_SPEED_FACTOR * L / vmax)
+        x[T_RADIUS] = R
+        x[T_DURATION] = T
+        x[T_LENGTH] = TWO_PI * R
+        x[T_CENTRE] = x0 + R
+        x[T_CENTRE + 1] = y0
+        x[T_CENTRE + 2] = z0
+        y[9] = t_start + T
+    elif shape == STEP_SHAPE:
+        y[9] = t_start
+    else:
+        w = T_POINTS
+        x[w], x[w + 1], x[w + 2] = x0, y0, z0
+        if shape == SQUARE:
+            n = 5
+            x[w + 3], x[w + 4], x[w + 5] = x0 + size, y0 + 0.0, z0 + 0.0
+            x[w + 6], x[w + 7], x[w + 8] = x0 + size, y0 + size, z0 + 0.0
+            x[w + 9], x[w + 10], x[w + 11] = x0 + 0.0, y0 + size, z0 + 0.0
+            x[w + 12], x[w + 13], x[w + 14] = x0, y0, z0
+        else:
+            n = 2
+            x[w + 3], x[w + 4], x[w + 5] = x0 + size, y0 + 0.0, z0 + 0.0
+        x[T_NPOINTS] = n
+        total = 0.0
+        for j in range(n - 1):
+            a = w + 3 * j
+            dx = x[a + 3] - x[a]
+            dy = x[a + 4] - x[a + 1]
+            dz = x[a + 5] - x[a + 2]
+            length = math.sqrt(dx * dx + dy * dy + dz * dz)
+            if not length > 0.0:
+                return _fail1(x, TRAJECTORY_EQUAL, 0.0)
+            x[T_DURATIONS + j] = _segment_duration(length, accel, vmax)
+            total = x[T_DURATIONS + j] if j == 0 else total + x[T_DURATIONS + j]
+        y[9] = t_start + total
+    _trajectory_eval(p, x, y, 0.0)
+    return OK
+
+
+# -- the controllers ----------------------------------------------------------------------
+@njit(cache=True)
+def _velocity(p, x, t, m0, m1, m2):
+    """The backward difference of the measurements (control.BackwardDifference.update)."""
+    dt = t - x[V_TPREV]
+    if dt <= 0.0:
+        return x[V_V], x[V_V + 1], x[V_V + 2]
+    v0 = (m0 - x[V_XPREV]) / dt
+    v1 = (m1 - x[V_XPREV + 1]) / dt
+    v2 = (m2 - x[V_XPREV + 2]) / dt
+    cutoff = p[K_CUTOFF]
+    if cutoff > 0.0:
+        alpha = 1.0 - math.exp(-2.0 * math.pi * cutoff * dt)
+        o0, o1, o2 = x[V_V], x[V_V + 1], x[V_V + 2]
+        v0 = o0 + alpha * (v0 - o0)
+        v1 = o1 + alpha * (v1 - o1)
+        v2 = o2 + alpha * (v2 - o2)
+    x[V_V], x[V_V + 1], x[V_V + 2] = v0, v1, v2
+    x[V_TEST] = 0.5 * (x[V_TPREV] + t)
+    x[V_TPREV] = t
+    x[V_XPREV], x[V_XPREV + 1], x[V_XPREV + 2] = m0, m1, m2
+    return v0, v1, v2
+
+
+@njit(cache=True)
+def _history_push(x, t, r0, r1, r2, r3, r4, r5):
+    count = int(x[H_COUNT])
+    if count == HISTORY:                       # full: the oldest goes
+        x[H_HEAD] = (x[H_HEAD] + 1.0) % HISTORY
+        count -= 1
+    e = H_ENTRIES + 7 * ((int(x[H_HEAD]) + count) % HISTORY)
+    x[e], x[e + 1], x[e + 2], x[e + 3] = t, r0, r1, r2
+    x[e + 4], x[e + 5], x[e + 6] = r3, r4, r5
+    x[H_COUNT] = count + 1
+
+
+@njit(cache=True)
+def _entry(x, j):
+    """Where the j-th oldest entry of the history starts."""
+    return H_ENTRIES + 7 * ((int(x[H_HEAD]) + j) % HISTORY)
+
+
+@njit(cache=True)
+def _history_at(x, t):
+    """The references at instant t (control.ReferenceHistory.at): an entry within 1e-12 s,
+    else linear between the two around it, the oldest or newest beyond them."""
+    n = int(x[H_COUNT])
+    for back in (1, 2):
+        if n >= back:
+            e = _entry(x, n - back)
+            if abs(x[e] - t) <= 1e-12:
+                return x[e + 1], x[e + 2], x[e + 3], x[e + 4], x[e + 5], x[e + 6]
+    lo = 0
+    hi = n
+    while lo < hi:                             # bisect_left
+        mid = (lo + hi) // 2
+        if x[_entry(x, mid)] < t:
+            lo = mid + 1
+        else:
+            hi = mid
+    j = lo
+    if j < n:
+        e = _entry(x, j)
+        if x[e] - t <= 1e-12:
+            return x[e + 1], x[e + 2], x[e + 3], x[e + 4], x[e + 5], x[e + 6]
+    if j == 0:
+        e = _entry(x, 0)
+        return x[e + 1], x[e + 2], x[e + 3], x[e + 4], x[e + 5], x[e + 6]
+    if j == n:
+        e = _entry(x, n - 1)
+        return x[e + 1], x[e + 2], x[e + 3], x[e + 4], x[e + 5], x[e + 6]
+    a = _entry(x, j - 1)
+    b = _entry(x, j)
+    w = (t - x[a]) / (x[b] - x[a])
+    return (x[a + 1] + w * (x[b + 1] - x[a + 1]), x[a + 2] + w * (x[b + 2] - x[a + 2]),
+            x[a + 3] + w * (x[b + 3] - x[a + 3]), x[a + 4] + w * (x[b + 4] - x[a + 4]),
+            x[a + 5] + w * (x[b + 5] - x[a + 5]), x[a + 6] + w * (x[b + 6] - x[a + 6]))
+
+
+@njit(cache=True)
+def _friction_velocities(p, x, u, q0, q1, q2):
+    """The joint velocities the model's friction is evaluated at: none (0), the reference's
+    (1), or the estimates given (2)."""
+    mode = x[FRICTION]
+    if mode == 0.0:
+        return 0.0, 0.0, 0.0
+    if mode == 2.0:
+        return q0, q1, q2
+    r = K.joint_reference(u[0], u[1], u[2], u[3], u[4], u[5], 0.0, 0.0, 0.0, p)
+    return r[3], r[4], r[5]
+
+
+@njit(cache=True)
+def _control(kind, p, x, u, y, t, h):
+    """One sample of a controller (components._Controller._control and CartesianCTC's)."""
+    now = t + h
+    m0, m1, m2 = u[9], u[10], u[11]
+    kp, ki, kd = x[GAINS], x[GAINS + 1], x[GAINS + 2]
+    fmax = x[FMAX]
+    integral = x[INTEGRAL:INTEGRAL + 3]
+    if kind == CARTESIAN:
+        v0, v1, v2 = _velocity(p, x, now, m0, m1, m2)
+        px, py, pz, vx, vy, vz, st = K.pose_from_joints(m0, m1, m2, v0, v1, v2, p)
+        if st != OK:
+            return _fail4(x, CONTROLLER_FKM + st - 1, now, m0 * 1e3, m1 * 1e3, m2 * 1e3)
+        r0, r1, r2, r3, r4, r5 = u[0], u[1], u[2], u[3], u[4], u[5]
+        if x[COMPENSATE] != 0.0:
+            _history_push(x, now, r0, r1, r2, r3, r4, r5)
+            _, _, _, r3, r4, r5 = _history_at(x, x[V_TEST])
+        fq0, fq1, fq2 = _friction_velocities(p, x, u, v0, v1, v2)
+        f1, f2, f3, st = K.ctc_law(r0 - px, r1 - py, r2 - pz, r3 - vx, r4 - vy, r5 - vz,
+                                   u[6], u[7], u[8], px, py, pz, vx, vy, vz, fq0, fq1, fq2,
+                                   integral, h, kp, ki, kd, fmax, p)
+        y[0], y[1], y[2] = f1, f2, f3
+        return OK
+    t_meas = u[U_TFRAME] if kind == VISION else now
+    v0, v1, v2 = _velocity(p, x, t_meas, m0, m1, m2)
+    if kind == VISION:
+        r0, r1, r2, r3, r4, r5 = u[0], u[1], u[2], u[3], u[4], u[5]
+        a0, a1, a2 = u[6], u[7], u[8]
+    else:
+        r0, r1, r2, r3, r4, r5, a0, a1, a2, st = K.joint_reference(
+            u[0], u[1], u[2], u[3], u[4], u[5], u[6], u[7], u[8], p)
+        if st == UNREACHABLE:
+            return _fail1(x, CONTROLLER_REFERENCE, t)
+    if x[COMPENSATE] != 0.0:
+        _history_push(x, now, r0, r1, r2, r3, r4, r5)
+        r0, r1, r2, _, _, _ = _history_at(x, t_meas)
+        _, _, _, r3, r4, r5 = _history_at(x, x[V_TEST])
+    e0, e1, e2 = r0 - m0, r1 - m1, r2 - m2
+    ev0, ev1, ev2 = r3 - v0, r4 - v1, r5 - v2
+    if kind == VISION:
+        q0, q1, q2 = 0.0, 0.0, 0.0
+        if x[FRICTION] == 2.0:
+            jr = K.joint_reference(m0, m1, m2, v0, v1, v2, 0.0, 0.0, 0.0, p)
+            q0, q1, q2 = jr[3], jr[4], jr[5]
+        fq0, fq1, fq2 = _friction_velocities(p, x, u, q0, q1, q2)
+        f1, f2, f3, st = K.ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, m0, m1, m2,
+                                   v0, v1, v2, fq0, fq1, fq2, integral, h, kp, ki, kd, fmax, p)
+    elif kind == JOINT:
+        px, py, pz, vx, vy, vz, st = K.pose_from_joints(m0, m1, m2, v0, v1, v2, p)
+        if st != OK:
+            f1, f2, f3, st = 0.0, 0.0, 0.0, UNREACHABLE
+        else:
+            fq0, fq1, fq2 = _friction_velocities(p, x, u, v0, v1, v2)
+            f1, f2, f3, st = K.joint_ctc_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, px, py,
+                                             pz, vx, vy, vz, fq0, fq1, fq2, integral, h, kp,
+                                             ki, kd, fmax, p)
+    else:
+        f1, f2, f3, st = K.single_axis_law(e0, e1, e2, ev0, ev1, ev2, a0, a1, a2, x[MASS],
+                                           x[MASS + 1], x[MASS + 2], integral, h, kp, ki,
+                                           kd, fmax)
+    y[0], y[1], y[2] = f1, f2, f3
+    if st == UNREACHABLE:
+        return _fail4(x, CONTROLLER_MEASURED, now, m0 * 1e3, m1 * 1e3, m2 * 1e3)
+    return OK
+
+
+@njit(cache=True)
+def _controller(kind, op, p, x, u, y, t, h):
+    if op == STEP:
+        st = _control(kind, p, x, u, y, t, h)
+        if st == OK and x[DELAYED] != 0.0:
+            for i in range(3):
+                held = x[HELD + i]
+                x[HELD + i] = y[i]
+                y[i] = held
+        return st
+    bw = p[K_BANDWIDTH]
+    if not bw > 0.0:
+        return _fail1(x, CONTROLLER_BANDWIDTH, bw)
+    if not p[K_FMAX] > 0.0:
+        return _fail1(x, CONTROLLER_FMAX, p[K_FMAX])
+    law = int(p[K_LAW])
+    if law < 0 or law >= N_LAWS:
+        return _fail1(x, CONTROLLER_LAW, p[K_LAW])
+    dc, fc, cd = int(p[K_DC]), int(p[K_FC]), int(p[K_CD])
+    if dc < -1 or dc > 1:
+        return _fail1(x, CONTROLLER_DC, p[K_DC])
+    if fc < -1 or fc > 2:
+        return _fail1(x, CONTROLLER_FC, p[K_FC])
+    if cd < 0 or cd > 1:
+        return _fail1(x, CONTROLLER_CD, p[K_CD])
+    improved = law == IMPROVED
+    x[COMPENSATE] = (1.0 if improved else 0.0) if dc == -1 else (1.0 if dc != 0 else 0.0)
+    x[FRICTION] = (1.0 if improved else 0.0) if fc == -1 else float(fc)
+    x[DELAYED] = float(cd)
+    w = 2.0 * math.pi * bw
+    x[GAINS] = 3.0 * w * w
+    x[GAINS + 1] = math.pow(w, 3.0)
+    x[GAINS + 2] = 3.0 * w
+    x[FMAX] = p[K_FMAX]
+    for i in range(3):
+        x[INTEGRAL + i] = 0.0
+        x[V_V + i] = 0.0
+    x[H_HEAD] = 0.0
+    x[H_COUNT] = 0.0
+    if kind == SINGLE:
+        # the joint mass matrix D^T M D at the isotropic pose, where D_inv is the
+        # permutation of the leg axes (Z, X, Y): its diagonal is M's, permuted
+        m, st = K.mass_matrix(0.0, 0.0, p[A], p)
+        if st != OK:
+            return _fail1(x, CONTROLLER_ISOTROPIC, 0.0)
+        x[MASS], x[MASS + 1], x[MASS + 2] = m[8], m[0], m[4]
+    t_meas = u[U_TFRAME] if kind == VISION else 0.0
+    x[V_TPREV] = t_meas
+    x[V_TEST] = t_meas
+    x[V_XPREV], x[V_XPREV + 1], x[V_XPREV + 2] = u[9], u[10], u[11]
+    st = _control(kind, p, x, u, y, 0.0, 0.0)
+    if st != OK:
+        return st
+    x[HELD], x[HELD + 1], x[HELD + 2] = y[0], y[1], y[2]
+    return OK
+
+
+@njit(cache=True)
+def vision_ctc(op, p, x, u, y, t, h):
+    """Vision-based computed torque control (:class:`orthoglide.components.VisionCTC`)."""
+    return _controller(VISION, op, p, x, u, y, t, h)
+
+
+@njit(cache=True)
+def cartesian_ctc(op, p, x, u, y, t, h):
+    """Cartesian computed torque control, pose by forward kinematics
+    (:class:`orthoglide.components.CartesianCTC`)."""
+    return _controller(CARTESIAN, op, p, x, u, y, t, h)
+
+
+@njit(cache=True)
+def joint_ctc(op, p, x, u, y, t, h):
+    """Joint-space computed torque control (:class:`orthoglide.components.JointCTC`)."""
+    return _controller(JOINT, op, p, x, u, y, t, h)
+
+
+@njit(cache=True)
+def single_axis(op, p, x, u, y, t, h):
+    """Single-axis PID (:class:`orthoglide.components.SingleAxisPID`)."""
+    return _controller(SINGLE, op, p, x, u, y, t, h)
+
+
