@@ -75,9 +75,9 @@ class _Signals:
 
 
 def _prebuild(sc, fmu_dir: Path) -> None:
-    from master.cosim.pipeline import kinds_of, prebuild
+    from master.cosim.pipeline import flavoured, prebuild
 
-    prebuild(kinds_of([sc]), fmu_dir, lambda text: out.print(text, markup=False))
+    prebuild(flavoured([sc]), fmu_dir, lambda text: out.print(text, markup=False))
 
 
 def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop=None,
@@ -149,9 +149,12 @@ def main() -> None:
               show_default=True, help="Run the FMUs through FMI, or the same model code directly.")
 @click.option("--algorithm", type=click.Choice(list(ALGORITHMS)), default=None,
               help="Override the scenario's stepping algorithm.")
+@click.option("--flavour", type=click.Choice(["native", "native-fmi3", "pythonfmu"]),
+              default=None, help="Override the scenario's FMU flavour: standalone FMI 2.0 "
+              "or 3.0 FMUs, or pythonfmu's [default: the scenario's, else native].")
 @fmu_dir_option
 @click.option("--plot", "plot_it", is_flag=True, help="Also draw path_error.png.")
-def run(scenario, out_dir, mode, algorithm, fmu_dir, plot_it) -> None:
+def run(scenario, out_dir, mode, algorithm, flavour, fmu_dir, plot_it) -> None:
     """Run one SCENARIO (a YAML file) and report its accuracy."""
 
     try:
@@ -159,6 +162,8 @@ def run(scenario, out_dir, mode, algorithm, fmu_dir, plot_it) -> None:
         if algorithm:
             from dataclasses import replace
             sc = replace(sc, algorithm=algorithm)
+        if flavour:
+            sc = sc.with_flavour(flavour)
         if mode == "in-process" and any(c.kind is None for c in sc.components):
             foreign = next(c.name for c in sc.components if c.kind is None)
             raise ScenarioError(f"{scenario}: components.{foreign}: a foreign FMU cannot run "
@@ -183,8 +188,10 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
         comp = sc.component(sc.controller)
         law = comp.value("law") if "law" in comp.variables else None
         ctrl = comp.label + (f" ({law} law)" if law else "") + ", "
+    how = mode + " mode" + (f" ({'/'.join(sc.flavours)} FMUs)" if mode == "fmu" and sc.flavours
+                            else "")
     out.print(f"[bold]{sc.name}[/]: {ctrl}{sc.stop_time:g} s at {sc.rate_hz:g} Hz, "
-              f"{len(sc.components)} components, {mode} mode, {sc.algorithm}")
+              f"{len(sc.components)} components, {how}, {sc.algorithm}")
     files = results.RunFiles(target, sc, measure=metrics.accuracy)  # checked; old files gone
     with _Signals() as signals:
         try:
@@ -397,17 +404,23 @@ def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
               help="Folder for <name>.ssp.")
 @click.option("--ssv", is_flag=True, help="Parameter values in resources/<component>.ssv files "
               "instead of inline.")
+@click.option("--flavour", type=click.Choice(["native", "native-fmi3", "pythonfmu"]),
+              default=None, help="Which of our FMUs the package holds [default: the "
+              "scenario's, else native].")
 @fmu_dir_option
-def export(scenario, out_dir, ssv, fmu_dir) -> None:
+def export(scenario, out_dir, ssv, flavour, fmu_dir) -> None:
     """Export SCENARIO's system as an SSP package (SystemStructure.ssd and the FMUs) that
     libcosim and ecos run."""
     from master.interop import ssp
 
     try:
         sc = _load(scenario)
+        if flavour:
+            sc = sc.with_flavour(flavour)
         _prebuild(sc, Path(fmu_dir))
         path = ssp.export(sc, Path(out_dir) / f"{sc.name}.ssp", ssv_files=ssv,
-                          fmu_dir=Path(fmu_dir))
+                          fmu_dir=Path(fmu_dir),
+                          report=lambda text: out.print(text, markup=False))
     except MasterError as exc:
         _fail(exc)
         return
@@ -723,9 +736,9 @@ def sensitivity(spec, out_dir, scheduler, workers, fmu_dir) -> None:
         name = checked.spec.name or Path(spec).stem
         target = Path(out_dir) if out_dir else Path("results") / name
         if checked.spec.mode == "fmu":
-            from master.cosim.pipeline import kinds_of, prebuild
+            from master.cosim.pipeline import flavoured, prebuild
 
-            prebuild(kinds_of(checked.scenarios), Path(fmu_dir),
+            prebuild(flavoured(checked.scenarios), Path(fmu_dir),
                      lambda text: out.print(text, markup=False))
         with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                       TimeElapsedColumn(), console=out, transient=True) as bar:

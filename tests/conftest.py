@@ -16,10 +16,14 @@ SCENARIOS = REPO / "scenarios"
 
 @pytest.fixture(scope="session")
 def fmu_dir() -> Path:
-    """Our FMUs, built (or found up to date) in the project's build folder."""
-    from master.library import build
+    """Our FMUs in every flavour (pythonfmu, standalone FMI 2.0 and 3.0), built (or found
+    up to date) in the project's build folder."""
+    from master.library import build, native
 
     build.build_all(build.DEFAULT_OUT)
+    for kind in native.KINDS:
+        for flavour in native.FLAVOURS:
+            native.build(kind, build.DEFAULT_OUT, flavour)
     return build.DEFAULT_OUT
 
 

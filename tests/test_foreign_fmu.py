@@ -175,7 +175,7 @@ def runs(fmu_dir, c_fmu):
         identifier = enc.md.coSimulation.modelIdentifier
         out.append((engine.run(sc, instances), identifier))
     (ours, id_ours), (theirs, id_theirs) = out
-    assert (id_ours, id_theirs) == ("OrthoglideEncoders", "c_encoders")
+    assert (id_ours, id_theirs) == ("orthoglide_encoders", "c_encoders")
     assert theirs.scenario.component("encoders").kind is None
     assert theirs.scenario.component("encoders").fmu_path == c_fmu
     return ours, theirs

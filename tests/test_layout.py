@@ -226,9 +226,14 @@ def test_the_schedule_of_a_multi_rate_jacobi_system(tmp_path, monkeypatch):
     steps = [engine.Step(0, 1, None, None, None, None, 0, 1),
              engine.Step(1, 4, len, None, None, None, 1, 2)]
     plan = engine.schedule(sc, steps, [])
-    assert plan.period == 4 and plan.jacobi
-    assert [[st.slot for st in ph] for ph in plan.steps] == [[0], [0], [0], [0, 1]]
-    assert [[st.slot for st in ph] for ph in plan.latches] == [[1], [], [], []]
+    assert plan.period == 4
+    L, S, SL = engine.LATCH, engine.STEP, engine.STEP_LATCHED
+    assert [[(op.code, op.step.slot) for op in ph] for ph in plan.ops] == \
+        [[(L, 1), (S, 0)], [(S, 0)], [(S, 0)], [(S, 0), (SL, 1)]]
+    # the same steps under Gauss-Seidel: no latch, each step with the outputs of now
+    gs = engine.schedule(sc, steps, [], engine.ALGORITHMS["gauss-seidel"])
+    assert [[(op.code, op.step.slot) for op in ph] for ph in gs.ops] == \
+        [[(S, 0)], [(S, 0)], [(S, 0)], [(S, 0), (S, 1)]]
     res = simulate(sc, "in-process")
     # the gain holds 2 * ramp.y latched at the start of each 10 ms step
     assert res.column("gain.y")[4] == 2.0 * res.column("ramp.y")[0]

@@ -166,9 +166,10 @@ arrays = {}
 for path in sys.argv[3:]:
     res = simulate(scenario.load(Path(path)), "in-process")
     arrays[Path(path).stem] = res.data
-square = simulate(scenario.load(Path(sys.argv[3]).with_name("square.yaml")), "fmu",
-                  Path(sys.argv[2]))
-arrays["square, FMU mode"] = square.data
+square = scenario.load(Path(sys.argv[3]).with_name("square.yaml"))
+arrays["square, FMU mode"] = simulate(square.with_flavour("pythonfmu"), "fmu",
+                                      Path(sys.argv[2])).data
+arrays["square, native FMUs"] = simulate(square, "fmu", Path(sys.argv[2])).data
 np.savez(sys.argv[1], **arrays)
 print(kernel_api.origin())
 print(sorted(m for m in ("numba", "scipy") if m in sys.modules))
@@ -186,14 +187,16 @@ def _run_all(out: Path, fmu_dir: Path, kernels_env: str) -> list[str]:
 
 def test_every_shipped_scenario_gives_numbas_results_bit_for_bit_and_loads_no_numba(
         tmp_path, fmu_dir):
-    """In-process, and the square in FMU mode too (our FMUs' Python on the machine code)."""
+    """In-process, and the square in FMU mode too (our pythonfmu FMUs' Python on the
+    machine code; the standalone FMUs, which need neither)."""
     origin, modules = _run_all(tmp_path / "native.npz", fmu_dir, "native")
     assert origin == "native"
     assert modules == "[]", f"a run on the machine code imported {modules}"
     origin, modules = _run_all(tmp_path / "numba.npz", fmu_dir, "numba")
     assert origin.startswith("numba"), origin
     a, b = np.load(tmp_path / "native.npz"), np.load(tmp_path / "numba.npz")
-    assert sorted(a.files) == sorted([p.stem for p in SHIPPED] + ["square, FMU mode"])
+    assert sorted(a.files) == sorted([p.stem for p in SHIPPED] + ["square, FMU mode",
+                                                                   "square, native FMUs"])
     for name in a.files:
         assert np.array_equal(a[name], b[name], equal_nan=True), name
 

@@ -270,6 +270,10 @@ class Function:
     def __init__(self, name: str, address: int, args: list[str], ret, error, lock):
         self.__name__ = name
         self._lock = lock
+        #: the wrapper's address, for compiled callers (the C signature of the module
+        #: docstring); ``error_address``: the int32 a call that raised sets to 1
+        self.address = address
+        self.error_address = ctypes.addressof(error[0])
         self._fn = _PROTO(address)
         self._nargs = len(args)
         self._ret = ret

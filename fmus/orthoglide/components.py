@@ -23,6 +23,8 @@ A failure raises :class:`ComponentError` with a sentence for the user.
 """
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from . import interface as I
@@ -96,6 +98,32 @@ class ComponentModel:
         raise NotImplementedError
 
 
+@dataclass
+class StepArrays:
+    """A compiled step and the arrays it runs on, as a master drives it without the
+    component's attributes (the in-process mode): ``call(op, p, x, u, y, t, h)`` returns
+    a status, 0 or the code whose sentence is ``message(x)``; ``inputs`` and ``outputs``
+    name the entries of ``u`` and ``y``; ``address`` is the machine code's C entry point
+    (:mod:`native_code`'s signature) and ``error_address`` the flag it sets if it raised,
+    or None where numba runs the step."""
+
+    call: object
+    address: int | None
+    error_address: int | None
+    p: np.ndarray
+    x: np.ndarray
+    u: np.ndarray
+    y: np.ndarray
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    entry: str
+    init: int = L.INIT
+    step: int = L.STEP
+
+    def message(self) -> str:
+        return L.message(self.entry, self.x)
+
+
 class CompiledComponent(ComponentModel):
     """A component whose behaviour is its compiled step :attr:`ENTRY` of
     :mod:`orthoglide.steps`: the attributes are packed into the step's parameters and
@@ -104,8 +132,8 @@ class CompiledComponent(ComponentModel):
     #: the compiled step's name (:data:`orthoglide.layout.ENTRIES`)
     ENTRY = ""
 
-    def _arrays(self) -> None:
-        cls = type(self)
+    @classmethod
+    def _layout_of(cls):
         if "_layout" not in cls.__dict__:
             params = cls.variables("parameter")
             cls._layout = (
@@ -113,15 +141,14 @@ class CompiledComponent(ComponentModel):
                 {v.name: v.choices for v in params if v.type == "String"},
                 tuple(v.name for v in cls.variables("input")),
                 tuple((v.name, v.type == "Integer") for v in cls.variables("output")))
-        names, strings, inputs, outputs = cls._layout
-        self._p = np.zeros(len(names))
-        self._x = np.zeros(L.N_STATE[self.ENTRY])
-        self._u = np.zeros(max(1, len(inputs)))
-        self._y = np.zeros(max(1, len(outputs)))
-        self._fn = getattr(k, "step_" + self.ENTRY)
+        return cls._layout
 
-    def _pack(self) -> None:
-        names, strings, inputs, _ = self._layout
+    def step_arrays(self) -> StepArrays:
+        """The step and new arrays: the parameters and inputs packed from the attributes,
+        the outputs at their current values (ComponentError for a String parameter that
+        is not one of its choices)."""
+        names, strings, inputs, outputs = self._layout_of()
+        p = np.zeros(len(names))
         for i, name in enumerate(names):
             value = getattr(self, name)
             if name in strings:
@@ -130,35 +157,35 @@ class CompiledComponent(ComponentModel):
                     raise ComponentError(f"{type(self).__name__}: {name}: expected one of "
                                          f"{', '.join(choices)} instead of {value!r}")
                 value = choices.index(str(value))
-            self._p[i] = float(value)
-        self._pack_inputs()
+            p[i] = float(value)
+        u = np.array([float(getattr(self, n)) for n in inputs] or [0.0])
+        y = np.array([float(getattr(self, n)) for n, _ in outputs] or [0.0])
+        fn = getattr(k, "step_" + self.ENTRY)
+        return StepArrays(fn, getattr(fn, "address", None), getattr(fn, "error_address", None),
+                          p, np.zeros(L.N_STATE[self.ENTRY]), u, y, inputs,
+                          tuple(n for n, _ in outputs), self.ENTRY)
 
     def _pack_inputs(self) -> None:
-        u = self._u
+        u = self._a.u
         for i, name in enumerate(self._layout[2]):
             u[i] = getattr(self, name)
 
     def _publish(self) -> None:
-        y = self._y.tolist()
-        for (name, integer), value in zip(self._layout[3], y):
+        for (name, integer), value in zip(self._layout[3], self._a.y.tolist()):
             setattr(self, name, int(value) if integer else value)
-
-    def _raise(self):
-        raise ComponentError(L.message(self.ENTRY, self._x))
 
     def initialize(self) -> None:
         self._check_parameters()
-        self._arrays()
-        self._pack()
-        self._y[:] = [getattr(self, n) for n, _ in self._layout[3]] or [0.0]
-        if self._fn(L.INIT, self._p, self._x, self._u, self._y, 0.0, 0.0):
-            self._raise()
+        a = self._a = self.step_arrays()
+        if a.call(L.INIT, a.p, a.x, a.u, a.y, 0.0, 0.0):
+            raise ComponentError(a.message())
         self._publish()
 
     def step(self, t: float, h: float) -> None:
+        a = self._a
         self._pack_inputs()
-        if self._fn(L.STEP, self._p, self._x, self._u, self._y, t, h):
-            self._raise()
+        if a.call(L.STEP, a.p, a.x, a.u, a.y, t, h):
+            raise ComponentError(a.message())
         self._publish()
 
 
@@ -235,7 +262,7 @@ class Camera(CompiledComponent):
                                          f"{values['frame_rate']}")]
         if float(values["latency"]) < 0.0:
             out.append(("latency", f"expected a value >= 0 s instead of {values['latency']}"))
-        elif latency * rate > I.CAMERA_QUEUE:
+        elif latency * rate > I.CAMERA_QUEUE and not (stop_time > 0.0 and latency >= stop_time):
             out.append(("latency", f"{latency:g} s is more than {I.CAMERA_QUEUE} frame periods "
                                    f"at {rate:g} Hz (the most frames a camera holds)"))
         if float(values["sigma"]) < 0.0:

@@ -2,9 +2,16 @@
 that numba is imported only by a process that compiles it: the others load its machine
 code, :mod:`native_code`).
 
-The FMI functions are called through their addresses with intrinsics that build the
-indirect call (one per FMI signature: FMI 2.0's value and step functions, FMI 3.0's
-Float64 value functions and fmi3DoStep): pointers are passed as 64-bit integers, as the
+The loop executes the step table an algorithm emitted (:mod:`master.cosim.engine`): per
+phase, a row of operations, each a code and a slot: latch the slot's inputs, or step it
+with its inputs from the outputs of now or from its latch. It knows no algorithm.
+
+A slot is an FMI 2.0 FMU, an FMI 3.0 FMU (Float64 values only) or a compiled step driven
+without FMI (in-process: its inputs written into its array ``u``, its step called, its
+outputs read from its array ``y``). The FMI functions and the steps are called through
+their addresses with intrinsics that build the indirect call (one per signature: FMI
+2.0's value and step functions, FMI 3.0's Float64 value functions and fmi3DoStep, and
+the steps' :mod:`native_code` wrapper): pointers are passed as 64-bit integers, as the
 x86-64 and AArch64 calling conventions pass them.
 """
 from __future__ import annotations
@@ -13,6 +20,9 @@ import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
+
+from ._abi import (D_A, D_ERROR, D_FN, D_N, D_OUT, D_S, D_U, D_Y, DIRECT,  # noqa: F401
+                   FMI3, LATCH, STEP_LATCHED, TERMINATE)
 
 _I64, _I32, _F64 = ir.IntType(64), ir.IntType(32), ir.DoubleType()
 
@@ -55,62 +65,114 @@ call_vec3 = _indirect((types.uintp, types.uintp, types.uintp, types.uintp),
 call_step3 = _indirect((types.float64, types.float64, types.int32, types.uintp, types.uintp,
                         types.uintp, types.uintp), "fmi3DoStep")
 
-#: the code ``ticks`` returns, as the FMI function, for an FMI 3.0 step that asked to end
-TERMINATE = 7
+
+
+@intrinsic
+def load_f64(typingctx, address):
+    """The double at an address."""
+    def codegen(context, builder, signature, args):
+        return builder.load(builder.inttoptr(args[0], _F64.as_pointer()))
+    return types.float64(types.uintp), codegen
+
+
+@intrinsic
+def store_f64(typingctx, address, value):
+    """Write a double at an address."""
+    def codegen(context, builder, signature, args):
+        builder.store(args[1], builder.inttoptr(args[0], _F64.as_pointer()))
+        return context.get_dummy_value()
+    return types.void(types.uintp, types.float64), codegen
+
+
+@intrinsic
+def load_i32(typingctx, address):
+    """The int32 at an address."""
+    def codegen(context, builder, signature, args):
+        return builder.load(builder.inttoptr(args[0], _I32.as_pointer()))
+    return types.int32(types.uintp), codegen
+
+
+@intrinsic
+def call_direct(typingctx, fn, s, n, a, out):
+    """A compiled step's native_code wrapper ``int64 w(double *s, int64 *n, void **a,
+    double *out)`` through its address."""
+    sig = types.int64(types.uintp, types.uintp, types.uintp, types.uintp, types.uintp)
+
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(_I64, [_I64] * 4)
+        return builder.call(builder.inttoptr(args[0], fnty.as_pointer()), args[1:])
+    return sig, codegen
+
 
 #: the types of ``ticks``'s arguments (those :class:`master.cosim.compiled.Plan` passes),
 #: which its machine code is built for (:mod:`native_code`)
-ARGTYPES = (types.int64, types.int64, types.float64, types.int64, types.boolean,
+ARGTYPES = (types.int64, types.int64, types.float64, types.int64,
             types.uintp[::1], types.uintp[:, ::1], types.int64[::1], types.int64[::1],
-            types.int64[:, ::1], types.int64[:, ::1], types.uint32[::1], types.int64[::1],
+            types.int64[:, :, ::1], types.uint32[::1], types.int64[::1],
             types.int64[::1], types.int64[:, ::1], types.uint32[::1], types.int64[::1],
-            types.int64[:, ::1], types.float64[::1], types.float64[::1], types.float64[::1],
+            types.int64[:, ::1], types.float64[::1], types.float64[::1],
             types.float64[::1], types.int32[::1], types.uint8[::1], types.float64[::1],
-            types.int64[::1], types.float64[:, ::1], types.float64[::1])
+            types.int64[::1], types.float64[:, ::1], types.float64[::1], types.uintp[:, ::1])
 
 
 @njit(cache=True)
-def ticks(n0, n1, rate, period, jacobi, comp, fns, fmi3, every, steps, latches, in_vr,
-          in_src, in_pos, in_ptr, out_vr, out_dst, out_ptr, cache, snapshot, latched,
-          real_buf, int_buf, flags, last_ok, rec, rows, last_t):
-    n_slots = comp.shape[0]
+def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_pos, in_ptr,
+          out_vr, out_dst, out_ptr, cache, latched, real_buf, int_buf, flags, last_ok, rec,
+          rows, last_t, direct):
     rbp = real_buf.ctypes.data
     ibp = int_buf.ctypes.data
     vrp = in_vr.ctypes.data
     ovp = out_vr.ctypes.data
     fp = flags.ctypes.data
     lp = last_ok.ctypes.data
+    n_ops = ops.shape[1]
     for n in range(n0, n1):
         p = n % period
         t_next = (n + 1) / rate
-        # the rows of ``latches`` are packed from the left (-1 after the last slot)
-        if jacobi and latches[p, 0] >= 0:
-            for i in range(cache.shape[0]):     # (a slice copy would allocate)
-                snapshot[i] = cache[i]
-            for j in range(n_slots):
-                s = latches[p, j]
-                if s < 0:
-                    break
+        # the rows of ``ops`` are packed from the left (code -1 after the last)
+        for j in range(n_ops):
+            code = ops[p, j, 0]
+            if code < 0:
+                break
+            s = ops[p, j, 1]
+            if code == LATCH:
                 for k in range(3):
                     for e in range(in_ptr[k, s], in_ptr[k, s + 1]):
-                        latched[in_pos[e]] = snapshot[in_src[e]]
-        for j in range(n_slots):
-            s = steps[p, j]
-            if s < 0:
-                break
+                        latched[in_pos[e]] = cache[in_src[e]]
+                continue
             c = comp[s]
+            t_begin = (n + 1 - every[s]) / rate
+            last_t[s] = t_begin
+            if kind[s] == DIRECT:
+                ua = direct[s, D_U]
+                for e in range(in_ptr[0, s], in_ptr[0, s + 1]):
+                    v = latched[in_pos[e]] if code == STEP_LATCHED else cache[in_src[e]]
+                    store_f64(ua + np.uintp(8 * in_vr[e]), v)
+                sp = direct[s, D_S]
+                store_f64(sp, t_begin)
+                store_f64(sp + np.uintp(8), t_next - t_begin)
+                st = call_direct(direct[s, D_FN], sp, direct[s, D_N], direct[s, D_A],
+                                 direct[s, D_OUT])
+                if load_i32(direct[s, D_ERROR]) != 0:
+                    return n - n0, s, 3, -1
+                if st != 0:
+                    return n - n0, s, 3, st
+                ya = direct[s, D_Y]
+                for e in range(out_ptr[0, s], out_ptr[0, s + 1]):
+                    cache[out_dst[e]] = load_f64(ya + np.uintp(8 * out_vr[e]))
+                continue
             # inputs: integers, booleans, then reals (FmuInstance.set_inputs's order)
             for k in (1, 2, 0):
                 lo, hi = in_ptr[k, s], in_ptr[k, s + 1]
                 if hi > lo:
                     for e in range(lo, hi):
-                        v = latched[in_pos[e]] if jacobi else cache[in_src[e]]
+                        v = latched[in_pos[e]] if code == STEP_LATCHED else cache[in_src[e]]
                         if k == 0:
                             real_buf[e - lo] = v
                         else:
                             int_buf[e - lo] = np.int32(int(v))
                     buf = rbp if k == 0 else ibp
-                    if fmi3[s]:             # Float64 only (compiled.why_not)
+                    if kind[s] == FMI3:             # Float64 only (compiled.why_not)
                         st = call_vec3(fns[s, k], c, vrp + np.uintp(4 * lo),
                                        np.uintp(hi - lo), buf, np.uintp(hi - lo))
                     else:
@@ -118,9 +180,7 @@ def ticks(n0, n1, rate, period, jacobi, comp, fns, fmi3, every, steps, latches, 
                                       np.uintp(hi - lo), buf)
                     if st > 1:
                         return n - n0, s, k, st
-            t_begin = (n + 1 - every[s]) / rate
-            last_t[s] = t_begin
-            if fmi3[s]:
+            if kind[s] == FMI3:
                 flags[0] = flags[1] = flags[2] = 0
                 st = call_step3(fns[s, 3], c, t_begin, t_next - t_begin, np.int32(1), fp,
                                 fp + np.uintp(1), fp + np.uintp(2), lp)
@@ -137,7 +197,7 @@ def ticks(n0, n1, rate, period, jacobi, comp, fns, fmi3, every, steps, latches, 
                 lo, hi = out_ptr[k, s], out_ptr[k, s + 1]
                 if hi > lo:
                     buf = rbp if k == 0 else ibp
-                    if fmi3[s]:
+                    if kind[s] == FMI3:
                         st = call_vec3(fns[s, 4 + k], c, ovp + np.uintp(4 * lo),
                                        np.uintp(hi - lo), buf, np.uintp(hi - lo))
                     else:
@@ -149,6 +209,7 @@ def ticks(n0, n1, rate, period, jacobi, comp, fns, fmi3, every, steps, latches, 
                         cache[out_dst[e]] = real_buf[e - lo] if k == 0 else \
                             float(int_buf[e - lo])
         r = n - n0
+        rows[r, 0] = t_next
         for i in range(rec.shape[0]):
-            rows[r, i] = cache[rec[i]]
+            rows[r, 1 + i] = cache[rec[i]]
     return n1 - n0, 0, 0, 0

@@ -20,10 +20,16 @@ bit for bit. A call that returns a status above Warning, or an FMI 3.0 step that
 terminateSimulation, stops the chunk there; the instance then raises the error the
 Python loop would have raised, with the FMU's own message.
 
-The loop is used when every instance is an FMI 2.0 or 3.0 FMU loaded in this process and no
-connection has a transform, no input is a series and the run is not profiled, and (with
-``loop="auto"``) the run is long enough to repay loading the loop or the process has it
-loaded already; otherwise :func:`why_not` says why and the engine runs its Python loop.
+The loop also drives compiled steps without FMI (the in-process mode's
+:class:`master.cosim.instances.StepInstance`): their inputs written into their arrays, the
+step's machine code called, the outputs read back, the very operations of the
+instance's own methods.
+
+The loop is used when every instance is an FMI 2.0 or 3.0 FMU loaded in this process or
+a compiled step whose machine code is loaded, no connection has a transform, no input
+is a series and the run is not profiled, and (with ``loop="auto"``) the run is long
+enough to repay loading the loop or the process has it loaded already; otherwise
+:func:`why_not` says why and the engine runs its Python loop.
 """
 from __future__ import annotations
 
@@ -78,7 +84,8 @@ def _target():
     import native_code
     from pathlib import Path
 
-    return native_code.folder("ticks", [Path(__file__).with_name("_ticks.py")])
+    return native_code.folder("ticks", [Path(__file__).with_name("_ticks.py"),
+                                        Path(__file__).with_name("_abi.py")])
 
 
 def _machine_code_built() -> bool:
@@ -119,12 +126,20 @@ def _load():
     return fn
 
 
+def _direct(inst) -> bool:
+    """Whether an instance is a compiled step the loop can call without FMI."""
+    from .instances import StepInstance
+
+    return type(inst) is StepInstance and inst.arrays is not None and \
+        inst.arrays.address is not None and inst.arrays.error_address is not None
+
+
 def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") -> str | None:
     """Why the compiled loop does not run these slots (None: it does). ``loop``:
     ``python`` never, ``compiled`` wherever it can, ``auto`` also not for a short run in a
     process that has not loaded it (:data:`MIN_STEPS_NATIVE` where its machine code is
     built, else :data:`MIN_STEPS` with numba imported, :data:`MIN_STEPS_COLD` without)."""
-    from .instances import FmuInstance, FmuInstance3
+    from .instances import FmuInstance, FmuInstance3, StepInstance
 
     if loop == "python":
         return "asked for"
@@ -139,8 +154,13 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
             if odd:
                 return (f"{s.name} is an FMI 3.0 FMU exchanging {', '.join(odd)} (the "
                         "compiled loop passes FMI 3.0 Float64 values only)")
+        elif type(s.inst) is StepInstance:
+            if not _direct(s.inst):
+                return (f"{s.name}'s compiled step runs in numba here (its machine code "
+                        "is not loaded), which the compiled loop cannot call")
         elif type(s.inst) is not FmuInstance:
-            return f"{s.name} is not an FMI 2.0 or 3.0 FMU in this process"
+            return (f"{s.name} is not an FMI 2.0 or 3.0 FMU in this process, nor a "
+                    "compiled step")
         if s.transforms:
             return f"a connection into {s.name} has a transform"
     steps = n_ticks * len(slots)
@@ -154,18 +174,43 @@ class Plan:
     """The arrays the compiled loop runs on (see the module docstring)."""
 
     def __init__(self, slots, schedule, rec_idx, cache, rate: float):
+        import struct
+
+        from ._abi import DIRECT, FMI2, FMI3
         from .instances import FmuInstance3
 
         n = len(slots)
         self.slots = slots
-        self.comp = np.array([s.inst.slave.component or 0 for s in slots], dtype=np.uintp)
-        self.fmi3 = np.array([type(s.inst) is FmuInstance3 for s in slots], dtype=np.int64)
-        self.fns = np.array([[0 if f is None else
+        self.kind = np.array([DIRECT if _direct(s.inst) else
+                              FMI3 if type(s.inst) is FmuInstance3 else FMI2
+                              for s in slots], dtype=np.int64)
+        self.comp = np.array([0 if k == DIRECT else (s.inst.slave.component or 0)
+                              for s, k in zip(slots, self.kind)], dtype=np.uintp)
+        self.fns = np.array([[0] * len(FUNCTIONS) if k == DIRECT else
+                             [0 if f is None else
                               ctypes.cast(getattr(s.inst.slave.dll, f), ctypes.c_void_p).value
-                              for f in (FUNCTIONS3 if v3 else FUNCTIONS)]
-                             for s, v3 in zip(slots, self.fmi3)], dtype=np.uintp)
+                              for f in (FUNCTIONS3 if k == FMI3 else FUNCTIONS)]
+                             for s, k in zip(slots, self.kind)], dtype=np.uintp)
         self.every = np.array([s.every for s in slots], dtype=np.int64)
-        # inputs and outputs: for type k and slot i, entries ptr[k, i] .. ptr[k, i + 1]
+        # a direct slot's call: its wrapper's buffers (t and h; op and the arrays' sizes;
+        # the arrays' pointers; a result buffer), kept alive by the plan
+        self.direct = np.zeros((n, 8), dtype=np.uintp)
+        self._buffers = []
+        for i, (s, k) in enumerate(zip(slots, self.kind)):
+            if k != DIRECT:
+                continue
+            a = s.inst.arrays
+            fbuf = np.zeros(2)
+            ibuf = np.array([a.step, len(a.p), len(a.x), len(a.u), len(a.y)], dtype=np.int64)
+            pbuf = np.array([arr.ctypes.data for arr in (a.p, a.x, a.u, a.y)], dtype=np.uintp)
+            obuf = np.zeros(1)
+            self._buffers += [fbuf, ibuf, pbuf, obuf, a]
+            self.direct[i] = [a.address, fbuf.ctypes.data, ibuf.ctypes.data, pbuf.ctypes.data,
+                              obuf.ctypes.data, a.u.ctypes.data, a.y.ctypes.data,
+                              a.error_address]
+        del struct
+        # inputs and outputs: for type k and slot i, entries ptr[k, i] .. ptr[k, i + 1]; a
+        # direct slot's are all of type 0, with their place in u or y as value reference
         in_vr, in_src, in_ptr = [], [], np.zeros((3, n + 1), dtype=np.int64)
         out_vr, out_dst, out_ptr = [], [], np.zeros((3, n + 1), dtype=np.int64)
         in_pos = []          # the position of each input among all slots' inputs
@@ -173,16 +218,19 @@ class Plan:
         for k in range(3):
             for i, s in enumerate(slots):
                 ins, outs = s.binding
+                direct = self.kind[i] == DIRECT
                 in_ptr[k, i] = len(in_vr)
                 for j, (name, vtype) in enumerate(ins):
-                    if _kind(vtype) == k:
-                        in_vr.append(s.inst.vars[name].valueReference)
+                    if (0 if direct else _kind(vtype)) == k:
+                        in_vr.append(s.inst.in_index[j] if direct
+                                     else s.inst.vars[name].valueReference)
                         in_src.append(s.src[j])
                         in_pos.append(int(first_input[i]) + j)
                 out_ptr[k, i] = len(out_vr)
                 for j, (name, vtype) in enumerate(outs):
-                    if _kind(vtype) == k:
-                        out_vr.append(s.inst.vars[name].valueReference)
+                    if (0 if direct else _kind(vtype)) == k:
+                        out_vr.append(s.inst.out_index[j] if direct
+                                      else s.inst.vars[name].valueReference)
                         out_dst.append(s.out_offset + j)
             in_ptr[k, n] = len(in_vr)
             out_ptr[k, n] = len(out_vr)
@@ -196,18 +244,14 @@ class Plan:
         self.n_latched = int(first_input[-1])
         period = schedule.period
         self.period = period
-        self.jacobi = schedule.jacobi
-        self.steps = np.full((period, n), -1, dtype=np.int64)
-        self.latches = np.full((period, n), -1, dtype=np.int64)
+        width = max([len(ops) for ops in schedule.ops] + [1])
+        self.ops = np.full((period, width, 2), -1, dtype=np.int64)
         for p in range(period):
-            for j, st in enumerate(schedule.steps[p]):
-                self.steps[p, j] = st.slot
-            for j, st in enumerate(schedule.latches[p]):
-                self.latches[p, j] = st.slot
+            for j, (code, st) in enumerate(schedule.ops[p]):
+                self.ops[p, j] = (code, st.slot)
         self.rec = np.array(rec_idx, dtype=np.int64)
         self.cache = np.array([float(v) for v in cache], dtype=np.float64)
         self.latched = np.zeros(max(self.n_latched, 1), dtype=np.float64)
-        self.snapshot = np.zeros_like(self.cache)
         width = max(len(self.in_vr), len(self.out_vr), 1)
         self.real_buf = np.zeros(width, dtype=np.float64)
         self.int_buf = np.zeros(width, dtype=np.int32)
@@ -217,18 +261,23 @@ class Plan:
         self.rate = float(rate)
 
     def run(self, n0: int, n1: int, rows: np.ndarray):
-        """Ticks n0 .. n1 - 1, their recorded values in ``rows[: n1 - n0]``: returns the
-        ticks done and, for a call that failed, (slot, FMI function, status)."""
+        """Ticks n0 .. n1 - 1, their rows (the time, then the recorded values) in
+        ``rows[: n1 - n0]``: returns the ticks done and, for a call that failed, (slot,
+        FMI function, status)."""
+        from ._abi import DIRECT, FMI3
+
         done, slot, call, status = _ticks(
-            n0, n1, self.rate, self.period, self.jacobi, self.comp, self.fns, self.fmi3,
-            self.every, self.steps, self.latches, self.in_vr, self.in_src, self.in_pos,
-            self.in_ptr, self.out_vr, self.out_dst, self.out_ptr, self.cache, self.snapshot,
-            self.latched, self.real_buf, self.int_buf, self.flags, self.last_ok, self.rec,
-            rows, self.last_t)
+            n0, n1, self.rate, self.period, self.comp, self.fns, self.kind, self.every,
+            self.ops, self.in_vr, self.in_src, self.in_pos, self.in_ptr, self.out_vr,
+            self.out_dst, self.out_ptr, self.cache, self.latched, self.real_buf,
+            self.int_buf, self.flags, self.last_ok, self.rec, rows, self.last_t,
+            self.direct)
         for i, s in enumerate(self.slots):
             s.inst._t = float(self.last_t[i])
         if status:
-            name = FAILURES3[call] if self.fmi3[slot] else FUNCTIONS[call]
+            kind = self.kind[slot]
+            name = ("step" if kind == DIRECT else
+                    FAILURES3[call] if kind == FMI3 else FUNCTIONS[call])
             return done, (self.slots[slot], name, status)
         return done, None
 

@@ -153,16 +153,17 @@ class _NotFinite(RunError):
         self.row = row
 
 
-def _check_finite(rows: list, start: int, columns: list[str], rate: float) -> None:
+def _check_finite(rows, start: int, columns: list[str], rate: float, offset: int = 0) -> None:
     """Raise _NotFinite at the first NaN or infinite value among rows[start:] (rows[k] is
-    tick k + 1): a non-finite output passed on would make every later value meaningless,
-    and the component that produced it must be the one named."""
+    tick offset + k + 1): a non-finite output passed on would make every later value
+    meaningless, and the component that produced it must be the one named."""
     if start >= len(rows) or not columns:
         return
     found = _first_not_finite(rows[start:], columns)
     if found is None:
         return
     r, component, variable, value = found
+    start += offset
     tick = start + r + 1
     raise _NotFinite(component, f"its output {variable} is {value} at t = {tick / rate:.6g} s "
                      "(a non-finite value would poison every component it reaches)",
@@ -239,31 +240,69 @@ class Step(NamedTuple):
     hi: int
 
 
+#: the operations of a step table: latch a component's inputs (from the outputs of now),
+#: step it with its inputs from the outputs of now, or from its latch
+LATCH, STEP, STEP_LATCHED = 0, 1, 2
+
+
+class Op(NamedTuple):
+    code: int                       # LATCH, STEP or STEP_LATCHED
+    step: Step
+
+
+class GaussSeidel:
+    """At each tick the components whose step ends there step in the order listed, each
+    with its inputs from the outputs of now (a component listed after its source sees
+    what the source reached in this tick)."""
+
+    name = "gauss-seidel"
+
+    def phase(self, steps: list[Step], p: int) -> list[Op]:
+        return [Op(STEP, st) for st in steps if (p + 1) % st.every == 0]
+
+
+class Jacobi:
+    """Every component steps with its inputs from the outputs of the previous tick (the
+    semantics of libcosim and ecos): those that start a step latch their inputs before
+    anyone steps in the tick, and a slower component keeps them over its long step."""
+
+    name = "jacobi"
+
+    def phase(self, steps: list[Step], p: int) -> list[Op]:
+        latch = [Op(LATCH, st) for st in steps if st.inputs is not None and p % st.every == 0]
+        return latch + [Op(STEP_LATCHED if st.inputs is not None else STEP, st)
+                        for st in steps if (p + 1) % st.every == 0]
+
+
+#: the stepping algorithms by the name a scenario gives (an algorithm is an object whose
+#: ``phase(steps, p)`` emits the operations of phase p; both loops execute them)
+ALGORITHMS = {a.name: a for a in (GaussSeidel(), Jacobi())}
+
+
 @dataclass(frozen=True)
 class Schedule:
-    """Who does what in each tick, from the rates and the algorithm, before the loop.
+    """Who does what in each tick, from the rates and the algorithm, before the loop: the
+    step table both executors run (the Python loop here, the compiled loop of
+    :mod:`master.cosim.compiled`), which knows no algorithm.
 
     Tick n is phase ``n % period`` (period: the least common multiple of the components'
     ``every``, or the run's length if that is shorter). In each phase: the series inputs
-    refreshed (those whose component starts a step), the Jacobi latches (components
-    starting a long step take their inputs now), and the steps that end at this tick,
-    in the order listed."""
+    refreshed (those whose component starts a step), then the algorithm's operations."""
 
     period: int
-    jacobi: bool
     series: tuple[tuple[tuple[int, tuple], ...], ...]
-    latches: tuple[tuple[Step, ...], ...]
-    steps: tuple[tuple[Step, ...], ...]
+    ops: tuple[tuple[Op, ...], ...]
 
 
-def schedule(sc: Scenario, steps: list[Step], series: list[tuple[int, tuple, int]]) -> Schedule:
+def schedule(sc: Scenario, steps: list[Step], series: list[tuple[int, tuple, int]],
+             algorithm=None) -> Schedule:
     """The :class:`Schedule` of these steps (in the order listed) and series inputs
-    (cache index, values, every)."""
+    (cache index, values, every) under ``algorithm`` (default: the scenario's)."""
+    algorithm = algorithm or ALGORITHMS[sc.algorithm]
     period = 1
     for every in [st.every for st in steps] + [e for _, _, e in series]:
         period = period * every // math.gcd(period, every)
     period = max(1, min(period, sc.n_ticks))
-    jacobi = sc.algorithm == "jacobi"
     shared: dict = {}                    # one tuple object per distinct phase content
 
     def phase(items):
@@ -271,11 +310,9 @@ def schedule(sc: Scenario, steps: list[Step], series: list[tuple[int, tuple, int
         return shared.setdefault(items, items)
 
     return Schedule(
-        period, jacobi,
+        period,
         tuple(phase((i, v) for i, v, e in series if p % e == 0) for p in range(period)),
-        tuple(phase(st for st in steps if jacobi and st.inputs is not None
-                    and p % st.every == 0) for p in range(period)),
-        tuple(phase(st for st in steps if (p + 1) % st.every == 0) for p in range(period)))
+        tuple(phase(algorithm.phase(steps, p)) for p in range(period)))
 
 
 class _Timed:
@@ -305,27 +342,36 @@ class _Timed:
 
 
 class _Recorder:
-    """The observer that keeps a row per tick, checks them and hands them on in batches
-    (``sink(first_tick, rows)``) every FLUSH_ROWS ticks."""
+    """The observer that keeps a row per tick in ``data`` (row k: tick k, the time then
+    the recorded values), checks them and hands them on in batches (``sink(first_tick,
+    rows)``) every FLUSH_ROWS ticks. The compiled loop writes its rows into ``data``
+    itself and sets ``count``."""
 
     def __init__(self, cache: list, rec_idx: list[int], columns: list[str], rate: float,
-                 sink):
+                 sink, data: np.ndarray):
         self.cache, self.columns, self.rate, self.sink = cache, columns, rate, sink
         self.record = _getter(rec_idx) or (lambda seq: ())
-        self.rows: list = []
-        self.flushed = 0                 # rows (ticks 1..) checked and handed to the sink
+        self.data = data
+        self.count = 0                   # ticks recorded: rows 1 .. count
+        self.flushed = 0                 # ticks checked and handed to the sink
 
     def __call__(self, done: int, t_now: float) -> None:
-        self.rows.append(self.record(self.cache))
+        row = self.data[done]
+        row[0] = t_now
+        row[1:] = self.record(self.cache)
+        self.count = done
         if done - self.flushed >= FLUSH_ROWS:
             self.check()
 
     def check(self) -> None:
         """Check the rows not checked yet (raises _NotFinite) and hand them on."""
-        _check_finite(self.rows, self.flushed, self.columns, self.rate)
-        if self.sink is not None and len(self.rows) > self.flushed:
-            self.sink(self.flushed + 1, self.rows[self.flushed:])
-        self.flushed = len(self.rows)
+        lo, hi = self.flushed, self.count
+        if hi > lo:
+            block = self.data[lo + 1:hi + 1, 1:]
+            _check_finite(block, 0, self.columns, self.rate, offset=lo)
+            if self.sink is not None:
+                self.sink(lo + 1, block.tolist())
+        self.flushed = hi
 
 
 def _stopper(flag: list):
@@ -336,20 +382,19 @@ def _stopper(flag: list):
     return observe
 
 
-def _run_compiled(sc: Scenario, slots, plan, rec_idx, cache: list, recorder, observers,
+def _run_compiled(sc: Scenario, fast, cache: list, recorder, observers,
                   counter: list) -> None:
-    """The ticks in the compiled loop, in chunks that end where the recorder flushes; the
-    observers after each chunk; ``counter[0]``: the ticks done so far."""
-    fast = compiled.Plan(slots, plan, rec_idx, cache, sc.rate_hz)
-    rows = np.empty((FLUSH_ROWS, len(rec_idx)))
+    """The ticks in the compiled loop (``fast``, its :class:`master.cosim.compiled.Plan`),
+    in chunks that end where the recorder flushes, each writing its rows into the
+    recorder's data; the observers after each chunk; ``counter[0]``: the ticks done."""
     n = 0
     try:
         while n < sc.n_ticks:
             end = min(n + FLUSH_ROWS - n % FLUSH_ROWS, sc.n_ticks)
-            done, failure = fast.run(n, end, rows)
-            recorder.rows.extend(map(tuple, rows[:done].tolist()))
+            done, failure = fast.run(n, end, recorder.data[1 + n:1 + end])
             n += done
             counter[0] = n
+            recorder.count = n
             if failure is not None:
                 slot, what, status = failure
                 if what == "fmi2DoStep":
@@ -427,7 +472,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     data = np.full((sc.n_ticks + 1, len(rec_idx) + 1), np.nan)
     cache = list(start)
     rate = sc.rate_hz
-    recorder = _Recorder(cache, rec_idx, columns, rate, sink)
+    recorder = _Recorder(cache, rec_idx, columns, rate, sink, data)
     observers = [recorder]
     if progress is not None:
         observers.append(lambda done, t_now: progress(done))
@@ -461,16 +506,17 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         clock = time.perf_counter
         slow = compiled.why_not(slots, series, profile, sc.n_ticks, loop)
         if slow is None:
+            t0 = clock()
+            fast = compiled.Plan(slots, plan, rec_idx, cache, sc.rate_hz)
+            setup_time_s += clock() - t0
             t_start = clock()
             counter = [0]
             try:
-                _run_compiled(sc, slots, plan, rec_idx, cache, recorder, observers[1:],
-                              counter)
+                _run_compiled(sc, fast, cache, recorder, observers[1:], counter)
             finally:
                 n_done = counter[0]
         else:
-            period, jacobi = plan.period, plan.jacobi
-            series_at, latches_at, steps_at = plan.series, plan.latches, plan.steps
+            period, series_at, ops_at = plan.period, plan.series, plan.ops
             latched: dict[int, tuple] = {}
             t_start = clock()
             for n in range(sc.n_ticks):
@@ -478,13 +524,13 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                 for i, values in series_at[p]:
                     cache[i] = values[n]
                 t_next = (n + 1) / rate
-                if jacobi:                   # inputs from the outputs of the previous tick
-                    src = list(cache)
-                    for st in latches_at[p]:
-                        latched[st.slot] = st.inputs(src)
-                for slot, every, inputs, set_inputs, do_step, get_outputs, lo, hi in steps_at[p]:
+                for code, (slot, every, inputs, set_inputs, do_step, get_outputs, lo,
+                           hi) in ops_at[p]:
+                    if code == LATCH:
+                        latched[slot] = inputs(cache)
+                        continue
                     if inputs is not None:
-                        set_inputs(latched.pop(slot) if jacobi else inputs(cache))
+                        set_inputs(latched.pop(slot) if code == STEP_LATCHED else inputs(cache))
                     t_begin = (n + 1 - every) / rate
                     do_step(t_begin, t_next - t_begin)
                     if get_outputs is not None:
@@ -505,10 +551,6 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     finally:
         for s in slots:
             s.inst.terminate()
-    rows = recorder.rows
-    if n_done:
-        data[1:n_done + 1, 0] = np.arange(1, n_done + 1) / rate
-        data[1:n_done + 1, 1:] = np.array(rows[:n_done], dtype=float).reshape(n_done, -1)
 
     costs = {}
     if profile and n_done:
@@ -522,24 +564,28 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
 
 
 def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,
-                   unpack_root: Path | None = None) -> dict:
+                   unpack_root: Path | None = None, report=None) -> dict:
     """Instantiate every component: ``fmu`` (a library's kind built into its FMU if
     needed) or ``in-process`` (a library's kind, its model driven directly)."""
     from . import kinds
     from .fmu_info import model_description
-    from .instances import FmuInstance, FmuInstance3, PyInstance
+    from .instances import FmuInstance, FmuInstance3, PyInstance, StepInstance
 
     out = {}
     try:
         for c in sc.components:
             if mode == "in-process":
-                out[c.name] = PyInstance(c)
+                kind = kinds.get(c.kind) if c.kind else None
+                obj = kind.model() if kind is not None else None
+                out[c.name] = (StepInstance(c, obj, kind.errors)
+                               if hasattr(obj, "step_arrays") else PyInstance(c))
                 continue
             if c.fmu_path is not None:
                 path = c.fmu_path
             else:
                 lib = kinds.library_of(c.kind)
-                path = lib.fmu(c.kind, Path(fmu_dir) if fmu_dir else lib.default_fmu_dir)
+                path = lib.fmu(c.kind, Path(fmu_dir) if fmu_dir else lib.default_fmu_dir,
+                               c.flavour, report)
             fmi3 = model_description(path).fmiVersion == "3.0"
             if c.isolation == "process":
                 from .isolation import IsolatedInstance

@@ -144,6 +144,99 @@ class PyInstance:
         pass
 
 
+class StepInstance:
+    """A library's kind whose model is a compiled step, driven on its arrays without FMI
+    (in-process): the model object's ``step_arrays()`` gives the step, ``call(op, p, x, u,
+    y, t, h)`` with ``op`` its ``init`` or ``step`` code, returning 0 or a failure whose
+    sentence is ``message()``; the arrays ``p`` (parameters), ``x`` (state), ``u``
+    (inputs, named by ``inputs``) and ``y`` (outputs, named by ``outputs``); ``address``,
+    the step's machine code (the C signature of :mod:`native_code`), which the compiled
+    tick loop calls directly, or None. The parameters are the model object's attributes
+    until initialisation starts; from then on the values live in the arrays."""
+
+    mode = "in-process"
+
+    def __init__(self, comp: Component, obj, errors=()):
+        self.name = comp.name
+        self.obj = obj
+        self._error = errors or (Exception,)
+        self.messages: list[str] = []
+        self.arrays = None
+        self._t = 0.0
+
+    def setup(self, start: float, stop: float) -> None:
+        pass
+
+    def set_parameters(self, params: dict) -> None:
+        for k, v in params.items():
+            setattr(self.obj, k, v)
+
+    def bind(self, inputs: list[tuple[str, str]], outputs: list[tuple[str, str]]) -> None:
+        self._bound = ([n for n, _ in inputs], [n for n, _ in outputs])
+
+    def enter_initialization(self) -> None:
+        try:
+            a = self.arrays = self.obj.step_arrays()
+        except self._error as exc:
+            raise RunError(self.name, str(exc), 0.0, during="initialisation") from None
+        ins, outs = self._bound
+        self.in_index = [a.inputs.index(n) for n in ins]
+        self.out_index = [a.outputs.index(n) for n in outs]
+        self._set = (lambda values: None) if not ins else self._setter()
+        self._get = operator.itemgetter(*self.out_index) if outs else None
+        self._n_out = len(outs)
+
+    def _setter(self):
+        u, idx = self.arrays.u, self.in_index
+        pairs = list(enumerate(idx))
+
+        def put(values) -> None:
+            for j, i in pairs:
+                u[i] = values[j]
+        return put
+
+    def check_parameters(self, params: dict, after: str | None = None) -> None:
+        pass
+
+    def set_inputs(self, values) -> None:
+        self._set(values)
+
+    def _call(self, op: int, t: float, h: float) -> int:
+        a = self.arrays
+        return a.call(op, a.p, a.x, a.u, a.y, t, h)
+
+    def get_initial_outputs(self):
+        """The outputs in initialisation mode, from the inputs and parameters given so
+        far (a failure is not one yet: an upstream output may be at its start value)."""
+        self._call(self.arrays.init, 0.0, 0.0)
+        return self.get_outputs()
+
+    def exit_initialization(self) -> None:
+        if self._call(self.arrays.init, 0.0, 0.0):
+            raise RunError(self.name, self.arrays.message(), 0.0, during="initialisation")
+
+    def do_step(self, t: float, h: float) -> None:
+        self._t = t
+        if self._call(self.arrays.step, t, h):
+            raise RunError(self.name, self.arrays.message(), t)
+
+    def _fail(self, what: str, status: int, t: float | None = None):
+        """The failure of a step the compiled loop made (status -1: the step raised)."""
+        text = self.arrays.message() if status > 0 else (
+            "its compiled step raised an error instead of returning a status (a bug: "
+            "its numba version gives the message)")
+        raise RunError(self.name, text, self._t if t is None else t)
+
+    def get_outputs(self):
+        y = self.arrays.y.tolist()
+        if self._n_out == 1:
+            return (self._get(y),)
+        return self._get(y) if self._get else ()
+
+    def terminate(self) -> None:
+        pass
+
+
 class _FmuBase:
     """What the FMI 2.0 and FMI 3.0 instances share: messages, errors, the end."""
 

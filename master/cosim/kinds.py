@@ -55,15 +55,21 @@ class Library(Protocol):
     name: str
     #: where the library's FMUs are built when the caller gives no folder
     default_fmu_dir: Path
+    #: the builds a kind's FMU comes in (a scenario's ``flavour``); the first is the default
+    flavours: tuple[str, ...]
 
     def kinds(self) -> Mapping[str, Kind]:
         """Its kinds by name."""
 
-    def fmu(self, kind: str, fmu_dir: Path) -> Path:
-        """The FMU file of a kind in ``fmu_dir``, built first if missing or stale."""
+    def fmu(self, kind: str, fmu_dir: Path, flavour: str | None = None,
+            report=None) -> Path:
+        """The FMU file of a kind in that flavour in ``fmu_dir``, built first if missing
+        or stale; where the flavour cannot be had, another, and ``report(text)`` hears
+        which and why."""
 
-    def stale(self, kinds: Sequence[str], fmu_dir: Path) -> list[str]:
-        """Those of ``kinds`` whose FMU in ``fmu_dir`` is missing or out of date."""
+    def stale(self, kinds: Sequence[tuple[str, str | None]], fmu_dir: Path) -> list[str]:
+        """Those of the (kind, flavour) pairs whose FMU in ``fmu_dir`` is missing or out
+        of date, by kind."""
 
     def prepare(self, many: bool = False, report=None) -> str | None:
         """Work done once per process before a run's clock starts (loading or compiling

@@ -30,18 +30,25 @@ def _libraries(kind_names) -> list:
     return libs
 
 
-def prebuild(kind_names, fmu_dir: Path | None = None, report=None) -> None:
-    """Build the FMUs of these component kinds that are missing or out of date (in
-    ``fmu_dir``, else each library's default folder); ``report(text)`` is told what is
-    built."""
-    for lib in _libraries(kind_names):
+def flavoured(scenarios) -> set[tuple[str, str | None]]:
+    """The (library kind, flavour) pairs these scenarios run in FMU mode."""
+    return {(c.kind, c.flavour) for sc in scenarios for c in sc.components if c.kind}
+
+
+def prebuild(pairs, fmu_dir: Path | None = None, report=None) -> None:
+    """Build the FMUs of these (component kind, flavour) pairs that are missing or out of
+    date (in ``fmu_dir``, else each library's default folder); ``report(text)`` is told
+    what is built (and what cannot be, with what runs instead)."""
+    pairs = sorted(pairs, key=lambda kf: (kf[0], kf[1] or ""))
+    for lib in _libraries({k for k, _ in pairs}):
         where = Path(fmu_dir) if fmu_dir else lib.default_fmu_dir
-        stale = lib.stale([k for k in kind_names if kinds.library_of(k) is lib], where)
+        mine = [(k, f) for k, f in pairs if kinds.library_of(k) is lib]
+        stale = lib.stale(mine, where)
         if stale and report:
             report(f"building {len(stale)} FMU(s) into {where}: {', '.join(stale)} ...")
-        for kind in stale:
-            path = lib.fmu(kind, where)
-            if report:
+        for kind, flavour in mine:
+            path = lib.fmu(kind, where, flavour, report)   # says what it cannot build
+            if kind in stale and report:
                 report(f"built {path} (its sources changed)")
 
 
@@ -64,9 +71,8 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     t0 = time.perf_counter()
     if many and loop == "auto":
         loop = "compiled"
-    used = kinds_of([sc])
     if mode == "fmu":
-        prebuild(used, fmu_dir, report)
+        prebuild(flavoured([sc]), fmu_dir, report)
     # every installed library, used by kind or not: an FMU file may be one of its FMUs
     # (an SSP package of ours), whose embedded Python must find the kernels loaded by the
     # master's main thread (first loaded inside an FMU call, numba's state can corrupt
@@ -74,7 +80,7 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     for lib in kinds.libraries():
         lib.prepare(many, report)        # load or compile kernels before the clock starts
     with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
-        instances = engine.make_instances(sc, mode, fmu_dir)
+        instances = engine.make_instances(sc, mode, fmu_dir, report=report)
         res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,
                          sink=sink, stop=stop, progress=progress, mode=mode, loop=loop)
     return replace(res, fmu_output=cap.text)

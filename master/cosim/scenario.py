@@ -61,6 +61,7 @@ class ConnectionSpec(_Strict):
 
 class ComponentSpec(_Strict):
     fmu: str
+    flavour: str | None = None
     rate_hz: float | None = Field(default=None, gt=0, allow_inf_nan=False)
     parameters: dict[str, float | int | str | bool] = Field(default_factory=dict)
     inputs: dict[str, bool | int | Finite | SeriesSpec] = Field(default_factory=dict)
@@ -84,6 +85,7 @@ class ScenarioSpec(_Strict):
     rate_hz: float = Field(default=400.0, gt=0, allow_inf_nan=False)
     seed: Seed = 0
     algorithm: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
+    flavour: str | None = None
     controller: str = "controller"
     components: dict[str, ComponentSpec] = Field(min_length=1)
     connections: list[str | ConnectionSpec] = Field(default_factory=list)
@@ -116,6 +118,9 @@ class Component:
     variables: dict[str, Variable]
     isolation: str = "none"         # "process": the FMU runs in a process of its own
     timeout_s: float | None = None  # an isolated FMU's longest call, s
+    #: which build of a library kind's FMU runs in FMU mode (one of its library's
+    #: ``flavours``); None for an FMU file
+    flavour: str | None = None
 
     @property
     def label(self) -> str:
@@ -188,6 +193,27 @@ class Scenario:
 
     def component(self, name: str) -> Component:
         return next(c for c in self.components if c.name == name)
+
+    def with_flavour(self, flavour: str) -> "Scenario":
+        """The same scenario with every library component in ``flavour`` (ValueError if a
+        component's library does not offer it); FMU files are left as they are."""
+        from dataclasses import replace
+
+        comps = []
+        for c in self.components:
+            if c.kind is not None:
+                offered = tuple(getattr(kinds.library_of(c.kind), "flavours", ()) or ())
+                if flavour not in offered:
+                    raise ValueError(f"flavour {flavour!r}: {c.name}'s library offers "
+                                     f"{', '.join(offered) or 'none'}")
+                c = replace(c, flavour=flavour)
+            comps.append(c)
+        return replace(self, components=tuple(comps))
+
+    @property
+    def flavours(self) -> tuple[str, ...]:
+        """The flavours its library components run in (FMU mode), sorted."""
+        return tuple(sorted({c.flavour for c in self.components if c.flavour}))
 
 
 # ------------------------------------------------------------------------------------------
@@ -620,8 +646,9 @@ class _Checker:
         if cs.timeout_s is not None and isolation != "process":
             self.say(f"{key}.timeout_s", "a timeout needs the FMU in a process of its own "
                      "(isolation: process): a call in this process cannot be interrupted")
+        flavour = self._flavour(key, kind, cs.flavour)
         comp = Component(name, kind, fmu_path, every, params, variables, isolation,
-                         cs.timeout_s)
+                         cs.timeout_s, flavour)
         self.comps[name] = comp
         if kind is not None and not any(p.startswith(f"{self.where}: {key}.")
                                         for p in self.problems):
@@ -630,6 +657,25 @@ class _Checker:
             for pname, text in kinds.get(kind).problems(values, self.spec.rate_hz / every,
                                                         self.spec.stop_time):
                 self.say(f"{key}.parameters.{pname}", text)
+
+    def _flavour(self, key: str, kind: str | None, given: str | None) -> str | None:
+        """The flavour of a component: its own, else the scenario's, else its library's
+        first (a library kind); None for an FMU file."""
+        if kind is None:
+            if given is not None:
+                self.say(f"{key}.flavour", "a flavour picks the build of a library's "
+                         "component kind; an FMU file is what it is")
+            return None
+        offered = tuple(getattr(kinds.library_of(kind), "flavours", ()) or ())
+        want = given if given is not None else self.spec.flavour
+        if want is None:
+            return offered[0] if offered else None
+        if want not in offered:
+            where = f"{key}.flavour" if given is not None else "flavour"
+            self.say(where, f"expected one of {', '.join(offered) or '(none)'} instead of "
+                     f"{want!r}{_close(want, offered)}")
+            return None
+        return want
 
     def once_per_process(self) -> None:
         """An FMU that may be instantiated only once per process is used once."""

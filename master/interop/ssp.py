@@ -158,17 +158,21 @@ def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = T
 
 
 def export(sc: scenario.Scenario, out_path, ssv_files: bool = False,
-           all_connectors: bool = True, fmu_dir: Path = build.DEFAULT_OUT) -> Path:
-    """Write the scenario's system as an .ssp package at out_path; returns the path."""
+           all_connectors: bool = True, fmu_dir: Path = build.DEFAULT_OUT,
+           report=None) -> Path:
+    """Write the scenario's system as an .ssp package at out_path; returns the path. A
+    library component's FMU is the one of its flavour (built first if need be;
+    ``report(text)`` hears of a flavour that cannot be had)."""
+    from master.cosim import kinds
+
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     text = ssd(sc, ssv_files, all_connectors)     # refuses what SSP cannot say, first
     with zipfile.ZipFile(out_path, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", text)
         for comp in sc.components:
-            fmu = comp.fmu_path or build.fmu_path(comp.kind, fmu_dir)
-            if not fmu.is_file():
-                fmu = build.build(comp.kind, fmu_dir)[0]
+            fmu = comp.fmu_path or kinds.library_of(comp.kind).fmu(
+                comp.kind, fmu_dir, comp.flavour, report)
             # FMUs are stored uncompressed: they are zips already
             z.write(fmu, f"resources/{comp.name}.fmu", compress_type=zipfile.ZIP_STORED)
             values = _values(sc, comp)

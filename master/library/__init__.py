@@ -1,6 +1,16 @@
 """This project's component library: the Orthoglide's plant, sensors, trajectory source and
 controllers (:mod:`orthoglide.components`) as component kinds of the co-simulation core
-(:mod:`master.cosim.kinds`), each built into its FMU by :mod:`master.library.build`.
+(:mod:`master.cosim.kinds`), each built into its FMU in one of three flavours:
+
+- ``native`` (the default): a standalone FMI 2.0 FMU, the kind's compiled step with a C
+  FMI layer, no Python inside (:mod:`master.library.native`);
+- ``native-fmi3``: the same as an FMI 3.0 FMU;
+- ``pythonfmu``: the pythonfmu FMU, which embeds the model package and runs it in the
+  host's Python (:mod:`master.library.build`).
+
+A kind without a compiled step (the image camera; ``encoders_fmi3``, a pythonfmu3 FMU by
+definition) has its pythonfmu FMU only, and where standalone FMUs cannot be built (no C
+compiler, another platform) the pythonfmu ones run: the run says so, once per process.
 
 Registered with the core by the entry point ``orthoglide`` of the group
 ``master.cosim.libraries`` (``pyproject.toml``); the core never imports this package.
@@ -13,6 +23,9 @@ from master.cosim.kinds import Kind
 from master.cosim.scenario import Variable
 
 from . import build
+
+#: the flavours of our FMUs (the first is the default); see the module docstring
+FLAVOURS = ("native", "native-fmi3", "pythonfmu")
 
 
 def _variables(cls) -> dict[str, Variable]:
@@ -30,9 +43,11 @@ class Orthoglide:
 
     name = "orthoglide"
     default_fmu_dir: Path = build.DEFAULT_OUT
+    flavours = FLAVOURS
 
     def __init__(self) -> None:
         self._kinds: dict[str, Kind] | None = None
+        self._said: set[str] = set()        # what fell back to pythonfmu, told once
 
     def kinds(self) -> dict[str, Kind]:
         if self._kinds is None:
@@ -44,11 +59,58 @@ class Orthoglide:
                 for name, cls in KINDS.items()}
         return self._kinds
 
-    def fmu(self, kind: str, fmu_dir: Path) -> Path:
+    def _native(self, kind: str, flavour: str | None, report) -> str | None:
+        """Why ``kind`` runs its pythonfmu FMU in this flavour (None: it does not), said
+        once per process."""
+        from . import native
+
+        if flavour not in native.FLAVOURS:
+            return None
+        if kind not in native.KINDS:
+            why = (f"{kind} has no standalone FMU (" + (
+                "its image processing is Python" if kind == "camera_image" else
+                "it is the pythonfmu3 FMU of the encoders") + "): its pythonfmu FMU runs")
+            key = kind
+        else:
+            try:
+                native.target()
+                native.compiler()
+                return None
+            except native.NativeBuildError as exc:
+                why = f"standalone FMUs cannot be built here ({exc}): the pythonfmu FMUs run"
+                key = "build"
+        if report is not None and key not in self._said:
+            self._said.add(key)
+            report(why)
+        return why
+
+    def fmu(self, kind: str, fmu_dir: Path, flavour: str | None = None,
+            report=None) -> Path:
+        from . import native
+
+        if self._native(kind, flavour, report) is None and flavour in native.FLAVOURS:
+            try:
+                return native.build(kind, fmu_dir, flavour)[0]
+            except native.NativeBuildError as exc:
+                if report is not None and "build" not in self._said:
+                    self._said.add("build")
+                    report(f"the standalone FMU of {kind} cannot be built ({exc}): the "
+                           "pythonfmu FMUs run")
         return build.build(kind, fmu_dir)[0]
 
     def stale(self, kinds, fmu_dir: Path) -> list[str]:
-        return [k for k in build.SOURCES if k in kinds and not build.is_fresh(k, fmu_dir)]
+        from . import native
+
+        out = []
+        for kind, flavour in kinds:
+            if flavour in native.FLAVOURS and kind in native.KINDS and \
+                    self._native(kind, flavour, None) is None:
+                fresh = native.is_fresh(kind, fmu_dir, flavour)
+            else:
+                fresh = kind not in build.SOURCES or build.is_fresh(kind, fmu_dir)
+            if not fresh and kind not in out:
+                out.append(kind)
+        return out
 
     def prepare(self, many: bool = False, report=None) -> str:
         from orthoglide import kernel_api

@@ -4,9 +4,10 @@
     python -m master.study.fingerprint --write before.json  # keep them
     python -m master.study.fingerprint --check before.json  # compare: exit 1 on any difference
 
-Each scenario of ``scenarios/`` (the sweep file aside) runs in FMU and in-process modes
-through the pipeline; its fingerprint is the SHA-256 of the recorded columns' names and of
-the bytes of every recorded double. With ``--sweep N`` the paper's sweep is run with N
+Each scenario of ``scenarios/`` (the sweep file aside) runs through the pipeline in FMU
+mode in each flavour of our FMUs (``native``, ``native-fmi3``, ``pythonfmu``) and in
+in-process mode; its fingerprint is the SHA-256 of the recorded columns' names and of the
+bytes of every recorded double. With ``--sweep N`` the paper's sweep is run with N
 seeds and ``table.csv``'s numbers are fingerprinted too. A refactoring that claims to
 change nothing runs ``--write`` before and ``--check`` after.
 """
@@ -24,6 +25,8 @@ from master.cosim import scenario
 from master.cosim.pipeline import simulate
 
 SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
+#: the flavours of our FMUs each scenario runs in (master.library.FLAVOURS)
+FLAVOURS = ("native", "native-fmi3", "pythonfmu")
 
 
 def _digest(columns, data) -> str:
@@ -39,10 +42,10 @@ def fingerprints(sweep_seeds: int = 0) -> dict[str, str]:
         if "factors" in raw or "grid" in raw:     # a sensitivity or a sweep file
             continue
         sc = scenario.load(path)
-        for mode in ("fmu", "in-process"):
-            res = simulate(sc, mode)
-            out[f"{path.stem} {mode}"] = _digest(res.columns, res.data) + \
-                ("" if res.completed else " (failed)")
+        for mode, flavour in (*(("fmu", f) for f in FLAVOURS), ("in-process", None)):
+            res = simulate(sc.with_flavour(flavour) if flavour else sc, mode)
+            label = f"{path.stem} {mode}" + (f" {flavour}" if flavour else "")
+            out[label] = _digest(res.columns, res.data) + ("" if res.completed else " (failed)")
     if sweep_seeds:
         from master import api
 

@@ -76,7 +76,7 @@ class Sweep:
     seeds: int
     #: each base scenario file's first cell, resolved (what its runs assume)
     scenarios: dict[str, scenario.Scenario] = field(default_factory=dict)
-    #: our component kinds any cell uses (the FMUs to build before the runs)
+    #: the (component kind, flavour) pairs any cell uses (the FMUs to build before the runs)
     kinds: frozenset = frozenset()
 
 
@@ -184,7 +184,7 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
             continue
         sensor_um[cell] = sensor_accuracy_um(sc)
         first_cells.setdefault(str(base_path), sc)
-        used.update(c.kind for c in sc.components if c.kind)
+        used.update((c.kind, c.flavour) for c in sc.components if c.kind)
         for seed in range(n_seeds):
             r = copy.deepcopy(cell_raw)
             r["seed"] = seed
