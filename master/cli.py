@@ -555,55 +555,56 @@ def bench(scenario, repeat, runs, workers, overhead_fmu, startup, fmu_dir) -> No
         return
     try:
         sc = _load(scenario)
+        for flavour in ("native", "native-fmi3", "pythonfmu"):
+            _prebuild(sc.with_flavour(flavour), Path(fmu_dir))
         report = b.bench(sc, repeat, Path(fmu_dir), execute)
-        modes = [m for m in ("in-process", "fmu") if m in report["modes"]]
-        setup = {m: b.setup_costs(sc, m, Path(fmu_dir)) for m in modes}
+        per_run = [n for n in ("native FMU (FMI 2.0)", "pythonfmu FMU", "in-process")
+                   if n in report["modes"]]
+        setup = {n: b.setup_costs(b.configured(sc, n), b.CONFIGURATIONS[n][1], Path(fmu_dir))
+                 for n in per_run}
         warm = b.warm_up_s()
-        rates = b.throughput(sc, modes, runs, workers, Path(fmu_dir)) if runs else {}
+        rates = b.throughput(sc, per_run, runs, workers, Path(fmu_dir)) if runs else {}
     except MasterError as exc:
         _fail(exc)
         return
-    table = Table(title=f"{sc.name}: {sc.stop_time:g} s simulated, best of {repeat}",
-                  header_style="bold")
-    table.add_column("mode")
-    table.add_column("wall time", justify="right")
-    table.add_column("real-time factor", justify="right")
-    for mode, r in report["modes"].items():
-        table.add_row(mode, f"{r['wall_time_s'] * 1e3:.1f} ms", f"{r['real_time_factor']:.1f}x")
+    table = Table(title=f"{sc.name}: {sc.stop_time:g} s simulated, best of {repeat} (as a "
+                  "sweep's worker runs it)", header_style="bold")
+    for col in ("flavour and mode", "wall time", "real-time factor",
+                f"time / {report['reference']}", "tick loop"):
+        table.add_column(col, justify="left" if col in ("flavour and mode", "tick loop")
+                         else "right")
+    for name, r in report["modes"].items():
+        table.add_row(name, f"{r['wall_time_s'] * 1e3:.2f} ms", f"{r['real_time_factor']:.1f}x",
+                      f"{report['ratio'][name]:.2f}", report["loops"][name].split(":")[0])
     out.print(table)
-    ratio = f"{report['ratio']:.2f}" if report["ratio"] else "- (a foreign FMU)"
-    out.print(f"in-process / FMU speed ratio: {ratio}; isolated / FMU time ratio: "
-              f"{report['isolation_ratio']:.2f}")
-    costs = Table(title="mean cost of one step of each component (profiled run)",
-                  header_style="bold")
+    costs = Table(title="mean cost of one step of each component, us (profiled run: from "
+                  "its inputs set to its outputs read)", header_style="bold")
     costs.add_column("component")
-    costs.add_column("FMU mode", justify="right")
-    costs.add_column("in-process", justify="right")
-    costs.add_column("isolated", justify="right")
     c = report["step_cost_us"]
-    for name in c["fmu"]:
-        costs.add_row(name, *[f"{c[m][name]:.1f} us" if m in c else "-"
-                              for m in ("fmu", "in-process", "isolated")])
+    for name in c:
+        costs.add_column(name, justify="right")
+    for comp in next(iter(c.values())):
+        costs.add_row(comp, *[f"{c[n][comp]:.2f}" if comp in c[n] else "-" for n in c])
     out.print(costs)
-    per_run = Table(title="one run's cost in a worker, after its first run (median of 20)",
-                    header_style="bold")
-    per_run.add_column("mode")
+    per_run_table = Table(title="one run's cost in a worker, after its first run (median of "
+                          "20)", header_style="bold")
+    per_run_table.add_column("flavour and mode")
     for col in ("resolve scenario", "set-up (instantiate, initialise)", "stepping loop",
                 "accuracy figures", "total"):
-        per_run.add_column(col, justify="right")
+        per_run_table.add_column(col, justify="right")
     for m, parts in setup.items():
-        per_run.add_row(m, *[f"{parts[k]:.2f} ms" for k in ("resolve", "setup", "loop",
-                                                             "metrics")],
-                        f"{sum(parts.values()):.2f} ms")
-    out.print(per_run)
+        per_run_table.add_row(m, *[f"{parts[k]:.2f} ms" for k in ("resolve", "setup", "loop",
+                                                                   "metrics")],
+                              f"{sum(parts.values()):.2f} ms")
+    out.print(per_run_table)
     out.print(f"once per worker: importing the model and loading its compiled kernels "
               f"{warm:.2f} s")
     if rates:
-        tp = Table(title=f"throughput: {runs} runs per mode over {workers} local Dask "
+        tp = Table(title=f"throughput: {runs} runs each over {workers} local Dask "
                    "worker(s)", header_style="bold")
-        for col in ("mode", "runs per second", "steady (second half)", "all runs",
-                    "cluster start-up"):
-            tp.add_column(col, justify="left" if col == "mode" else "right")
+        for col in ("flavour and mode", "runs per second", "steady (second half)",
+                    "all runs", "cluster start-up"):
+            tp.add_column(col, justify="left" if col == "flavour and mode" else "right")
         for m, r in rates.items():
             steady = r["steady_runs_per_s"]
             tp.add_row(m, f"{r['runs_per_s']:.1f}", "-" if steady is None else f"{steady:.1f}",

@@ -116,13 +116,13 @@ def test_an_fmi3_step_that_asks_to_terminate_ends_both_loops_alike(dahlquist3, t
     _same(fast, slow)
 
 
-def test_an_fmi3_fmu_exchanging_other_than_float64_runs_in_the_python_loop(dahlquist3,
-                                                                            tmp_path):
+def test_an_fmi3_fmu_exchanging_int32_runs_compiled_with_the_python_loops_rows(dahlquist3,
+                                                                                tmp_path):
     sc = ring(dahlquist3, tmp_path, "gauss-seidel", record=["a.x", "b.steps"])
-    got = simulate(sc, "fmu", loop="compiled")
-    assert got.loop == ("python: b is an FMI 3.0 FMU exchanging Int32 (the compiled loop "
-                        "passes FMI 3.0 Float64 values only)"), got.loop
-    assert got.completed and got.data[-1, 2] == 2000       # b.steps after 2,000 ticks
+    fast, slow = _both(sc)
+    assert fast.loop == "compiled" and fast.completed
+    assert fast.data[-1, 2] == 2000                        # b.steps after 2,000 ticks
+    _same(fast, slow)
 
 
 @pytest.fixture(scope="module")
@@ -154,8 +154,23 @@ def test_a_system_the_compiled_loop_cannot_run_says_why(fmu_dir):
     assert simulate(sc, "in-process", loop="compiled").loop.startswith(
         "python: camera is not an FMI 2.0 or 3.0 FMU in this process, nor a compiled step")
     sc = scenario.load(SCENARIOS / "square.yaml")
-    assert simulate(sc, "fmu", fmu_dir, profile=True).loop == \
-        "python: a profiled run times each call from Python"
+    assert simulate(sc, "fmu", fmu_dir, loop="python").loop == "python: asked for"
+
+
+def test_a_profiled_run_times_each_component_in_either_loop(fmu_dir):
+    """The profile (each component's mean step, from its inputs set to its outputs read):
+    timed from Python in the Python loop, by the cycle counter in the compiled one, where
+    the plant's RK4 costs most; the results are those of an unprofiled run."""
+    sc = scenario.load(SCENARIOS / "square.yaml")
+    plain = simulate(sc, "fmu", fmu_dir, loop="compiled")
+    for loop in ("python", "compiled"):
+        res = simulate(sc, "fmu", fmu_dir, profile=True, loop=loop)
+        assert res.loop.startswith(loop)
+        costs = res.step_cost_us
+        assert set(costs) == {"plant", "camera", "trajectory", "controller"}
+        assert all(c > 0 for c in costs.values())
+        assert loop == "python" or max(costs, key=costs.get) == "plant", costs
+        assert np.array_equal(res.data, plain.data)
 
 
 _AUTO = ("import sys; from pathlib import Path; from master.cosim import compiled, scenario; "

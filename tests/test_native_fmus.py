@@ -396,3 +396,27 @@ def test_where_no_standalone_fmu_exists_the_run_says_so(tmp_path):
                    str(tmp_path / "out"), "--flavour", "native")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.count("camera_image has no standalone FMU") == 1
+
+
+def test_a_pythonfmu_fmu_never_loads_numba_in_its_host(fmu_dir, tmp_path):
+    """numba first loaded inside a pythonfmu FMU's call corrupts the heap of the host,
+    which aborts at its exit (fmpy simulate on the camera FMU with numba's kernels: 20 of
+    20 processes). Where the model's machine code is not built, our FMUs build it in a
+    process of their own: with a cache that lacks it, `fmpy simulate` (another master than
+    ours) builds it, and it and the next processes end with exit code 0."""
+    from native_code import cache_root
+    from orthoglide import native as kernels_native
+
+    cache = tmp_path / "cache"
+    shutil.copytree(cache_root() / "numba", cache / "numba")      # numba's, not ours
+    env = {**os.environ, "ORTHOGLIDE_CACHE_DIR": str(cache)}
+    env.pop("ORTHOGLIDE_KERNELS", None)
+    fmpy_cli = Path(sys.executable).parent / "fmpy"
+    from master.library import build
+
+    for _ in range(3):
+        proc = subprocess.run([str(fmpy_cli), "simulate", str(build.fmu_path("camera", fmu_dir)),
+                               "--stop-time", "0.05", "--output-interval", "0.0025"],
+                              capture_output=True, text=True, timeout=900, env=env)
+        assert proc.returncode == 0, (proc.returncode, proc.stderr[-800:])
+    assert (cache / "native" / kernels_native.folder().name / "manifest.json").is_file()

@@ -15,6 +15,7 @@ from xml.etree.ElementTree import Element, SubElement
 from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real, String
 from pythonfmu.enums import Fmi2Status
 
+from . import kernel_api
 from .components import ComponentModel, ComponentError, Var
 
 from .fmi_common import (UNITS, ComponentSlaveMixin, declare_ranges, guarded_step,
@@ -41,6 +42,10 @@ def _variable(v: Var, **common):
     if v.type == "Integer":
         return Integer(v.name, **common)
     return String(v.name, **common)
+
+
+# this module runs inside an FMU's calls: numba loaded there aborts the host at its exit
+kernel_api.keep_numba_out("a pythonfmu FMU's calls")
 
 
 class ComponentSlave(ComponentSlaveMixin, Fmi2Slave):

@@ -11,6 +11,7 @@ from pythonfmu3 import Fmi3Causality, Fmi3Slave, Fmi3Variability, Float64, Int32
 from pythonfmu3.enums import Fmi3Status
 from pythonfmu3.unit import Unit
 
+from . import kernel_api
 from .components import ComponentModel, ComponentError, Var
 from .fmi_common import (UNITS, ComponentSlaveMixin, declare_ranges, guarded_step,
                           used_units)
@@ -22,6 +23,10 @@ def _variable(v: Var, **common):
     if v.type == "Integer":
         return Int32(v.name, **common)
     return String(v.name, **common)
+
+
+# this module runs inside an FMU's calls: numba loaded there aborts the host at its exit
+kernel_api.keep_numba_out("a pythonfmu3 FMU's calls")
 
 
 class ComponentSlave3(ComponentSlaveMixin, Fmi3Slave):

@@ -84,3 +84,13 @@ def load() -> dict:
     :class:`NativeError` if it is not built for this source and machine, is damaged, or
     cannot be linked here)."""
     return native_code.load(folder(), ENTRIES)
+
+
+if __name__ == "__main__":          # python -m orthoglide.native: build the machine code
+    import sys
+
+    try:
+        print(build())
+    except NativeError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(1)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import numpy as np
 from llvmlite import ir
 from numba import njit, types
+from numba.core import cgutils
 from numba.extending import intrinsic
 
 from ._abi import (D_A, D_ERROR, D_FN, D_N, D_OUT, D_S, D_U, D_Y, DIRECT,  # noqa: F401
@@ -93,6 +94,17 @@ def load_i32(typingctx, address):
 
 
 @intrinsic
+def cycles(typingctx):
+    """The processor's cycle counter (llvm.readcyclecounter: the TSC on x86-64), for the
+    profile of each slot's share of the loop's time."""
+    def codegen(context, builder, signature, args):
+        fnty = ir.FunctionType(_I64, [])
+        fn = cgutils.get_or_insert_function(builder.module, fnty, "llvm.readcyclecounter")
+        return builder.call(fn, [])
+    return types.int64(), codegen
+
+
+@intrinsic
 def call_direct(typingctx, fn, s, n, a, out):
     """A compiled step's native_code wrapper ``int64 w(double *s, int64 *n, void **a,
     double *out)`` through its address."""
@@ -112,13 +124,19 @@ ARGTYPES = (types.int64, types.int64, types.float64, types.int64,
             types.int64[::1], types.int64[:, ::1], types.uint32[::1], types.int64[::1],
             types.int64[:, ::1], types.float64[::1], types.float64[::1],
             types.float64[::1], types.int32[::1], types.uint8[::1], types.float64[::1],
-            types.int64[::1], types.float64[:, ::1], types.float64[::1], types.uintp[:, ::1])
+            types.int64[::1], types.float64[:, ::1], types.float64[::1], types.uintp[:, ::1],
+            types.int64[::1])
 
 
 @njit(cache=True)
 def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_pos, in_ptr,
           out_vr, out_dst, out_ptr, cache, latched, real_buf, int_buf, flags, last_ok, rec,
-          rows, last_t, direct):
+          rows, last_t, direct, prof):
+    # prof: empty, or one counter per slot and a last one for the whole chunk, to which
+    # the cycles from setting a slot's inputs to reading its outputs are added
+    timed = prof.shape[0] > 0
+    if timed:
+        prof[prof.shape[0] - 1] -= cycles()
     rbp = real_buf.ctypes.data
     ibp = int_buf.ctypes.data
     vrp = in_vr.ctypes.data
@@ -143,6 +161,8 @@ def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_p
             c = comp[s]
             t_begin = (n + 1 - every[s]) / rate
             last_t[s] = t_begin
+            if timed:
+                prof[s] -= cycles()
             if kind[s] == DIRECT:
                 ua = direct[s, D_U]
                 for e in range(in_ptr[0, s], in_ptr[0, s + 1]):
@@ -160,6 +180,8 @@ def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_p
                 ya = direct[s, D_Y]
                 for e in range(out_ptr[0, s], out_ptr[0, s + 1]):
                     cache[out_dst[e]] = load_f64(ya + np.uintp(8 * out_vr[e]))
+                if timed:
+                    prof[s] += cycles()
                 continue
             # inputs: integers, booleans, then reals (FmuInstance.set_inputs's order)
             for k in (1, 2, 0):
@@ -208,8 +230,12 @@ def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_p
                     for e in range(lo, hi):
                         cache[out_dst[e]] = real_buf[e - lo] if k == 0 else \
                             float(int_buf[e - lo])
+            if timed:
+                prof[s] += cycles()
         r = n - n0
         rows[r, 0] = t_next
         for i in range(rec.shape[0]):
             rows[r, 1 + i] = cache[rec[i]]
+    if timed:
+        prof[prof.shape[0] - 1] += cycles()
     return n1 - n0, 0, 0, 0

@@ -43,8 +43,12 @@ FUNCTIONS = ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2DoStep",
 #: an FMI 3.0 slot's, Float64 only: the C functions in the same columns (0 where unused),
 #: and the names its instance reports a failure with (as in the Python loop); code 7 is a
 #: step that asked to terminate
-FUNCTIONS3 = ("fmi3SetFloat64", None, None, "fmi3DoStep", "fmi3GetFloat64", None, None)
-FAILURES3 = {0: "fmi3Set", 3: "fmi3DoStep", 4: "fmi3Get", 7: "fmi3DoStep (terminateSimulation)"}
+FUNCTIONS3 = ("fmi3SetFloat64", "fmi3SetInt32", None, "fmi3DoStep", "fmi3GetFloat64",
+              "fmi3GetInt32", None)
+FAILURES3 = {0: "fmi3Set", 1: "fmi3Set", 3: "fmi3DoStep", 4: "fmi3Get", 5: "fmi3Get",
+             7: "fmi3DoStep (terminateSimulation)"}
+#: the FMI 3.0 types the compiled loop exchanges
+TYPES3 = {"Float64", "Int32"}
 
 
 def _kind(t: str) -> int:
@@ -143,17 +147,15 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
 
     if loop == "python":
         return "asked for"
-    if profile:
-        return "a profiled run times each call from Python"
     if series:
         return "an input is a series of values"
     for s in slots:
         if type(s.inst) is FmuInstance3:
             odd = sorted({s.inst.vars[n].type for n, _ in s.binding[0] + s.binding[1]}
-                         - {"Float64"})
+                         - TYPES3)
             if odd:
                 return (f"{s.name} is an FMI 3.0 FMU exchanging {', '.join(odd)} (the "
-                        "compiled loop passes FMI 3.0 Float64 values only)")
+                        "compiled loop passes FMI 3.0 Float64 and Int32 values only)")
         elif type(s.inst) is StepInstance:
             if not _direct(s.inst):
                 return (f"{s.name}'s compiled step runs in numba here (its machine code "
@@ -173,9 +175,7 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
 class Plan:
     """The arrays the compiled loop runs on (see the module docstring)."""
 
-    def __init__(self, slots, schedule, rec_idx, cache, rate: float):
-        import struct
-
+    def __init__(self, slots, schedule, rec_idx, cache, rate: float, profile: bool = False):
         from ._abi import DIRECT, FMI2, FMI3
         from .instances import FmuInstance3
 
@@ -208,7 +208,6 @@ class Plan:
             self.direct[i] = [a.address, fbuf.ctypes.data, ibuf.ctypes.data, pbuf.ctypes.data,
                               obuf.ctypes.data, a.u.ctypes.data, a.y.ctypes.data,
                               a.error_address]
-        del struct
         # inputs and outputs: for type k and slot i, entries ptr[k, i] .. ptr[k, i + 1]; a
         # direct slot's are all of type 0, with their place in u or y as value reference
         in_vr, in_src, in_ptr = [], [], np.zeros((3, n + 1), dtype=np.int64)
@@ -259,19 +258,27 @@ class Plan:
         self.last_ok = np.zeros(1, dtype=np.float64)   # and its lastSuccessfulTime
         self.last_t = np.zeros(n, dtype=np.float64)
         self.rate = float(rate)
+        # the profile: each slot's cycles from its inputs set to its outputs read, the
+        # chunks' cycles in the last entry, and the chunks' wall time (s) to convert them
+        self.prof = np.zeros(n + 1 if profile else 0, dtype=np.int64)
+        self.prof_wall = 0.0
 
     def run(self, n0: int, n1: int, rows: np.ndarray):
         """Ticks n0 .. n1 - 1, their rows (the time, then the recorded values) in
         ``rows[: n1 - n0]``: returns the ticks done and, for a call that failed, (slot,
         FMI function, status)."""
+        import time
+
         from ._abi import DIRECT, FMI3
 
+        t0 = time.perf_counter()
         done, slot, call, status = _ticks(
             n0, n1, self.rate, self.period, self.comp, self.fns, self.kind, self.every,
             self.ops, self.in_vr, self.in_src, self.in_pos, self.in_ptr, self.out_vr,
             self.out_dst, self.out_ptr, self.cache, self.latched, self.real_buf,
             self.int_buf, self.flags, self.last_ok, self.rec, rows, self.last_t,
-            self.direct)
+            self.direct, self.prof)
+        self.prof_wall += time.perf_counter() - t0
         for i, s in enumerate(self.slots):
             s.inst._t = float(self.last_t[i])
         if status:
@@ -280,6 +287,14 @@ class Plan:
                     FAILURES3[call] if kind == FMI3 else FUNCTIONS[call])
             return done, (self.slots[slot], name, status)
         return done, None
+
+    def seconds(self) -> list[float]:
+        """Each slot's time in the profiled chunks, s (its cycles at the rate the chunks'
+        cycles ran against their wall time)."""
+        total = int(self.prof[-1]) if len(self.prof) else 0
+        if total <= 0:
+            return [0.0] * len(self.slots)
+        return [int(c) * self.prof_wall / total for c in self.prof[:-1]]
 
 
 def _ticks(*args):

@@ -507,7 +507,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         slow = compiled.why_not(slots, series, profile, sc.n_ticks, loop)
         if slow is None:
             t0 = clock()
-            fast = compiled.Plan(slots, plan, rec_idx, cache, sc.rate_hz)
+            fast = compiled.Plan(slots, plan, rec_idx, cache, sc.rate_hz, profile)
             setup_time_s += clock() - t0
             t_start = clock()
             counter = [0]
@@ -515,6 +515,9 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                 _run_compiled(sc, fast, cache, recorder, observers[1:], counter)
             finally:
                 n_done = counter[0]
+                if profile:
+                    for s, secs in zip(slots, fast.seconds()):
+                        s.cost = secs
         else:
             period, series_at, ops_at = plan.period, plan.series, plan.ops
             latched: dict[int, tuple] = {}

@@ -9,6 +9,7 @@ no name look-up and no allocation per step.
 from __future__ import annotations
 
 import ctypes
+import functools
 import operator
 import shutil
 import tempfile
@@ -64,6 +65,71 @@ _FMI_WARNING = 1
 #: FMU log messages by instance name (see FmuInstance.__init__)
 _MESSAGES: dict[str, list[tuple[int, str]]] = {}
 _STATUS = ["ok", "warning", "discard", "error", "fatal", "pending"]
+
+
+#: FMU files unpacked in this process: (path, device, inode, size, mtime) -> folder; a
+#: version of a file is unpacked once (its instances share the folder, as they share its
+#: library), kept until the process exits
+_UNPACKED: dict[tuple, str] = {}
+
+
+def _unpacked(path: Path, unpack_root: Path | None) -> tuple[str, bool]:
+    """(folder, whether the instance owns it): the FMU's files but its ``sources`` and
+    ``documentation`` (no master reads them), unpacked once per version of the file for
+    the process, or, with ``unpack_root``, into a new folder there for the instance."""
+    from fmpy import extract
+
+    def needed(name: str) -> bool:
+        return not name.startswith(("sources/", "documentation/"))
+
+    if unpack_root is not None:
+        folder = tempfile.mkdtemp(prefix=f"{path.stem}-", dir=unpack_root)
+        extract(str(path), unzipdir=folder, include=needed)
+        return folder, True
+    st = path.stat()
+    key = (str(path.resolve()), st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+    folder = _UNPACKED.get(key)
+    if folder is None or not Path(folder).is_dir():
+        if not _UNPACKED:
+            import atexit
+
+            atexit.register(_forget_unpacked)
+        folder = tempfile.mkdtemp(prefix=f"{path.stem}-")
+        extract(str(path), unzipdir=folder, include=needed)
+        _UNPACKED[key] = folder
+    return folder, False
+
+
+def _forget_unpacked() -> None:
+    for folder in _UNPACKED.values():
+        shutil.rmtree(folder, ignore_errors=True)
+    _UNPACKED.clear()
+
+
+_SPECS: dict[type, list] = {}    # a slave class -> its FMI functions' ctypes declarations
+
+
+@functools.lru_cache(maxsize=None)
+def _fast(cls):
+    """A subclass of fmpy's FMU2Slave or FMU3Slave that declares the FMI functions of each
+    library it loads from a table made once per class (fmpy inspects every function's
+    signature for every instance: about 1 ms an instance)."""
+
+    class Fast(cls):
+        def _loadFunctions(self) -> None:
+            specs = _SPECS.get(cls)
+            if specs is None:
+                super()._loadFunctions()
+                _SPECS[cls] = [(name, f.argnames, f.argtypes, f.restype)
+                               for name, f in self._functions.items()]
+                return
+            for name, argnames, argtypes, restype in specs:
+                c_fun = getattr(self.dll, name)
+                c_fun.argnames, c_fun.argtypes, c_fun.restype = argnames, argtypes, restype
+                self._functions[name] = c_fun
+
+    Fast.__name__ = cls.__name__          # fmpy picks the FMI prefix by the class's name
+    return Fast
 
 
 def _holds(got, want) -> bool:
@@ -265,8 +331,7 @@ class _FmuBase:
     def check_parameters(self, params: dict, after: str | None = None) -> None:
         """Read every parameter set back: one that does not hold its value is an error
         (``after``: the call it is checked after; default the last FMI call of the set-up)."""
-        for name, value in params.items():
-            want, got = self._read_back(name, value)
+        for name, want, got in self._read_all(params):
             if isinstance(got, bytes):
                 got = got.decode("utf-8", "replace")
             if not _holds(got, want):
@@ -279,7 +344,9 @@ class _FmuBase:
 
     def terminate(self) -> None:
         """End the instance with the calls its state allows: fmi*Terminate only after a
-        complete initialisation with no error since, then fmi*FreeInstance."""
+        complete initialisation with no error since, then fmi*FreeInstance. The library is
+        unloaded then (its static state gone with it), but for our standalone FMUs, which
+        have none: those stay loaded for the next runs of the process."""
         if self.state == "done":
             return
         if self.state == "ready":
@@ -288,13 +355,20 @@ class _FmuBase:
             except Exception:
                 pass
         if self._may_free():
+            ours = (self.md.generationTool or "").startswith("orthoglide-cosim (native)")
             try:
-                self.slave.freeInstance()
+                if ours:
+                    free = getattr(self.slave, "fmi2FreeInstance", None) or \
+                        self.slave.fmi3FreeInstance
+                    free(self.slave.component)
+                else:
+                    self.slave.freeInstance()
             except Exception:
                 pass
         self.state = "done"
         del self.messages[:]
-        shutil.rmtree(self._unzipdir, ignore_errors=True)
+        if self._owned:
+            shutil.rmtree(self._unzipdir, ignore_errors=True)
 
 
 class FmuInstance(_FmuBase):
@@ -303,7 +377,7 @@ class FmuInstance(_FmuBase):
     mode = "fmu"
 
     def __init__(self, comp: Component, path: Path, unpack_root: Path | None = None):
-        from fmpy import calloc, extract, free
+        from fmpy import calloc, free
         from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE,
                                fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions,
                                fmi2CallbackLoggerTYPE)
@@ -314,9 +388,8 @@ class FmuInstance(_FmuBase):
         md = model_description(path)
         self.md = md
         self.vars = {v.name: v for v in md.modelVariables}
-        root = Path(unpack_root) if unpack_root else None
-        self._unzipdir = tempfile.mkdtemp(prefix=f"{comp.name}-", dir=root)
-        extract(str(path), unzipdir=self._unzipdir)
+        self._unzipdir, self._owned = _unpacked(self.path, Path(unpack_root) if unpack_root
+                                                else None)
         self.messages: list[tuple[int, str]] = _MESSAGES.setdefault(comp.name, [])
         self.messages.clear()
 
@@ -342,7 +415,7 @@ class FmuInstance(_FmuBase):
         self._t = 0.0
         self.slave = None
         try:
-            self.slave = FMU2Slave(guid=md.guid, unzipDirectory=self._unzipdir,
+            self.slave = _fast(FMU2Slave)(guid=md.guid, unzipDirectory=self._unzipdir,
                                    modelIdentifier=md.coSimulation.modelIdentifier,
                                    instanceName=comp.name)
             self.slave.instantiate(callbacks=cb, loggingOn=True)
@@ -353,7 +426,8 @@ class FmuInstance(_FmuBase):
                     self.slave.freeLibrary()
                 except Exception:
                     pass
-            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            if self._owned:
+                shutil.rmtree(self._unzipdir, ignore_errors=True)
             raise RunError(self.name, f"{self.path.name} could not be instantiated: {reason}",
                            0.0, during="loading") from None
         self.state = "instantiated"
@@ -402,6 +476,24 @@ class FmuInstance(_FmuBase):
         get, _ = self._accessors(v.type)
         return self._CONVERT[v.type](value), self._call(f"reading {name} back", get,
                                                         [v.valueReference])[0]
+
+    def _read_all(self, params: dict):
+        """(name, value set, value read) of every parameter: one call per type (one by
+        one, naming the parameter, if that call fails)."""
+        by_type: dict[str, list[str]] = {}
+        for name in params:
+            by_type.setdefault(self.vars[name].type, []).append(name)
+        for vtype, names in by_type.items():
+            get, _ = self._accessors(vtype)
+            try:
+                got = get([self.vars[n].valueReference for n in names])
+            except Exception:  # noqa: BLE001 - fmpy's FMICallException: say which one
+                for n in names:
+                    yield (n, *self._read_back(n, params[n]))
+                continue
+            convert = self._CONVERT[vtype]
+            for n, g in zip(names, got):
+                yield n, convert(params[n]), g
 
     def enter_initialization(self) -> None:
         self._call("fmi2EnterInitializationMode", self.slave.enterInitializationMode)
@@ -491,16 +583,14 @@ class FmuInstance3(_FmuBase):
     mode = "fmu"
 
     def __init__(self, comp: Component, path: Path, unpack_root: Path | None = None):
-        from fmpy import extract
         from fmpy.fmi3 import FMU3Slave
 
         self.name = comp.name
         self.path = Path(path)
         self.md = md = model_description(path)
         self.vars = {v.name: v for v in md.modelVariables}
-        root = Path(unpack_root) if unpack_root else None
-        self._unzipdir = tempfile.mkdtemp(prefix=f"{comp.name}-", dir=root)
-        extract(str(path), unzipdir=self._unzipdir)
+        self._unzipdir, self._owned = _unpacked(self.path, Path(unpack_root) if unpack_root
+                                                else None)
         self.messages: list[tuple[int, str]] = []
 
         def logger(env, status, category, message):
@@ -511,12 +601,13 @@ class FmuInstance3(_FmuBase):
         self.state = "none"
         self._t = 0.0
         try:
-            self.slave = FMU3Slave(guid=md.guid, unzipDirectory=self._unzipdir,
+            self.slave = _fast(FMU3Slave)(guid=md.guid, unzipDirectory=self._unzipdir,
                                    modelIdentifier=md.coSimulation.modelIdentifier,
                                    instanceName=comp.name)
             self.slave.instantiate(loggingOn=True, logMessage=logger)
         except Exception as exc:
-            shutil.rmtree(self._unzipdir, ignore_errors=True)
+            if self._owned:
+                shutil.rmtree(self._unzipdir, ignore_errors=True)
             reason = self._last_message() or f"{type(exc).__name__}: {exc}"
             raise RunError(self.name, f"{self.path.name} could not be instantiated: {reason}",
                            0.0, during="loading") from None
@@ -558,6 +649,10 @@ class FmuInstance3(_FmuBase):
         v = self.vars[name]
         return self._convert(v.type)(value), self._call(
             f"reading {name} back", self._accessor("get", v.type), [v.valueReference])[0]
+
+    def _read_all(self, params: dict):
+        for name, value in params.items():
+            yield (name, *self._read_back(name, value))
 
     def enter_initialization(self) -> None:
         start, stop = self._experiment

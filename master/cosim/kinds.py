@@ -71,11 +71,13 @@ class Library(Protocol):
         """Those of the (kind, flavour) pairs whose FMU in ``fmu_dir`` is missing or out
         of date, by kind."""
 
-    def prepare(self, many: bool = False, report=None) -> str | None:
+    def prepare(self, many: bool = False, report=None, scenario=None,
+                mode: str = "fmu") -> str | None:
         """Work done once per process before a run's clock starts (loading or compiling
         kernels); ``many``: this process will make many runs (a sweep's worker), so the
         fastest code is worth more than the quickest to load; ``report(text)`` hears of
-        slow work. Says what it loaded."""
+        slow work; ``scenario`` and ``mode``: the run it is for, when known (a library may
+        skip what that run does not need). Says what it loaded."""
 
 
 _libraries: list | None = None

@@ -21,6 +21,17 @@ def kinds_of(scenarios) -> set[str]:
     return {c.kind for sc in scenarios for c in sc.components if c.kind}
 
 
+def _prepare(lib, many: bool, report, sc, mode: str):
+    """``lib.prepare`` for this run (told the scenario and the mode where it takes them:
+    a library written before they were passed takes ``many`` and ``report`` only)."""
+    import inspect
+
+    params = inspect.signature(lib.prepare).parameters
+    if "scenario" in params:
+        return lib.prepare(many, report, scenario=sc, mode=mode)
+    return lib.prepare(many, report)
+
+
 def _libraries(kind_names) -> list:
     libs = []
     for name in sorted(kind_names):
@@ -78,7 +89,7 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     # master's main thread (first loaded inside an FMU call, numba's state can corrupt
     # the heap at exit: measured on `import` of our SSP export)
     for lib in kinds.libraries():
-        lib.prepare(many, report)        # load or compile kernels before the clock starts
+        _prepare(lib, many, report, sc, mode)   # load kernels before the clock starts
     with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
         instances = engine.make_instances(sc, mode, fmu_dir, report=report)
         res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,

@@ -112,12 +112,32 @@ class Orthoglide:
                 out.append(kind)
         return out
 
-    def prepare(self, many: bool = False, report=None) -> str:
+    def prepare(self, many: bool = False, report=None, scenario=None, mode: str = "fmu") -> str:
+        """Load the model's compiled code where this process will run it: in-process, or
+        in a pythonfmu FMU of ours (a kind in that flavour or without a standalone FMU, or
+        an FMU file made by PythonFMU, whose Python must find the code loaded by the main
+        thread: first loaded inside an FMU call, numba's state can corrupt the heap at
+        exit). A run of standalone FMUs alone needs none of it."""
         from orthoglide import kernel_api
 
-        # few runs: the kernels' machine code (no numba to load); many: numba's
-        # dispatchers (about 1 us faster a call, once numba's 0.5 s of loading is paid)
-        return kernel_api.load("numba" if many else "native", None if many else report)
+        from . import native
+
+        if scenario is not None and mode == "fmu" and not any(
+                self._runs_python(c, native) for c in scenario.components):
+            return "none (standalone FMUs)"
+        # the machine code (no numba to load), which the compiled tick loop calls too
+        return kernel_api.load("native", None if many else report)
+
+    @staticmethod
+    def _runs_python(c, native) -> bool:
+        if c.kind is not None:
+            return c.flavour not in native.FLAVOURS or c.kind not in native.KINDS
+        from master.cosim.fmu_info import model_description
+
+        try:
+            return (model_description(c.fmu_path).generationTool or "").startswith("PythonFMU")
+        except Exception:  # noqa: BLE001 - an unreadable file fails where it is loaded
+            return False
 
 
 LIBRARY = Orthoglide()

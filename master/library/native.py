@@ -81,11 +81,20 @@ def compiler() -> list[str]:
     """The command that compiles and links C here: ``ORTHOGLIDE_CC`` (``zig``: the ziglang
     package's), else ``$CC``, else cc, gcc or clang on the PATH, else the ziglang
     package's."""
-    chosen = os.environ.get("ORTHOGLIDE_CC", "").strip()
+    return list(_compiler(os.environ.get("ORTHOGLIDE_CC", ""), os.environ.get("CC", ""),
+                          os.environ.get("PATH", "")))
+
+
+@functools.lru_cache(maxsize=8)
+def _compiler(chosen: str, cc: str, path: str) -> tuple[str, ...]:
+    return tuple(_find_compiler(chosen.strip(), cc.strip()))
+
+
+def _find_compiler(chosen: str, cc: str) -> list[str]:
     if chosen and chosen != "zig":
         return chosen.split()
     if not chosen:
-        for name in (os.environ.get("CC", "").strip(), "cc", "gcc", "clang"):
+        for name in (cc, "cc", "gcc", "clang"):
             if name and shutil.which(name.split()[0]):
                 return name.split()
     try:

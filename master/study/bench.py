@@ -1,25 +1,50 @@
-"""Benchmark: real-time factor of one scenario in FMU, in-process and isolated modes.
+"""Benchmark: real-time factor of one scenario in each flavour of our FMUs and each mode.
 
-The three modes run the same scenario ``repeat`` times each, interleaved, so that a load
-on the shared machine hits them alike; the fastest run of each is reported and the ratios
-are taken between them. ``isolated`` is FMU mode with every component in a process of its
-own (``isolation: process``), so its difference from FMU mode is what isolation costs. A
-last, profiled run of each mode gives every component's mean step cost (the profiling
-itself adds a little to those figures, not to the real-time factors).
+The configurations (FMU mode with the standalone FMI 2.0 FMUs, the standalone FMI 3.0
+ones and the pythonfmu ones; in-process; isolated: FMU mode with the standalone FMI 2.0
+FMUs each in a process of its own) run the same scenario ``repeat`` times each,
+interleaved, so that a load on the shared machine hits them alike, as a sweep's workers
+run them (the compiled loop where it can run, numba's kernels); the fastest run of each
+is reported and the ratios are taken between them. A last, profiled run of each gives
+every component's mean step cost, from its inputs set to its outputs read (by the cycle
+counter in the compiled loop, from Python in the Python loop; the profiling adds a little
+to those figures, not to the real-time factors).
 """
 from __future__ import annotations
 
 from pathlib import Path
 
 
-def bench(sc, repeat: int, fmu_dir: Path, execute) -> dict:
+#: the configurations :func:`bench` runs: name -> (flavour or None, mode, isolated)
+CONFIGURATIONS = {
+    "native FMU (FMI 2.0)": ("native", "fmu", False),
+    "native FMU (FMI 3.0)": ("native-fmi3", "fmu", False),
+    "pythonfmu FMU": ("pythonfmu", "fmu", False),
+    "in-process": (None, "in-process", False),
+    "isolated (native FMI 2.0)": ("native", "fmu", True),
+}
+
+
+def configured(sc, name: str):
+    """The scenario as configuration ``name`` of :data:`CONFIGURATIONS` runs it."""
     from dataclasses import replace
 
-    isolated = replace(sc, components=tuple(replace(c, isolation="process")
-                                            for c in sc.components))
-    runs = {"fmu": (sc, "fmu"), "in-process": (sc, "in-process"), "isolated": (isolated, "fmu")}
-    if any(c.kind is None for c in sc.components):
-        del runs["in-process"]                 # another tool's FMU runs through FMI only
+    flavour, mode, isolated = CONFIGURATIONS[name]
+    foreign = any(c.kind is None for c in sc.components)
+    s = sc.with_flavour(flavour) if flavour and not foreign else sc
+    if isolated:
+        s = replace(s, components=tuple(replace(c, isolation="process")
+                                        for c in s.components))
+    return s
+
+
+def bench(sc, repeat: int, fmu_dir: Path, execute) -> dict:
+    runs = {}
+    foreign = any(c.kind is None for c in sc.components)
+    for name, (flavour, mode, isolated) in CONFIGURATIONS.items():
+        if foreign and (mode == "in-process" or flavour not in (None, "native")):
+            continue                  # another tool's FMU runs through FMI, as it is
+        runs[name] = (configured(sc, name), mode)
     best: dict[str, float] = {}
     for _ in range(repeat):
         for name, (scenario, mode) in runs.items():
@@ -33,11 +58,13 @@ def bench(sc, repeat: int, fmu_dir: Path, execute) -> dict:
             best[name] = min(best.get(name, float("inf")), res.wall_time_s)
     sim = sc.n_ticks * sc.step
     modes = {m: {"wall_time_s": w, "real_time_factor": sim / w} for m, w in best.items()}
-    costs = {name: execute(scenario, mode, fmu_dir, profile=True, many=True).step_cost_us
-             for name, (scenario, mode) in runs.items()}
-    return {"modes": modes,
-            "ratio": best["fmu"] / best["in-process"] if "in-process" in best else None,
-            "isolation_ratio": best["isolated"] / best["fmu"], "step_cost_us": costs}
+    costs, loops = {}, {}
+    for name, (scenario, mode) in runs.items():
+        res = execute(scenario, mode, fmu_dir, profile=True, many=True)
+        costs[name], loops[name] = res.step_cost_us, res.loop
+    first = next(iter(best))
+    return {"modes": modes, "reference": first, "loops": loops,
+            "ratio": {m: best[m] / best[first] for m in best}, "step_cost_us": costs}
 
 
 def setup_costs(sc, mode: str, fmu_dir: Path, repeat: int = 20) -> dict:
@@ -56,9 +83,12 @@ def setup_costs(sc, mode: str, fmu_dir: Path, repeat: int = 20) -> dict:
     # as a sweep's worker runs them (master.study.sweep.run_one): many runs
     simulate(sc, mode, fmu_dir, many=True)
     parts: dict[str, list[float]] = {"resolve": [], "setup": [], "loop": [], "metrics": []}
+    flavour = sc.flavours[0] if len(sc.flavours) == 1 else None
     for _ in range(repeat):
         t0 = time.perf_counter()
         again = scenario.from_dict(sc.spec, sc.path)
+        if flavour:
+            again = again.with_flavour(flavour)
         t1 = time.perf_counter()
         res = simulate(again, mode, fmu_dir, many=True)
         t2 = time.perf_counter()
@@ -84,20 +114,24 @@ def warm_up_s() -> float:
     return float(done.stdout.strip().splitlines()[-1])
 
 
-def throughput(sc, modes, runs: int, workers: int, fmu_dir: Path) -> dict:
+def throughput(sc, configurations, runs: int, workers: int, fmu_dir: Path) -> dict:
     """Runs per second of the scenario (seeds 0, 1, ...) over ``workers`` local Dask
-    workers, per mode, from the first submission to the last result (a run's cost as in a
-    sweep: the scenario resolved from its dict in the worker, run, summarised), over all
-    of them (each worker's first run loads the kernels) and over the second half of the
-    results (the steady rate); and the cluster's start-up, paid once per sweep."""
+    workers, per configuration (:data:`CONFIGURATIONS`), from the first submission to the
+    last result (a run's cost as in a sweep: the scenario resolved from its dict in the
+    worker, run, summarised), over all of them (each worker's first run loads the
+    kernels) and over the second half of the results (the steady rate); and the
+    cluster's start-up, paid once per sweep."""
     from master.study import sweep
 
     out = {}
-    for mode in modes:
+    for name in configurations:
+        flavour, mode, _ = CONFIGURATIONS[name]
         items = []
         for seed in range(runs):
             raw = dict(sc.spec)
             raw["seed"] = seed
+            if flavour:
+                raw["flavour"] = flavour
             items.append(sweep.Run((("seed", str(seed)),), seed, raw, str(sc.path)))
         sw = sweep.Sweep(Path(sc.path), sc.name, {}, items, [], {}, mode, [], 1)
         clock: dict = {}
@@ -111,7 +145,7 @@ def throughput(sc, modes, runs: int, workers: int, fmu_dir: Path) -> dict:
         half = len(ends) // 2
         steady = (len(ends) - half) / (ends[-1] - ends[half - 1]) \
             if half and ends[-1] > ends[half - 1] else None
-        out[mode] = {"runs": runs, "workers": workers, "runs_per_s": runs / clock["runs_s"],
+        out[name] = {"runs": runs, "workers": workers, "runs_per_s": runs / clock["runs_s"],
                      "steady_runs_per_s": steady, "runs_s": clock["runs_s"],
                      "cluster_s": clock["cluster_s"]}
     return out
