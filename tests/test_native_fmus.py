@@ -420,3 +420,17 @@ def test_a_pythonfmu_fmu_never_loads_numba_in_its_host(fmu_dir, tmp_path):
                               capture_output=True, text=True, timeout=900, env=env)
         assert proc.returncode == 0, (proc.returncode, proc.stderr[-800:])
     assert (cache / "native" / kernels_native.folder().name / "manifest.json").is_file()
+
+
+def test_a_pythonfmu_fmu_leaves_the_masters_packages_first_on_the_path(fmu_dir):
+    """pythonfmu puts an FMU's resources first on sys.path; the master takes ours out again,
+    so that later imports, and the processes it spawns (a sweep's workers), find the
+    project's packages and not an FMU's copy of them."""
+    import importlib.util
+
+    before = list(sys.path)
+    res = simulate(S.load(SCENARIOS / "square.yaml").with_flavour("pythonfmu"), "fmu", fmu_dir)
+    assert res.completed, res.reason
+    assert sys.path == before
+    found = importlib.util.find_spec("orthoglide").origin
+    assert found and Path(found).resolve().is_relative_to(REPO), found

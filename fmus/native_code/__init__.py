@@ -311,6 +311,73 @@ class Function:
         hit = self._ARRAYS[id(a)] = (a, a.ctypes.data, a.shape)
         return hit
 
+    def bound(self, *args, free=()):
+        """A caller of this function on these arguments, with the scalar ones at the
+        positions ``free`` given at each call: ``bound(op, p, x, u, y, 0.0, 0.0,
+        free=(0, 5, 6))(STEP, t, h)``. The arrays' pointers and shapes are packed once, so
+        a call writes its free values into its own buffers and calls the machine code:
+        about a third of a plain call's cost. For a function whose result is an integer;
+        the arrays must outlive the caller."""
+        if self._ret != "i":
+            raise TypeError(f"{self.__name__}: bound() serves functions that return an "
+                            "integer")
+        if len(args) != self._nargs:
+            raise TypeError(f"{self.__name__}() takes {self._nargs} arguments, "
+                            f"{len(args)} given")
+        others = {i: kind for i, kind, _, _ in self._others}
+        floats = [i for i in range(self._nargs) if i not in others]
+        s = (ctypes.c_double * max(1, len(floats)))()
+        n_vals, ptrs, slots = [], [], {}
+        for i, kind, dtype, ndim in self._others:
+            a = args[i]
+            if dtype is None:
+                slots[i] = ("n", len(n_vals))
+                n_vals.append((1 if a else 0) if kind == "b" else operator.index(a))
+            else:
+                _, data, shape = self._array(a, i, dtype, ndim)
+                ptrs.append(data)
+                n_vals.extend(shape)
+        for j, i in enumerate(floats):
+            slots[i] = ("s", j)
+            s[j] = float(args[i])
+        n = (ctypes.c_int64 * max(1, len(n_vals)))(*n_vals)
+        a = (ctypes.c_void_p * max(1, len(ptrs)))(*ptrs)
+        out = ctypes.create_string_buffer(8)
+        for i in free:
+            if others.get(i, "f") == "b" or "[" in others.get(i, "f"):
+                raise TypeError(f"{self.__name__}: argument {i} is not a float or an "
+                                "integer, so it cannot be free")
+        where = [slots[i] for i in free]
+        fn, error, keep = self._fn, self._error, (args, s, n, a, out)
+        setters = [(s if kind == "s" else n, k) for kind, k in where]
+        addresses = tuple(ctypes.addressof(b) for b in (s, n, a, out))
+
+        flag = error[0]
+        if len(setters) == 3:          # the steps' (op, t, h): unrolled
+            (b0, k0), (b1, k1), (b2, k2) = setters
+
+            def call(v0, v1, v2):
+                # no lock: the buffers are this caller's own, and the error flag is read
+                # under the GIL the call holds (the machine code runs with it held)
+                b0[k0] = v0
+                b1[k1] = v1
+                b2[k2] = v2
+                r = fn(*addresses)
+                if flag.value:
+                    self._raise()
+                return r
+        else:
+            def call(*values):
+                for (buf, k), v in zip(setters, values):
+                    buf[k] = v
+                r = fn(*addresses)
+                if flag.value:
+                    self._raise()
+                return r
+
+        call.keep = keep                  # the buffers and the arrays live as long as it
+        return call
+
     def __call__(self, *args):
         if len(args) != self._nargs:
             raise TypeError(f"{self.__name__}() takes {self._nargs} arguments, "

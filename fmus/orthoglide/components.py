@@ -23,6 +23,7 @@ A failure raises :class:`ComponentError` with a sentence for the user.
 """
 from __future__ import annotations
 
+import array
 from dataclasses import dataclass
 
 import numpy as np
@@ -102,7 +103,7 @@ class ComponentModel:
 class StepArrays:
     """A compiled step and the arrays it runs on, as a master drives it without the
     component's attributes (the in-process mode): ``call(op, p, x, u, y, t, h)`` returns
-    a status, 0 or the code whose sentence is ``message(x)``; ``inputs`` and ``outputs``
+    a status, 0 or the code whose sentence is ``message()``; ``inputs`` and ``outputs``
     name the entries of ``u`` and ``y``; ``address`` is the machine code's C entry point
     (:mod:`native_code`'s signature) and ``error_address`` the flag it sets if it raised,
     or None where numba runs the step."""
@@ -123,70 +124,97 @@ class StepArrays:
     def message(self) -> str:
         return L.message(self.entry, self.x)
 
+    def bound(self):
+        """``go(op, t, h) -> status`` on these arrays (the machine code's prepared call
+        where the step is machine code: a third of a plain call's cost)."""
+        fn = self.call
+        if hasattr(fn, "bound"):
+            return fn.bound(L.STEP, self.p, self.x, self.u, self.y, 0.0, 0.0, free=(0, 5, 6))
+        p, x, u, y = self.p, self.x, self.u, self.y
+        return lambda op, t, h: fn(op, p, x, u, y, t, h)
+
+
+class Slot(property):
+    """A property kept in entry ``index`` of the component's input or output values
+    (``array``: ``_ua`` or ``_ya``, Python arrays of doubles, which the step's ``u`` and
+    ``y`` view); the FMI adapters read ``array`` and ``index`` to reach it directly."""
+
+    def __init__(self, array: str, index: int, integer: bool):
+        if integer:
+            def get(obj):
+                return int(getattr(obj, array)[index])
+        else:
+            def get(obj):
+                return getattr(obj, array)[index]
+
+        def put(obj, value):
+            getattr(obj, array)[index] = value
+
+        super().__init__(get, put)
+        self.array, self.index, self.integer = array, index, integer
+
+
+def _slot(array: str, i: int, integer: bool) -> Slot:
+    return Slot(array, i, integer)
+
 
 class CompiledComponent(ComponentModel):
     """A component whose behaviour is its compiled step :attr:`ENTRY` of
-    :mod:`orthoglide.steps`: the attributes are packed into the step's parameters and
-    inputs, and its outputs unpacked into them."""
+    :mod:`orthoglide.steps`. Its inputs and outputs are properties kept in the step's
+    arrays ``u`` and ``y`` (nothing is copied per step); its parameters are attributes,
+    packed into the step's ``p`` when it is initialised."""
 
     #: the compiled step's name (:data:`orthoglide.layout.ENTRIES`)
     ENTRY = ""
 
-    @classmethod
-    def _layout_of(cls):
-        if "_layout" not in cls.__dict__:
-            params = cls.variables("parameter")
-            cls._layout = (
-                tuple(v.name for v in params),
-                {v.name: v.choices for v in params if v.type == "String"},
-                tuple(v.name for v in cls.variables("input")),
-                tuple((v.name, v.type == "Integer") for v in cls.variables("output")))
-        return cls._layout
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if not cls.VARIABLES:
+            return
+        for i, v in enumerate(cls.variables("input")):
+            setattr(cls, v.name, _slot("_ua", i, v.type == "Integer"))
+        for i, v in enumerate(cls.variables("output")):
+            setattr(cls, v.name, _slot("_ya", i, v.type == "Integer"))
+
+    def __init__(self) -> None:
+        # Python arrays (an entry reads as a Python float, as FMI getters want) that the
+        # step's numpy arrays view
+        self._ua = array.array("d", [0.0] * max(1, len(self.variables("input"))))
+        self._ya = array.array("d", [0.0] * max(1, len(self.variables("output"))))
+        self._u = np.frombuffer(self._ua, dtype=np.float64)
+        self._y = np.frombuffer(self._ya, dtype=np.float64)
+        super().__init__()
 
     def step_arrays(self) -> StepArrays:
-        """The step and new arrays: the parameters and inputs packed from the attributes,
-        the outputs at their current values (ComponentError for a String parameter that
-        is not one of its choices)."""
-        names, strings, inputs, outputs = self._layout_of()
-        p = np.zeros(len(names))
-        for i, name in enumerate(names):
-            value = getattr(self, name)
-            if name in strings:
-                choices = strings[name]
-                if str(value) not in choices:
-                    raise ComponentError(f"{type(self).__name__}: {name}: expected one of "
-                                         f"{', '.join(choices)} instead of {value!r}")
-                value = choices.index(str(value))
+        """The step on new parameters (packed from the attributes) and state, and this
+        component's inputs and outputs (ComponentError for a String parameter that is
+        not one of its choices)."""
+        params = self.variables("parameter")
+        p = np.zeros(len(params))
+        for i, v in enumerate(params):
+            value = getattr(self, v.name)
+            if v.type == "String":
+                if str(value) not in v.choices:
+                    raise ComponentError(f"{type(self).__name__}: {v.name}: expected one of "
+                                         f"{', '.join(v.choices)} instead of {value!r}")
+                value = v.choices.index(str(value))
             p[i] = float(value)
-        u = np.array([float(getattr(self, n)) for n in inputs] or [0.0])
-        y = np.array([float(getattr(self, n)) for n, _ in outputs] or [0.0])
         fn = getattr(k, "step_" + self.ENTRY)
         return StepArrays(fn, getattr(fn, "address", None), getattr(fn, "error_address", None),
-                          p, np.zeros(L.N_STATE[self.ENTRY]), u, y, inputs,
-                          tuple(n for n, _ in outputs), self.ENTRY)
-
-    def _pack_inputs(self) -> None:
-        u = self._a.u
-        for i, name in enumerate(self._layout[2]):
-            u[i] = getattr(self, name)
-
-    def _publish(self) -> None:
-        for (name, integer), value in zip(self._layout[3], self._a.y.tolist()):
-            setattr(self, name, int(value) if integer else value)
+                          p, np.zeros(L.N_STATE[self.ENTRY]), self._u, self._y,
+                          tuple(v.name for v in self.variables("input")),
+                          tuple(v.name for v in self.variables("output")), self.ENTRY)
 
     def initialize(self) -> None:
         self._check_parameters()
         a = self._a = self.step_arrays()
-        if a.call(L.INIT, a.p, a.x, a.u, a.y, 0.0, 0.0):
+        self._go = a.bound()
+        if self._go(L.INIT, 0.0, 0.0):
             raise ComponentError(a.message())
-        self._publish()
 
     def step(self, t: float, h: float) -> None:
-        a = self._a
-        self._pack_inputs()
-        if a.call(L.STEP, a.p, a.x, a.u, a.y, t, h):
-            raise ComponentError(a.message())
-        self._publish()
+        if self._go(L.STEP, t, h):
+            raise ComponentError(self._a.message())
 
 
 class Plant(CompiledComponent):

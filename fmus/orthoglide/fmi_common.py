@@ -39,7 +39,22 @@ def description(v: Var) -> str:
 
 
 def accessors(comp, name: str):
-    """(getter, setter) of one variable, kept as an attribute of the component object."""
+    """(getter, setter) of one variable, kept as an attribute of the component object, or,
+    for a compiled component's input or output (a :class:`orthoglide.components.Slot`),
+    in its array of values, reached directly (a few hundred ns less a value)."""
+    import functools
+
+    slot = getattr(type(comp), name, None)
+    if getattr(slot, "array", None) is not None:
+        values = getattr(comp, slot.array)
+        get = functools.partial(values.__getitem__, slot.index)
+        if slot.integer:
+            raw = get
+
+            def get():
+                return int(raw())
+        return get, functools.partial(values.__setitem__, slot.index)
+
     def get():
         return getattr(comp, name)
 

@@ -57,11 +57,15 @@ def _kind(t: str) -> int:
 
 #: with ``loop="auto"``, a run of fewer component steps (ticks x components) than these
 #: takes the Python loop unless the compiled one is loaded already. Where its machine code
-#: is built (:mod:`native_code`, the usual case), loading it costs about 10 ms, what the
-#: Python loop spends on some 3,000 FMU steps (about 3.6 us each more than the compiled
-#: loop's): measured on 4 C FMUs in fresh processes, 2,000 ticks took 0.019 s compiled,
-#: loading included, and 0.032 s in Python, 500 ticks 0.012 s and 0.008 s ...
-MIN_STEPS_NATIVE = 3_000
+#: is built (:mod:`native_code`, the usual case) and llvmlite is imported already (the
+#: model's code is loaded: in-process, pythonfmu FMUs), loading it costs next to nothing:
+#: measured in fresh processes on the square in-process, 2,800 steps took 75 ms compiled
+#: (the whole simulate) and 85 ms in Python ...
+MIN_STEPS_NATIVE = 1_000
+#: ... where llvmlite must be imported for it (FMU mode with standalone FMUs), about 36 ms
+#: more, what the Python loop spends on some 7,000 steps more than the compiled one (5,600
+#: steps: 115 ms in Python, 118 ms compiled; 11,200 steps: 157 and 130 ms) ...
+MIN_STEPS_NATIVE_COLD = 7_000
 #: ... where it is not, numba compiles it and builds that code: about 70 ms in a process
 #: that has numba imported, some 20,000 FMU steps ...
 MIN_STEPS = 20_000
@@ -109,6 +113,8 @@ def _worth_loading(steps: int) -> bool:
         return False
     if steps >= MIN_STEPS_COLD or (steps >= MIN_STEPS and "numba" in sys.modules):
         return True
+    if steps < MIN_STEPS_NATIVE_COLD and "llvmlite" not in sys.modules:
+        return False
     return _machine_code_built()
 
 
@@ -142,7 +148,8 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
     """Why the compiled loop does not run these slots (None: it does). ``loop``:
     ``python`` never, ``compiled`` wherever it can, ``auto`` also not for a short run in a
     process that has not loaded it (:data:`MIN_STEPS_NATIVE` where its machine code is
-    built, else :data:`MIN_STEPS` with numba imported, :data:`MIN_STEPS_COLD` without)."""
+    built and llvmlite imported, :data:`MIN_STEPS_NATIVE_COLD` where llvmlite is not, else
+    :data:`MIN_STEPS` with numba imported, :data:`MIN_STEPS_COLD` without)."""
     from .instances import FmuInstance, FmuInstance3, StepInstance
 
     if loop == "python":

@@ -8,9 +8,11 @@ no name look-up and no allocation per step.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import functools
 import operator
+import sys
 import shutil
 import tempfile
 from collections.abc import Sequence
@@ -104,6 +106,31 @@ def _forget_unpacked() -> None:
     for folder in _UNPACKED.values():
         shutil.rmtree(folder, ignore_errors=True)
     _UNPACKED.clear()
+
+
+@contextlib.contextmanager
+def _sys_path_kept(ours: bool = False):
+    """A pythonfmu FMU puts its ``resources`` folder first on the host's ``sys.path`` when
+    it is instantiated, where it would shadow the master's own packages for every later
+    import, and for the processes the master spawns (multiprocessing and Dask pass
+    ``sys.path`` on): an FMU's copy of a package would be imported in their place, even
+    from the end of the path (an editable install's packages are found after it). What
+    one of our FMUs adds is taken out again (its modules are imported by then); what
+    another tool's adds is moved to the end, where it still serves that FMU's later
+    imports."""
+    before = list(sys.path)
+    try:
+        yield
+    finally:
+        added = [p for p in sys.path if p not in before]
+        if added:
+            kept = [p for p in sys.path if p not in added]
+            sys.path[:] = kept if ours else kept + added
+
+
+def _ours(md) -> bool:
+    """Whether an FMU is one of this project's (its model description's author)."""
+    return (getattr(md, "author", None) or "") == "orthoglide-cosim"
 
 
 _SPECS: dict[type, list] = {}    # a slave class -> its FMI functions' ctypes declarations
@@ -418,7 +445,8 @@ class FmuInstance(_FmuBase):
             self.slave = _fast(FMU2Slave)(guid=md.guid, unzipDirectory=self._unzipdir,
                                    modelIdentifier=md.coSimulation.modelIdentifier,
                                    instanceName=comp.name)
-            self.slave.instantiate(callbacks=cb, loggingOn=True)
+            with _sys_path_kept(_ours(md)):
+                self.slave.instantiate(callbacks=cb, loggingOn=True)
         except Exception as exc:  # a missing FMI function, or fmi2Instantiate returned NULL
             reason = self._last_message() or f"{type(exc).__name__}: {exc}"
             if self.slave is not None:
@@ -604,7 +632,8 @@ class FmuInstance3(_FmuBase):
             self.slave = _fast(FMU3Slave)(guid=md.guid, unzipDirectory=self._unzipdir,
                                    modelIdentifier=md.coSimulation.modelIdentifier,
                                    instanceName=comp.name)
-            self.slave.instantiate(loggingOn=True, logMessage=logger)
+            with _sys_path_kept(_ours(md)):
+                self.slave.instantiate(loggingOn=True, logMessage=logger)
         except Exception as exc:
             if self._owned:
                 shutil.rmtree(self._unzipdir, ignore_errors=True)

@@ -40,8 +40,9 @@ from orthoglide import interface, layout
 from orthoglide.fmi_common import UNITS, VERSION, description as _description
 
 MODEL_DIR = Path(orthoglide.__file__).resolve().parent
-FMUS_DIR = MODEL_DIR.parent
-C_DIR = FMUS_DIR / "native"
+#: the C FMI layer (fmus/native of the repository, found from this file: not from the
+#: model package, of which a pythonfmu FMU holds a copy)
+C_DIR = Path(__file__).resolve().parents[2] / "fmus" / "native"
 #: flavour -> FMI version of our standalone FMUs
 FLAVOURS = {"native": "2.0", "native-fmi3": "3.0"}
 #: the kinds with a compiled step, hence a standalone FMU
@@ -108,7 +109,32 @@ def _find_compiler(chosen: str, cc: str) -> list[str]:
 
 @functools.lru_cache(maxsize=None)
 def _identity(cc: tuple[str, ...]) -> str:
-    return _compiler_identity(list(cc))
+    """What the compiler says it is (``--version``), kept in the user cache by its
+    executable's path, size and time (running it costs a process: some 10 ms a run)."""
+    from native_code import cache_root
+
+    exe = shutil.which(cc[0]) or cc[0]
+    try:
+        st = Path(exe).resolve().stat()
+        key = f"{' '.join(cc)}|{Path(exe).resolve()}|{st.st_size}|{st.st_mtime_ns}"
+    except OSError:
+        return _compiler_identity(list(cc))
+    store = cache_root() / "compilers.json"
+    try:
+        known = json.loads(store.read_text())
+        if isinstance(known, dict) and isinstance(known.get(key), str):
+            return known[key]
+    except (OSError, ValueError):
+        known = {}
+    found = _compiler_identity(list(cc))
+    try:
+        store.parent.mkdir(parents=True, exist_ok=True)
+        tmp = store.with_name(f"{store.name}.{os.getpid()}")
+        tmp.write_text(json.dumps({**(known if isinstance(known, dict) else {}), key: found}))
+        os.replace(tmp, store)
+    except OSError:
+        pass                                    # a cache that cannot be written: no cache
+    return found
 
 
 def _compiler_identity(cc: list[str]) -> str:

@@ -215,14 +215,14 @@ import master.cli
 from pathlib import Path
 t1 = time.perf_counter()
 from master.cosim import kinds, scenario
-from master.cosim.pipeline import flavoured, prebuild, simulate
+from master.cosim.pipeline import _prepare, flavoured, prebuild, simulate
 from master.cosim.results import RunFiles
 from master.study import metrics
 sc = scenario.load(Path(sys.argv[1]))
 t2 = time.perf_counter()
 prebuild(flavoured([sc]), Path(sys.argv[2]))
 t3 = time.perf_counter()
-loaded = [lib.prepare() for lib in kinds.libraries()]
+loaded = [_prepare(lib, False, None, sc, "fmu") for lib in kinds.libraries()]
 t4 = time.perf_counter()
 files = RunFiles(Path(sys.argv[3]), sc, measure=metrics.accuracy)
 res = simulate(sc, "fmu", Path(sys.argv[2]), sink=files.rows)
