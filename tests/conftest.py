@@ -65,9 +65,11 @@ def dask_scheduler():
             p.wait(timeout=20)
 
 
-def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
-    """Run ``python -m master ARGS`` as a user would; returns the completed process."""
-    env = dict(os.environ)
+def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300,
+            env: dict | None = None) -> subprocess.CompletedProcess:
+    """Run ``python -m master ARGS`` as a user would (with ``env`` added to the
+    environment); returns the completed process."""
+    env = {**os.environ, **(env or {})}
     return subprocess.run([sys.executable, "-m", "master", *args], cwd=cwd or REPO,
                           capture_output=True, text=True, timeout=timeout, env=env)
 

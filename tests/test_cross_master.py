@@ -65,11 +65,14 @@ def test_other_master_gives_our_trajectory(each_controller, tmp_path, tool):
     b = ours[:, [1 + cols.index(c) for c in pos]]
     assert np.max(np.abs(a - b)) < 1e-9
     assert np.max(np.abs(b[:, 0] - b[0, 0])) > 0.049      # the square was run
-    # every output both record agrees too (the forces to a few 1e-10 N)
+    # every output both record agrees too: libcosim's bit for bit (it steps at the exact
+    # communication points ours does), ecos' to a few 1e-10 N (its clock sums its steps)
     common = [c for c in cols if c in theirs_cols]
     assert len(common) >= 25
     for c in common:
         x, y = theirs[:, 1 + theirs_cols.index(c)], ours[:, 1 + cols.index(c)]
+        if tool == "libcosim":
+            assert np.array_equal(x, y), c
         assert np.allclose(x, y, rtol=1e-9, atol=1e-8), c
 
 

@@ -8,7 +8,7 @@ import pytest
 import yaml
 from fmpy import simulate_fmu
 
-from master.library import build
+from master.library import build, native
 from master.cosim import scenario as S
 
 from conftest import SCENARIOS, run_cli
@@ -124,6 +124,20 @@ def test_build_writes_the_variable_table(fmu_dir, tmp_path):
     for kind in build.SOURCES:
         assert f"### {kind} ({kind}.fmu)" in doc
     assert "| `sigma` | parameter | fixed | Real | m |" in doc
+    for kind in native.KINDS:                       # and every standalone FMU, both FMIs
+        for flavour in native.FLAVOURS:
+            assert native.is_fresh(kind, fmu_dir, flavour), (kind, flavour)
+            assert f"{kind}.fmu" in proc.stdout
+
+
+def test_build_says_why_a_standalone_fmu_cannot_be_built(tmp_path):
+    proc = run_cli("build", "--flavour", "native", "--out", str(tmp_path),
+                   env={"ORTHOGLIDE_CC": str(tmp_path / "no-such-cc")})
+    assert proc.returncode == 1
+    assert "Traceback" not in proc.stderr
+    line, = [ln for ln in proc.stderr.splitlines() if ln.startswith("error:")]
+    assert "plant (native)" in line and "vision_ctc (native)" in line
+    assert "no-such-cc does not run" in line
 
 
 @pytest.mark.parametrize("kind", list(build.SOURCES))

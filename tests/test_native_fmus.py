@@ -391,11 +391,12 @@ def test_zig_builds_the_same_fmu(fmu_dir, tmp_path, monkeypatch):
 
 def test_where_no_standalone_fmu_exists_the_run_says_so(tmp_path):
     """The image camera has no compiled step: its pythonfmu FMU runs, and the run says so
-    (once), whatever the flavour asked."""
+    (once, and in the run's first line), whatever the flavour asked."""
     proc = run_cli("run", str(SCENARIOS / "square_image_camera.yaml"), "--out",
                    str(tmp_path / "out"), "--flavour", "native")
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.count("camera_image has no standalone FMU") == 1
+    assert "4 FMUs (3 native, 1 pythonfmu)" in proc.stdout.splitlines()[0]
 
 
 def test_a_pythonfmu_fmu_never_loads_numba_in_its_host(fmu_dir, tmp_path):

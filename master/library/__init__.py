@@ -98,6 +98,10 @@ class Orthoglide:
                            "pythonfmu FMUs run")
         return build.build(kind, fmu_dir)[0]
 
+    def build_of(self, kind: str, flavour: str | None) -> str | None:
+        """The build ``kind`` runs in when asked for ``flavour`` (its fallback included)."""
+        return "pythonfmu" if self._native(kind, flavour, None) is not None else flavour
+
     def stale(self, kinds, fmu_dir: Path) -> list[str]:
         from . import native
 
