@@ -57,10 +57,12 @@ def prebuild(pairs, fmu_dir: Path | None = None, report=None) -> None:
         stale = lib.stale(mine, where)
         if stale and report:
             report(f"building {len(stale)} FMU(s) into {where}: {', '.join(stale)} ...")
+        there = set(where.rglob("*.fmu")) if stale and where.is_dir() else set()
         for kind, flavour in mine:
             path = lib.fmu(kind, where, flavour, report)   # says what it cannot build
             if kind in stale and report:
-                report(f"built {path} (its sources changed)")
+                why = "its sources changed" if path in there else "not built before"
+                report(f"built {path} ({why})")
 
 
 def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
