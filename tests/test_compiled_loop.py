@@ -150,8 +150,10 @@ def test_a_failing_fmu_stops_the_compiled_loop_where_it_stops_the_python_one(fau
 
 
 def test_a_system_the_compiled_loop_cannot_run_says_why(fmu_dir):
-    sc = scenario.load(SCENARIOS / "square_image_camera.yaml")
-    assert simulate(sc, "in-process", loop="compiled").loop.startswith(
+    raw = scenario.read_raw(SCENARIOS / "square.yaml")
+    raw["components"]["camera"]["isolation"] = "process"
+    sc = scenario.from_dict(raw, SCENARIOS / "square.yaml")
+    assert simulate(sc, "fmu", fmu_dir, loop="compiled").loop.startswith(
         "python: camera is not an FMI 2.0 or 3.0 FMU in this process, nor a compiled step")
     sc = scenario.load(SCENARIOS / "square.yaml")
     assert simulate(sc, "fmu", fmu_dir, loop="python").loop == "python: asked for"

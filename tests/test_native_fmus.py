@@ -97,18 +97,17 @@ def test_the_library_needs_no_python(native_fmus, kind, flavour, tmp_path):
 
 
 @pytest.mark.skipif(shutil.which("objdump") is None, reason="objdump not on the PATH")
-def test_the_code_is_for_a_generic_cpu(native_fmus, tmp_path):
-    """No AVX or FMA instruction: the step's code is for any x86-64, not this machine."""
-    with zipfile.ZipFile(native_fmus["plant", "native"]) as z:
-        z.extract("binaries/linux64/orthoglide_plant.so", tmp_path)
-    text = subprocess.run(["objdump", "-d", str(tmp_path / "binaries/linux64/orthoglide_plant.so")],
+@pytest.mark.parametrize("kind", ["plant", "camera_image"])
+def test_the_code_is_for_a_generic_cpu(native_fmus, tmp_path, kind):
+    """No AVX or FMA instruction: the step's code is for any x86-64, not this machine (the
+    image camera's loops over pixels are where a compiler would vectorise)."""
+    lib = f"binaries/linux64/{native.identifier(kind)}.so"
+    with zipfile.ZipFile(native_fmus[kind, "native"]) as z:
+        z.extract(lib, tmp_path)
+    text = subprocess.run(["objdump", "-d", str(tmp_path / lib)],
                           capture_output=True, text=True).stdout
     assert "sqrtsd" in text                          # the step is there
     assert not any(w in text for w in ("ymm", "vfmadd", "vaddsd", "vmulsd"))
-
-
-INPUTS = {"trajectory": 21, "encoders": 21, "camera": 21, "vision_ctc": 21,
-          "cartesian_ctc": 21, "joint_ctc": 21, "single_axis": 21, "plant": 21}
 
 
 @pytest.mark.parametrize("kind,flavour", PAIRS)
@@ -117,7 +116,7 @@ def test_each_standalone_fmu_runs_alone_in_fmpy(native_fmus, kind, flavour):
     its start values, and gets what the component gives."""
     res = simulate_fmu(str(native_fmus[kind, flavour]), stop_time=0.05,
                        output_interval=0.0025, fmi_type="CoSimulation")
-    assert len(res) == INPUTS[kind]
+    assert len(res) == 21                             # 50 ms of 2.5 ms steps
     assert all(np.isfinite(res[name]).all() for name in res.dtype.names[1:])
 
 
@@ -218,7 +217,7 @@ def test_every_scenario_gives_the_same_bits_in_every_flavour_and_mode(path, fmu_
         assert r.columns == ref.columns
         assert np.array_equal(r.data, ref.data), (r.mode, r.loop)
         assert r.data.tobytes() == ref.data.tobytes()      # the signs of zeros too
-    assert runs[0].loop == "compiled" or any(c.kind == "camera_image" for c in sc.components)
+    assert runs[0].loop == "compiled"
 
 
 @pytest.mark.parametrize("flavour", FLAVOURS + ["pythonfmu", "in-process"])
@@ -322,6 +321,62 @@ def test_a_refused_call_is_an_error_with_its_reason(native_fmus):
     fmu.freeInstance()
 
 
+@pytest.mark.parametrize("values,text", [
+    ({"exposure": 0.003}, "latency: 0.0025 s is shorter than the exposure (0.003 s)"),
+    ({"window_px": 300}, "window_px = 300: expected an integer from 3 to 255"),
+    ({"blur_samples": 0}, "blur_samples = 0: expected an integer from 1 to 1000"),
+    ({"threshold": 250.0}, "threshold: 250 is at or above the blobs' peak grey level (220)"),
+])
+def test_the_image_camera_refuses_what_it_cannot_do(native_fmus, values, text):
+    """The image camera's standalone FMU checks what no master may have checked (a window
+    larger than the memory it keeps, an exposure past the latency): fmi2Error with the
+    reason, logged, when initialisation ends."""
+    from fmpy.fmi1 import FMICallException
+
+    fmu, vr, messages = _fmu2(native_fmus["camera_image", "native"], "ci")
+    fmu.setupExperiment(startTime=0.0)
+    for name, value in values.items():
+        if isinstance(value, int):
+            fmu.setInteger([vr[name]], [value])
+        else:
+            fmu.setReal([vr[name]], [value])
+    fmu.enterInitializationMode()
+    with pytest.raises(FMICallException) as exc:
+        fmu.exitInitializationMode()
+    assert exc.value.status == 3
+    assert any(st == 3 and text in m for st, m in messages), messages
+    fmu.freeInstance()
+
+
+def test_the_image_camera_fmu_state_is_saved_and_restored(native_fmus):
+    """Its whole state (the poses it keeps, the frames waiting, the windows) saved,
+    serialised and restored: the frames after it repeat to the last bit."""
+    fmu, vr, _ = _fmu2(native_fmus["camera_image", "native"], "ci")
+    fmu.setupExperiment(startTime=0.0)
+    fmu.setReal([vr["latency"], vr["jitter"]], [0.004, 0.001])
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    pos = [vr["x"], vr["y"], vr["z"]]
+    out = [vr[n] for n in ("x_m", "y_m", "z_m", "t_frame")]
+
+    def run(k0, k1):
+        rows = []
+        for k in range(k0, k1):
+            fmu.setReal(pos, [0.01 * np.sin(k / 40), 0.01 * (1 - np.cos(k / 40)), 0.0])
+            fmu.doStep(k * 0.0025, 0.0025)
+            rows.append(fmu.getReal(out) + fmu.getInteger([vr["frame"], vr["lost"]]))
+        return rows
+
+    run(0, 20)
+    state = fmu.deSerializeFMUstate(fmu.serializeFMUstate(fmu.getFMUstate()))
+    first = run(20, 40)
+    fmu.setFMUstate(state)
+    assert run(20, 40) == first
+    assert first[-1][4] > 30 and first[-1][5] == 0      # frames delivered, none lost
+    fmu.terminate()
+    fmu.freeInstance()
+
+
 def test_the_fmu_state_is_saved_and_restored(native_fmus):
     """fmi2GetFMUstate, serialised and read back, then fmi2SetFMUstate: the steps after it
     repeat to the last bit."""
@@ -390,12 +445,20 @@ def test_zig_builds_the_same_fmu(fmu_dir, tmp_path, monkeypatch):
 
 
 def test_where_no_standalone_fmu_exists_the_run_says_so(tmp_path):
-    """The image camera has no compiled step: its pythonfmu FMU runs, and the run says so
-    (once, and in the run's first line), whatever the flavour asked."""
-    proc = run_cli("run", str(SCENARIOS / "square_image_camera.yaml"), "--out",
-                   str(tmp_path / "out"), "--flavour", "native")
+    """encoders_fmi3 is the pythonfmu3 FMU of the encoders, with no standalone build: it
+    runs as it is, and the run says so (once, and in the run's first line), whatever the
+    flavour asked."""
+    import yaml
+
+    from master.cosim import scenario as S
+
+    raw = S.read_raw(SCENARIOS / "square_joint_ctc.yaml")
+    raw["components"]["encoders"]["fmu"] = "encoders_fmi3"
+    path = tmp_path / "fmi3_encoders.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    proc = run_cli("run", str(path), "--out", str(tmp_path / "out"), "--flavour", "native")
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.count("camera_image has no standalone FMU") == 1
+    assert proc.stdout.count("encoders_fmi3 has no standalone FMU") == 1
     assert "4 FMUs (3 native, 1 pythonfmu)" in proc.stdout.splitlines()[0]
 
 

@@ -308,7 +308,7 @@ class Camera(CompiledComponent):
         super().step(t, h)
 
 
-class ImageCamera(ComponentModel):
+class ImageCamera(CompiledComponent):
     """The paper's visual measure at the image level (:mod:`orthoglide.vision`).
 
     A frame is triggered at t_k = k / frame_rate (the controller's synchronisation
@@ -325,7 +325,11 @@ class ImageCamera(ComponentModel):
     from the true optics by errors drawn once from ``seed`` (``calib_*``), which give a
     static bias. The measure is stamped with the mid-exposure instant (``t_frame``) and
     delivered at the first step end >= t_k + latency + a jitter drawn per frame
-    (|normal| of standard deviation ``jitter``).
+    (|normal| of standard deviation ``jitter``), in the order the frames were taken. The
+    behaviour is the compiled step :func:`orthoglide.steps.camera_image` (its noise from
+    :mod:`orthoglide.noise`, the same in every mode and FMU); it keeps the last
+    :data:`orthoglide.layout.CI_HISTORY_N` poses it was given, and at most
+    :data:`orthoglide.interface.CAMERA_QUEUE` frame periods of latency.
 
     Geometry (assumptions; the paper gives none): the camera looks along the machine's -Z
     axis at ``target_x/y/z`` (default: the isotropic pose) from ``distance``, image x
@@ -335,7 +339,7 @@ class ImageCamera(ComponentModel):
     """
 
     ROLE = "sensor"
-
+    ENTRY = "camera_image"
     DESCRIPTION = ("Image-level camera: blobs rendered with motion blur, noise and "
                    "quantisation, centroids, POSIT, calibration error, latency and jitter")
     VARIABLES = I.CAMERA_IMAGE
@@ -360,127 +364,27 @@ class ImageCamera(ComponentModel):
         if float(values["threshold"]) >= float(values["background"]) + float(values["blob_peak"]):
             out.append(("threshold", "at or above the blobs' peak grey level: no blob would "
                                      "ever be seen"))
+        if latency * rate > I.CAMERA_QUEUE and not (stop_time > 0.0 and latency >= stop_time):
+            out.append(("latency", f"{latency:g} s is more than {I.CAMERA_QUEUE} frame periods "
+                                   f"at {rate:g} Hz (the most frames a camera holds)"))
         for name in ("focal_px", "distance", "pattern_size", "blob_sigma_px"):
             if not float(values[name]) > 0.0:
                 out.append((name, f"expected a value > 0 instead of {values[name]}"))
         if step_hz > 0.0:
             out += frame_timing_problems(rate, step_hz)
+            if exposure > (L.CI_HISTORY_N - 2) / step_hz:
+                out.append(("exposure", f"{exposure:g} s spans more than "
+                                        f"{L.CI_HISTORY_N - 2} of the camera's steps at "
+                                        f"{step_hz:g} Hz (the poses it keeps)"))
         return out
 
-    # -- set-up ---------------------------------------------------------------------------
     def initialize(self) -> None:
-        from . import vision
-
-        self._check_parameters()
-        self._v = vision
-        rng = np.random.Generator(np.random.PCG64(int(self.seed)))
-        self._rng = rng
-        s = float(self.pattern_size)
-        self._pattern = np.array([[0, 0, 0], [s, 0, 0], [0, s, 0], [-s, -s, 0],
-                                  [s, s, 0.5 * s]], dtype=float)
-        self._pinv = np.linalg.pinv(self._pattern[1:] - self._pattern[0])
-        target = np.array([float(self.target_x), float(self.target_y), float(self.target_z)])
-        eye = target + np.array([0.0, 0.0, float(self.distance)])
-        self._R, self._t = vision.look_at(eye, target, np.array([0.0, 1.0, 0.0]))
-        c = 0.5 * (int(self.roi_px) - 1)
-        f = float(self.focal_px)
-        self._K = np.array([[f, 0.0, c], [0.0, f, c], [0.0, 0.0, 1.0]])
-        # the calibration the pose is computed with: the truth with errors drawn once
-        rot = float(self.calib_rotation) * rng.standard_normal(3)
-        self._R_cal = vision.rotation(*rot) @ self._R
-        eye_cal = eye + float(self.calib_translation) * rng.standard_normal(3)
-        self._t_cal = -self._R_cal @ eye_cal
-        self._K_cal = self._K.copy()
-        self._K_cal[0, 0] = self._K_cal[1, 1] = f * (1.0 + float(self.calib_focal)
-                                                      * rng.standard_normal())
-        self._period = 1.0 / float(self.frame_rate)
-        self._eps = 1e-9 * self._period
-        self._latency = float(self.latency)
-        self._exposure = float(self.exposure)
         self._checked_h = None
-        pose = np.array([float(self.x), float(self.y), float(self.z)])
-        self._history = [(-1.0, pose), (0.0, pose)]     # at rest before t = 0
-        self._centres = self._pixels(np.array([pose]))[0]   # the windows start on the blobs
-        self._next_k = 0
-        self._taken = []        # triggered, not yet rendered: t_k
-        self._pending = []      # rendered, not yet delivered: (t_due, t_mid, x, y, z or None)
-        self.frame = 0
-        self.lost = 0
-        self.t_frame = -self._period
-        first = self._measure(-self._period)              # a frame of the initial pose
-        self.x_m, self.y_m, self.z_m = first if first is not None else pose
-        self._advance(0.0)
+        super().initialize()
 
-    def _pixels(self, poses: np.ndarray) -> np.ndarray:
-        """True pixel positions (S, N, 2) of the blobs for platform positions (S, 3)."""
-        pts = poses[:, None, :] + self._pattern[None, :, :]
-        cam = pts @ self._R.T + self._t
-        return self._v.project(cam, self._K, float(self.k1), float(self.k2))
-
-    def _pose_at(self, times: np.ndarray) -> np.ndarray:
-        """Platform positions at ``times``, linear between the samples the camera has."""
-        ts = np.array([t for t, _ in self._history])
-        ps = np.array([p for _, p in self._history])
-        return np.stack([np.interp(times, ts, ps[:, a]) for a in range(3)], axis=-1)
-
-    def _measure(self, t_k: float):
-        """Render, track and solve the frame triggered at t_k: the platform position, or
-        None if a blob is lost."""
-        v = self._v
-        n = int(self.blur_samples)
-        te = self._exposure
-        times = t_k + te * (np.arange(n) + 0.5) / n if te > 0.0 else np.full(1, t_k)
-        paths = self._pixels(self._pose_at(times))                 # (S, N, 2)
-        size = int(self.window_px)
-        origins = v.windows(self._centres, size)
-        image = v.render(paths, origins, size, float(self.blob_sigma_px),
-                         float(self.blob_peak), float(self.background))
-        image = v.sensor(image, float(self.pixel_noise), int(self.bits), self._rng)
-        roi = int(self.roi_px)
-        grid = np.arange(size)
-        inside = ((origins[:, None, 1, None] + grid[None, :, None] >= 0)
-                  & (origins[:, None, 1, None] + grid[None, :, None] < roi)
-                  & (origins[:, None, None, 0] + grid[None, None, :] >= 0)
-                  & (origins[:, None, None, 0] + grid[None, None, :] < roi))
-        image = np.where(inside, image, 0.0)                      # not read: outside the ROI
-        found, mass = v.centroids(image, origins, float(self.threshold))
-        if np.any(mass <= 0.0):
-            return None
-        self._centres = found
-        xy = v.undistort(found, self._K_cal, float(self.k1), float(self.k2))
-        R, T, _ = v.posit(self._pattern, xy, pinv=self._pinv)
-        return self._R_cal.T @ (T - self._t_cal)
-
-    # -- stepping -------------------------------------------------------------------------
     def step(self, t: float, h: float) -> None:
-        now = t + h
-        self._check_step(h)
-        self._history.append((now, np.array([float(self.x), float(self.y), float(self.z)])))
-        if len(self._history) > 64:
-            del self._history[:-32]
-        self._advance(now)
-
-    def _advance(self, now: float) -> None:
-        eps = self._eps
-        while self._next_k * self._period <= now + eps:          # the trigger
-            self._taken.append(self._next_k * self._period)
-            self._next_k += 1
-        # a frame is rendered once its exposure is over (its poses are known)
-        while self._taken and self._taken[0] + self._exposure <= now + eps:
-            t_k = self._taken.pop(0)
-            pose = self._measure(t_k)
-            due = t_k + self._latency + abs(float(self.jitter) * self._rng.standard_normal()) \
-                if float(self.jitter) > 0.0 else t_k + self._latency
-            self._pending.append((due, t_k + 0.5 * self._exposure, pose))
-        pend = self._pending
-        while pend and pend[0][0] <= now + eps:
-            _, t_mid, pose = pend.pop(0)
-            if pose is None:
-                self.lost += 1
-                continue
-            self.t_frame = t_mid
-            self.x_m, self.y_m, self.z_m = (float(a) for a in pose)
-            self.frame += 1
+        self._check_step(h)          # the sentences of problems() for this step size
+        super().step(t, h)
 
 
 class TrajectorySource(CompiledComponent):

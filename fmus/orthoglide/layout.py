@@ -101,6 +101,93 @@ CAMERA_MESSAGES = {
     CAMERA_STEP: "a step of %g s: expected a step size > 0 s",
 }
 
+# -- the image camera ---------------------------------------------------------------------
+_ip = I.index(I.CAMERA_IMAGE, "parameter")
+IP = _ip                        # every parameter's place, by name
+#: the poses the image camera keeps (the exposure must lie within them), the frames
+#: triggered and not yet rendered, and those rendered and not yet delivered
+CI_HISTORY_N = 1024
+CI_TAKEN_N = 8
+CI_PENDING_N = I.CAMERA_QUEUE + 8
+CI_BLOBS = 5
+CI_MAX_SAMPLES = 1000           # blur_samples' and window_px's largest values
+CI_MAX_WINDOW = 255
+CI_PERIOD = REPORT
+CI_EPS = REPORT + 1
+CI_NEXT = REPORT + 2            # the next trigger's index
+CI_CHECKED = REPORT + 3         # the step size the frame timing was checked for (NaN: none)
+CI_R = REPORT + 4               # the true camera pose: R (9), t (3)
+CI_RCAL = REPORT + 16           # the calibrated one: R (9), t (3)
+CI_F = REPORT + 28              # true focal length, calibrated one, principal point (px)
+CI_FCAL = REPORT + 29
+CI_C = REPORT + 30
+CI_PATTERN = REPORT + 31        # the blobs on the platform (5 x 3)
+CI_A = CI_PATTERN + 15          # their vectors from blob 0 (4 x 3)
+CI_B = CI_A + 12                # and its pseudo-inverse (3 x 4)
+CI_CENTRES = CI_B + 12          # the windows' centres: the last centroids (5 x 2)
+CI_H_HEAD = CI_CENTRES + 10     # the poses: the oldest, how many, (t, x, y, z) each
+CI_H_COUNT = CI_H_HEAD + 1
+CI_HIST = CI_H_HEAD + 2
+CI_T_HEAD = CI_HIST + 4 * CI_HISTORY_N      # the triggers: the first, how many, t_k each
+CI_T_COUNT = CI_T_HEAD + 1
+CI_TAKEN = CI_T_HEAD + 2
+CI_P_HEAD = CI_TAKEN + CI_TAKEN_N           # the frames rendered: the first, how many,
+CI_P_COUNT = CI_P_HEAD + 1                  # (due, t_mid, found, x, y, z) each
+CI_PENDING = CI_P_HEAD + 2
+CI_POSE = CI_PENDING + 6 * CI_PENDING_N     # scratch: a pose (3), POSIT's corrections (4)
+CI_EPSV = CI_POSE + 3                       # and result (12), the centroids (10) and
+CI_RT = CI_EPSV + 4                         # their normalised coordinates (10), a blob's
+CI_FOUND = CI_RT + 12                       # path (2 per sample), the separable Gaussian
+CI_XY = CI_FOUND + 10                       # (2 per pixel of a side) and its window
+CI_PATH = CI_XY + 10
+CI_G = CI_PATH + 2 * CI_MAX_SAMPLES
+CI_IMG = CI_G + 2 * CI_MAX_WINDOW
+CAMERA_IMAGE_N = CI_IMG + CI_MAX_WINDOW * CI_MAX_WINDOW
+
+CI_RATE = 1
+CI_LATENCY = 2
+CI_EXPOSURE = 3
+CI_THRESHOLD = 4
+CI_QUEUE = 5
+CI_TIMING = 6
+CI_STEP = 7
+CI_SPAN = 8
+CI_WAITING = 9
+CI_COPLANAR = 10
+#: a parameter that must be > 0, one that must be >= 0, an integer and its range
+CI_POSITIVE = {n: 11 + i for i, n in enumerate(("focal_px", "distance", "pattern_size",
+                                                 "blob_sigma_px"))}
+CI_NONNEGATIVE = {n: 15 + i for i, n in enumerate(
+    ("latency", "jitter", "exposure", "blob_peak", "background", "threshold", "pixel_noise",
+     "calib_rotation", "calib_translation", "calib_focal"))}
+CI_INTEGERS = {n: (25 + i, lo, hi) for i, (n, lo, hi) in enumerate(
+    (("blur_samples", 1, CI_MAX_SAMPLES), ("roi_px", 1, 4096), ("bits", 0, 16),
+     ("window_px", 3, CI_MAX_WINDOW), ("seed", 0, 2 ** 31 - 1)))}
+#: the same as (parameter index, code[, lowest, highest]) rows, for the step
+CI_POSITIVE_ROWS = tuple((IP[n], c) for n, c in CI_POSITIVE.items())
+CI_NONNEGATIVE_ROWS = tuple((IP[n], c) for n, c in CI_NONNEGATIVE.items())
+CI_INTEGER_ROWS = tuple((IP[n], c, lo, hi) for n, (c, lo, hi) in CI_INTEGERS.items())
+CAMERA_IMAGE_MESSAGES = {
+    CI_RATE: "frame_rate: expected a value > 0 Hz instead of %g",
+    CI_LATENCY: "latency: %g s is shorter than the exposure (%g s): a frame cannot be out "
+                "before it is taken",
+    CI_EXPOSURE: "exposure: %g s is not shorter than the frame period (%g s)",
+    CI_THRESHOLD: "threshold: %g is at or above the blobs' peak grey level (%g): no blob "
+                  "would ever be seen",
+    CI_QUEUE: f"latency: %g s is more than {I.CAMERA_QUEUE} frame periods at %g Hz",
+    CI_TIMING: CAMERA_MESSAGES[CAMERA_TIMING],
+    CI_STEP: CAMERA_MESSAGES[CAMERA_STEP],
+    CI_SPAN: f"exposure: %g s spans more than {CI_HISTORY_N - 2} of the camera's steps of "
+             "%g s (the poses it keeps)",
+    CI_WAITING: f"at t = %.6g s more than {CI_PENDING_N} frames wait for their delivery "
+                "(latency plus jitter)",
+    CI_COPLANAR: "pattern_size = %g: the pattern's blobs are coplanar",
+    **{code: f"{n}: expected a value > 0 instead of %g" for n, code in CI_POSITIVE.items()},
+    **{code: f"{n}: expected a value >= 0 instead of %g" for n, code in CI_NONNEGATIVE.items()},
+    **{code: f"{n} = %g: expected an integer from {lo} to {hi}"
+       for n, (code, lo, hi) in CI_INTEGERS.items()},
+}
+
 # -- the trajectory -----------------------------------------------------------------------
 _tp = I.index(I.TRAJECTORY, "parameter")
 T_SHAPE, T_SIZE, T_ACCEL, T_VMAX = (_tp[n] for n in ("shape", "size", "peak_accel",
@@ -205,18 +292,21 @@ def _controller_messages(name: str) -> dict[int, str]:
 #: kind -> the name of its step in :mod:`orthoglide.steps`
 ENTRIES: dict[str, str] = {
     "plant": "plant", "encoders": "encoders", "encoders_fmi3": "encoders",
-    "camera": "camera", "trajectory": "trajectory", "single_axis": "single_axis",
+    "camera": "camera", "camera_image": "camera_image", "trajectory": "trajectory",
+    "single_axis": "single_axis",
     "joint_ctc": "joint_ctc", "cartesian_ctc": "cartesian_ctc", "vision_ctc": "vision_ctc",
 }
 #: the size of each step's state ``x``
 N_STATE: dict[str, int] = {
-    "plant": PLANT_N, "encoders": ENCODERS_N, "camera": CAMERA_N, "trajectory": TRAJECTORY_N,
+    "plant": PLANT_N, "encoders": ENCODERS_N, "camera": CAMERA_N,
+    "camera_image": CAMERA_IMAGE_N, "trajectory": TRAJECTORY_N,
     "single_axis": CONTROLLER_N, "joint_ctc": CONTROLLER_N, "cartesian_ctc": CONTROLLER_N,
     "vision_ctc": CONTROLLER_N,
 }
 #: each step's failure messages by code (printf-style; the values from the report)
 MESSAGES: dict[str, dict[int, str]] = {
     "plant": PLANT_MESSAGES, "encoders": ENCODERS_MESSAGES, "camera": CAMERA_MESSAGES,
+    "camera_image": CAMERA_IMAGE_MESSAGES,
     "trajectory": TRAJECTORY_MESSAGES, "vision_ctc": _controller_messages("VisionCTC"),
     "cartesian_ctc": _controller_messages("CartesianCTC"),
     "joint_ctc": _controller_messages("JointCTC"),

@@ -10,7 +10,7 @@ bit those of the numba dispatchers (``tests/test_native_kernels.py``).
 A wrapper's argument types come from the kernel's parameter names (:data:`ARRAY_PARAMS`
 are float64 vectors, :data:`INT_PARAMS` integers, the others float64), not from what
 numba happens to have compiled in the process: a call with an int where a float goes
-compiles another signature. The folder is keyed by the text of the kernels' sources.
+compiles another signature. The folder is keyed by the text of the package's sources.
 """
 from __future__ import annotations
 
@@ -26,13 +26,10 @@ KERNELS = ("plant_step", "joint_state", "integrate", "ctc_law", "joint_ctc_law",
            "single_axis_law", "joint_reference", "pose_from_joints", "fkm", "ikm", "deltas",
            "inverse_dynamics", "forward_dynamics", "mass_matrix", "_dinv_rows")
 #: the components' compiled steps (:mod:`orthoglide.steps`), called as ``step_<name>``
-STEPS = ("plant", "encoders", "camera", "trajectory", "single_axis", "joint_ctc",
-         "cartesian_ctc", "vision_ctc")
+STEPS = ("plant", "encoders", "camera", "camera_image", "trajectory", "single_axis",
+         "joint_ctc", "cartesian_ctc", "vision_ctc")
 ENTRIES = KERNELS + tuple(f"step_{name}" for name in STEPS)
 
-#: the source files whose text the machine code depends on
-_SOURCES = ("kernels.py", "params.py", "status.py", "native.py", "steps.py", "noise.py",
-            "interface.py", "trajectory.py", "control.py", "model.py")
 
 #: the kernels' parameters that are float64 vectors, and those that are integers (every
 #: other parameter is a float64 scalar)
@@ -42,7 +39,8 @@ INT_PARAMS = frozenset({"n_sub"})
 
 def folder() -> Path:
     """Where the kernels' machine code lives for this source text and this machine."""
-    return native_code.folder("orthoglide-kernels", [_PACKAGE_DIR / n for n in _SOURCES])
+    # every source of the package: the steps compile in what they import
+    return native_code.folder("orthoglide-kernels", sorted(_PACKAGE_DIR.glob("*.py")))
 
 
 def _argument_types(disp) -> tuple:

@@ -31,6 +31,10 @@ _TWO_PI = 2.0 * math.pi
 
 #: stream numbers of the components' draws (one key each with the seed)
 CAMERA_NOISE = 1
+#: the image camera's: its pixels' noise, its delivery jitter, its calibration errors
+IMAGE_PIXELS = 2
+IMAGE_JITTER = 3
+IMAGE_CALIBRATION = 4
 
 
 @njit(cache=True)

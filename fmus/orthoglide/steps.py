@@ -35,7 +35,9 @@ import numpy as np
 from numba import njit
 
 from . import kernels as K
+from . import interface as I
 from . import noise
+from . import vision as V
 from . import numba_cache  # noqa: F401  (installs the content-addressed numba cache)
 from .interface import CAMERA_QUEUE as CAMERA_QUEUE_FRAMES
 from .layout import *  # noqa: F403  (the layout's constants are the steps' compile-time ones)
@@ -138,6 +140,19 @@ def encoders(op, p, x, u, y, t, h):
 
 # -- the camera ---------------------------------------------------------------------------
 @njit(cache=True)
+def _frame_timing(x, code, rate, h):
+    """OK if frames at ``rate`` fall on the steps of ``h`` (the step rate a whole multiple
+    of the frame rate), else failure ``code`` (the sentence of frame_timing_problems)."""
+    step_hz = 1.0 / h
+    ratio = step_hz / rate
+    n = np.rint(ratio)
+    if not (n >= 1.0 and abs(ratio - n) <= 1e-9 * ratio):
+        return _fail(x, code, rate, step_hz, step_hz, step_hz / 1.0, step_hz / 2.0,
+                     step_hz / 3.0, step_hz / 4.0, rate, 0.0)
+    return OK
+
+
+@njit(cache=True)
 def _camera_capture(p, x, u, now):
     period = x[C_PERIOD]
     s = p[C_SIGMA]
@@ -212,18 +227,288 @@ def camera(op, p, x, u, y, t, h):
     now = t + h
     checked = x[C_CHECKED]
     if checked != checked or abs(h - checked) > 1e-9 * checked:
-        step_hz = 1.0 / h
-        ratio = step_hz / rate
-        n = np.rint(ratio)
-        if not (n >= 1.0 and abs(ratio - n) <= 1e-9 * ratio):
-            return _fail(x, CAMERA_TIMING, rate, step_hz, step_hz, step_hz / 1.0,
-                         step_hz / 2.0, step_hz / 3.0, step_hz / 4.0, rate, 0.0)
+        st = _frame_timing(x, CAMERA_TIMING, rate, h)
+        if st != OK:
+            return st
         x[C_CHECKED] = h
     st = _camera_capture(p, x, u, now)
     if st != OK:
         return st
     _camera_deliver(p, x, y, now)
     return OK
+
+
+# -- the image camera ---------------------------------------------------------------------
+_CI_SAMPLES, _CI_EXPOSURE, _CI_WINDOW = IP["blur_samples"], IP["exposure"], IP["window_px"]
+_CI_RATE, _CI_LATENCY, _CI_JITTER = IP["frame_rate"], IP["latency"], IP["jitter"]
+_CI_FOCAL, _CI_K1, _CI_K2, _CI_ROI = IP["focal_px"], IP["k1"], IP["k2"], IP["roi_px"]
+_CI_SIGMA, _CI_PEAK, _CI_BG = IP["blob_sigma_px"], IP["blob_peak"], IP["background"]
+_CI_THRESHOLD, _CI_NOISE, _CI_BITS = IP["threshold"], IP["pixel_noise"], IP["bits"]
+_CI_SEED, _CI_SIZE, _CI_DISTANCE = IP["seed"], IP["pattern_size"], IP["distance"]
+_CI_TARGET = IP["target_x"]
+assert (IP["target_y"], IP["target_z"]) == (_CI_TARGET + 1, _CI_TARGET + 2)
+_CI_CAL_ROT, _CI_CAL_TRANS, _CI_CAL_FOCAL = (IP["calib_rotation"], IP["calib_translation"],
+                                             IP["calib_focal"])
+_CI_T_FRAME, _CI_FRAME, _CI_LOST = 3, 4, 5
+assert [I.index(I.CAMERA_IMAGE, "output")[n] for n in ("x_m", "t_frame", "frame", "lost")] \
+    == [0, _CI_T_FRAME, _CI_FRAME, _CI_LOST]
+
+
+@njit(cache=True)
+def _ci_push(x, t, px, py, pz):
+    """Keep the pose at t, dropping the oldest when the history is full."""
+    head, count = int(x[CI_H_HEAD]), int(x[CI_H_COUNT])
+    if count == CI_HISTORY_N:
+        head = (head + 1) % CI_HISTORY_N
+        count -= 1
+    e = CI_HIST + 4 * ((head + count) % CI_HISTORY_N)
+    x[e], x[e + 1], x[e + 2], x[e + 3] = t, px, py, pz
+    x[CI_H_HEAD] = head
+    x[CI_H_COUNT] = count + 1
+
+
+@njit(cache=True)
+def _ci_pose_at(x, t):
+    """The platform position at t, linear between the poses kept (as numpy.interp: the
+    first or the last outside them) into x[CI_POSE:CI_POSE+3]."""
+    head, count = int(x[CI_H_HEAD]), int(x[CI_H_COUNT])
+    first = CI_HIST + 4 * head
+    last = CI_HIST + 4 * ((head + count - 1) % CI_HISTORY_N)
+    if not t > x[first] or t >= x[last]:
+        e = first if not t > x[first] else last
+        x[CI_POSE], x[CI_POSE + 1], x[CI_POSE + 2] = x[e + 1], x[e + 2], x[e + 3]
+        return
+    j = count - 1               # the newest pose at or before t: search from the newest
+    e0 = CI_HIST + 4 * ((head + j - 1) % CI_HISTORY_N)
+    while j > 1 and x[e0] > t:
+        j -= 1
+        e0 = CI_HIST + 4 * ((head + j - 1) % CI_HISTORY_N)
+    e1 = CI_HIST + 4 * ((head + j) % CI_HISTORY_N)
+    for a in range(3):
+        slope = (x[e1 + 1 + a] - x[e0 + 1 + a]) / (x[e1] - x[e0])
+        x[CI_POSE + a] = slope * (t - x[e0]) + x[e0 + 1 + a]
+
+
+@njit(cache=True)
+def _ci_pixel(p, x, n, px, py, pz):
+    """The true pixel (u, v) of blob n for the platform at (px, py, pz)."""
+    o = CI_PATTERN + 3 * n
+    X0, X1, X2 = px + x[o], py + x[o + 1], pz + x[o + 2]
+    r = CI_R
+    c0 = x[r] * X0 + x[r + 1] * X1 + x[r + 2] * X2 + x[r + 9]
+    c1 = x[r + 3] * X0 + x[r + 4] * X1 + x[r + 5] * X2 + x[r + 10]
+    c2 = x[r + 6] * X0 + x[r + 7] * X1 + x[r + 8] * X2 + x[r + 11]
+    f, c = x[CI_F], x[CI_C]
+    return V._project(c0, c1, c2, f, f, c, c, p[_CI_K1], p[_CI_K2])
+
+
+@njit(cache=True)
+def _ci_measure(p, x, t_k, index):
+    """Render, track and solve the frame triggered at t_k (its noise: draw ``index``):
+    True with the platform position in x[CI_POSE:CI_POSE+3], or False if a blob is lost
+    (the windows then stay where they were)."""
+    te = p[_CI_EXPOSURE]
+    samples = int(p[_CI_SAMPLES]) if te > 0.0 else 1
+    size = int(p[_CI_WINDOW])
+    roi = int(p[_CI_ROI])
+    for n in range(CI_BLOBS):
+        for s in range(samples):
+            tau = t_k + te * (s + 0.5) / samples if te > 0.0 else t_k
+            _ci_pose_at(x, tau)
+            u, v = _ci_pixel(p, x, n, x[CI_POSE], x[CI_POSE + 1], x[CI_POSE + 2])
+            x[CI_PATH + 2 * s] = u
+            x[CI_PATH + 2 * s + 1] = v
+        ou = V._window(x[CI_CENTRES + 2 * n], size)
+        ov = V._window(x[CI_CENTRES + 2 * n + 1], size)
+        V._render(x, CI_PATH, samples, ou, ov, size, p[_CI_SIGMA], p[_CI_PEAK], p[_CI_BG],
+                  x, CI_IMG, x, CI_G)
+        V._sensor(x, CI_IMG, size * size, p[_CI_NOISE], int(p[_CI_BITS]), p[_CI_SEED],
+                  index, n << 16)
+        cu, cv, mass = V._centroid(x, CI_IMG, size, ou, ov, roi, p[_CI_THRESHOLD])
+        if not mass > 0.0:
+            return False
+        x[CI_FOUND + 2 * n] = cu
+        x[CI_FOUND + 2 * n + 1] = cv
+    fc, c = x[CI_FCAL], x[CI_C]
+    for n in range(CI_BLOBS):
+        x[CI_CENTRES + 2 * n] = x[CI_FOUND + 2 * n]
+        x[CI_CENTRES + 2 * n + 1] = x[CI_FOUND + 2 * n + 1]
+        a, b = V._undistort(x[CI_FOUND + 2 * n], x[CI_FOUND + 2 * n + 1], fc, fc, c, c,
+                            p[_CI_K1], p[_CI_K2], 20)
+        x[CI_XY + 2 * n] = a
+        x[CI_XY + 2 * n + 1] = b
+    V._posit(x, CI_A, x, CI_B, CI_BLOBS - 1, x, CI_XY, x, CI_EPSV, x, CI_RT, 100, 1e-13)
+    r = CI_RCAL                 # the platform: R_cal^T (T - t_cal)
+    d0 = x[CI_RT + 9] - x[r + 9]
+    d1 = x[CI_RT + 10] - x[r + 10]
+    d2 = x[CI_RT + 11] - x[r + 11]
+    x[CI_POSE] = x[r] * d0 + x[r + 3] * d1 + x[r + 6] * d2
+    x[CI_POSE + 1] = x[r + 1] * d0 + x[r + 4] * d1 + x[r + 7] * d2
+    x[CI_POSE + 2] = x[r + 2] * d0 + x[r + 5] * d1 + x[r + 8] * d2
+    return True
+
+
+@njit(cache=True)
+def _ci_advance(p, x, y, now):
+    """Trigger the frames due by ``now``, render those whose exposure is over, deliver
+    those whose time has come."""
+    eps, period = x[CI_EPS], x[CI_PERIOD]
+    while x[CI_NEXT] * period <= now + eps:                   # the trigger
+        if x[CI_T_COUNT] >= CI_TAKEN_N:
+            return _fail4(x, CI_SPAN, p[_CI_EXPOSURE], period, 0.0, 0.0)
+        x[CI_TAKEN + int((x[CI_T_HEAD] + x[CI_T_COUNT]) % CI_TAKEN_N)] = x[CI_NEXT]
+        x[CI_T_COUNT] += 1.0
+        x[CI_NEXT] += 1.0
+    te = p[_CI_EXPOSURE]
+    while x[CI_T_COUNT] > 0.0:  # a frame is rendered once its exposure is over
+        k = x[CI_TAKEN + int(x[CI_T_HEAD])]
+        t_k = k * period
+        if not t_k + te <= now + eps:
+            break
+        x[CI_T_HEAD] = (x[CI_T_HEAD] + 1.0) % CI_TAKEN_N
+        x[CI_T_COUNT] -= 1.0
+        found = _ci_measure(p, x, t_k, k + 1.0)
+        due = t_k + p[_CI_LATENCY]
+        if p[_CI_JITTER] > 0.0:
+            z, _, _, _ = noise.normals(p[_CI_SEED], noise.IMAGE_JITTER, k + 1.0, 0.0)
+            due = t_k + p[_CI_LATENCY] + abs(p[_CI_JITTER] * z)
+        if x[CI_P_COUNT] >= CI_PENDING_N:
+            return _fail1(x, CI_WAITING, now)
+        e = CI_PENDING + 6 * int((x[CI_P_HEAD] + x[CI_P_COUNT]) % CI_PENDING_N)
+        x[e], x[e + 1], x[e + 2] = due, t_k + 0.5 * te, 1.0 if found else 0.0
+        x[e + 3], x[e + 4], x[e + 5] = x[CI_POSE], x[CI_POSE + 1], x[CI_POSE + 2]
+        x[CI_P_COUNT] += 1.0
+    while x[CI_P_COUNT] > 0.0:  # delivered in the order taken
+        e = CI_PENDING + 6 * int(x[CI_P_HEAD])
+        if not x[e] <= now + eps:
+            break
+        x[CI_P_HEAD] = (x[CI_P_HEAD] + 1.0) % CI_PENDING_N
+        x[CI_P_COUNT] -= 1.0
+        if x[e + 2] == 0.0:
+            y[_CI_LOST] += 1.0
+            continue
+        y[_CI_T_FRAME] = x[e + 1]
+        y[0], y[1], y[2] = x[e + 3], x[e + 4], x[e + 5]
+        y[_CI_FRAME] += 1.0
+    return OK
+
+
+@njit(cache=True)
+def _ci_check(p, x):
+    """The parameters' failure code (OK: none)."""
+    rate = p[_CI_RATE]
+    if not rate > 0.0:
+        return _fail1(x, CI_RATE, rate)
+    for i in range(len(CI_POSITIVE_ROWS)):
+        j, code = CI_POSITIVE_ROWS[i]
+        if not p[j] > 0.0:
+            return _fail1(x, code, p[j])
+    for i in range(len(CI_NONNEGATIVE_ROWS)):
+        j, code = CI_NONNEGATIVE_ROWS[i]
+        if not p[j] >= 0.0:
+            return _fail1(x, code, p[j])
+    for i in range(len(CI_INTEGER_ROWS)):
+        j, code, lo, hi = CI_INTEGER_ROWS[i]
+        if not (lo <= p[j] <= hi and p[j] == math.floor(p[j])):
+            return _fail1(x, code, p[j])
+    te, lat = p[_CI_EXPOSURE], p[_CI_LATENCY]
+    if te > lat:
+        return _fail4(x, CI_LATENCY, lat, te, 0.0, 0.0)
+    if te >= 1.0 / rate:
+        return _fail4(x, CI_EXPOSURE, te, 1.0 / rate, 0.0, 0.0)
+    if p[_CI_THRESHOLD] >= p[_CI_BG] + p[_CI_PEAK]:
+        return _fail4(x, CI_THRESHOLD, p[_CI_THRESHOLD], p[_CI_BG] + p[_CI_PEAK], 0.0, 0.0)
+    if lat * rate > CAMERA_QUEUE_FRAMES:
+        return _fail4(x, CI_QUEUE, lat, rate, 0.0, 0.0)
+    return OK
+
+
+@njit(cache=True)
+def camera_image(op, p, x, u, y, t, h):
+    """The image-level camera (:class:`orthoglide.components.ImageCamera`): frames
+    triggered at k / frame_rate, each rendered once its exposure is over (its blobs over
+    the platform's path, linear between the poses it was given), tracked, solved by POSIT
+    and delivered at the first step end at or after the trigger plus the latency and a
+    half-normal jitter; its noise from :mod:`orthoglide.noise` (the pixels of frame k:
+    draw k + 1 of the image stream, k = -1 the frame of the initial pose, dated one
+    period before the start; the jitter of frame k: draw k + 1 of the jitter stream; the
+    calibration errors: draws 0 and 1 of the calibration stream)."""
+    if op == INIT:
+        st = _ci_check(p, x)
+        if st != OK:
+            return st
+        period = 1.0 / p[_CI_RATE]
+        x[CI_PERIOD] = period
+        x[CI_EPS] = 1e-9 * period
+        x[CI_NEXT] = 0.0
+        x[CI_CHECKED] = np.nan
+        s = p[_CI_SIZE]
+        for i in range(15):
+            x[CI_PATTERN + i] = 0.0
+        x[CI_PATTERN + 3] = s               # (0, 0, 0), (s, 0, 0), (0, s, 0), (-s, -s, 0),
+        x[CI_PATTERN + 7] = s               # (s, s, s / 2) from the platform point
+        x[CI_PATTERN + 9] = -s
+        x[CI_PATTERN + 10] = -s
+        x[CI_PATTERN + 12] = s
+        x[CI_PATTERN + 13] = s
+        x[CI_PATTERN + 14] = 0.5 * s
+        for m in range(CI_BLOBS - 1):
+            for a in range(3):
+                x[CI_A + 3 * m + a] = x[CI_PATTERN + 3 * (m + 1) + a] - x[CI_PATTERN + a]
+        if not V._pinv(x, CI_A, CI_BLOBS - 1, x, CI_B):
+            return _fail1(x, CI_COPLANAR, s)
+        tx, ty, tz = p[_CI_TARGET], p[_CI_TARGET + 1], p[_CI_TARGET + 2]
+        ex, ey, ez = tx, ty, tz + p[_CI_DISTANCE]
+        V._look_at(ex, ey, ez, tx, ty, tz, 0.0, 1.0, 0.0, x, CI_R)
+        x[CI_F] = p[_CI_FOCAL]
+        x[CI_C] = 0.5 * (p[_CI_ROI] - 1.0)
+        # the calibration the pose is computed with: the truth with errors drawn once
+        seed = p[_CI_SEED]
+        n0, n1, n2, n3 = noise.normals(seed, noise.IMAGE_CALIBRATION, 0.0, 0.0)
+        m0, m1, m2, _ = noise.normals(seed, noise.IMAGE_CALIBRATION, 1.0, 0.0)
+        cr, ct = p[_CI_CAL_ROT], p[_CI_CAL_TRANS]
+        V._rotation(cr * n0, cr * n1, cr * n2, x, CI_RT)
+        V._matmul3(x, CI_RT, x, CI_R, x, CI_RCAL)
+        ex, ey, ez = ex + ct * n3, ey + ct * m0, ez + ct * m1
+        r = CI_RCAL
+        x[r + 9] = -(x[r] * ex + x[r + 1] * ey + x[r + 2] * ez)
+        x[r + 10] = -(x[r + 3] * ex + x[r + 4] * ey + x[r + 5] * ez)
+        x[r + 11] = -(x[r + 6] * ex + x[r + 7] * ey + x[r + 8] * ez)
+        x[CI_FCAL] = p[_CI_FOCAL] * (1.0 + p[_CI_CAL_FOCAL] * m2)
+        # at rest before t = 0; the windows start on the blobs
+        x[CI_H_HEAD] = 0.0
+        x[CI_H_COUNT] = 0.0
+        _ci_push(x, -1.0, u[0], u[1], u[2])
+        _ci_push(x, 0.0, u[0], u[1], u[2])
+        for n in range(CI_BLOBS):
+            cu, cv = _ci_pixel(p, x, n, u[0], u[1], u[2])
+            x[CI_CENTRES + 2 * n] = cu
+            x[CI_CENTRES + 2 * n + 1] = cv
+        x[CI_T_HEAD] = 0.0
+        x[CI_T_COUNT] = 0.0
+        x[CI_P_HEAD] = 0.0
+        x[CI_P_COUNT] = 0.0
+        y[_CI_FRAME] = 0.0
+        y[_CI_LOST] = 0.0
+        y[_CI_T_FRAME] = -period
+        if _ci_measure(p, x, -period, 0.0):         # a frame of the initial pose
+            y[0], y[1], y[2] = x[CI_POSE], x[CI_POSE + 1], x[CI_POSE + 2]
+        else:
+            y[0], y[1], y[2] = u[0], u[1], u[2]
+        return _ci_advance(p, x, y, 0.0)
+    if not h > 0.0:
+        return _fail1(x, CI_STEP, h)
+    checked = x[CI_CHECKED]
+    if checked != checked or abs(h - checked) > 1e-9 * checked:
+        st = _frame_timing(x, CI_TIMING, p[_CI_RATE], h)
+        if st != OK:
+            return st
+        if p[_CI_EXPOSURE] > (CI_HISTORY_N - 2) * h:
+            return _fail4(x, CI_SPAN, p[_CI_EXPOSURE], h, 0.0, 0.0)
+        x[CI_CHECKED] = h
+    now = t + h
+    _ci_push(x, now, u[0], u[1], u[2])
+    return _ci_advance(p, x, y, now)
 
 
 # -- the trajectory -----------------------------------------------------------------------

@@ -67,9 +67,9 @@ class Orthoglide:
         if flavour not in native.FLAVOURS:
             return None
         if kind not in native.KINDS:
-            why = (f"{kind} has no standalone FMU (" + (
-                "its image processing is Python" if kind == "camera_image" else
-                "it is the pythonfmu3 FMU of the encoders") + "): its pythonfmu FMU runs")
+            why = (f"{kind} has no standalone FMU (it is the pythonfmu3 FMU of the "
+                   "encoders; the encoders' FMI 3.0 standalone FMU is native-fmi3): its "
+                   "pythonfmu FMU runs")
             key = kind
         else:
             try:
