@@ -324,9 +324,9 @@ def _ci95(values: np.ndarray) -> float | None:
     n = len(values)
     if n < 2:
         return None
-    from scipy.stats import t
+    from scipy.special import stdtrit    # Student's t quantile (scipy.stats: 1.8 s to import)
 
-    return float(t.ppf(0.975, n - 1) * np.std(values, ddof=1) / math.sqrt(n))
+    return float(stdtrit(n - 1, 0.975) * np.std(values, ddof=1) / math.sqrt(n))
 
 
 #: (summary key, table column) of the figures a sweep's table averages over the seeds:
