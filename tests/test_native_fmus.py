@@ -96,6 +96,24 @@ def test_the_library_needs_no_python(native_fmus, kind, flavour, tmp_path):
         n for n in exported if n.startswith(prefix)}
 
 
+@pytest.mark.parametrize("flavour", FLAVOURS)
+def test_the_c_layer_compiles_without_warnings(tmp_path, monkeypatch, flavour):
+    """The shared FMI layer and the generated model code, built with -Wall: the compiler
+    says nothing (the build keeps going on a warning, so only this test hears it)."""
+    said = []
+    run = subprocess.run
+
+    def listening(cmd, **kwargs):
+        proc = run(cmd, **kwargs)
+        if "-shared" in cmd:
+            said.append(proc.stderr)
+        return proc
+
+    monkeypatch.setattr(subprocess, "run", listening)
+    native.build("camera_image", tmp_path, flavour, force=True)
+    assert said and not any(text.strip() for text in said), said
+
+
 @pytest.mark.skipif(shutil.which("objdump") is None, reason="objdump not on the PATH")
 @pytest.mark.parametrize("kind", ["plant", "camera_image"])
 def test_the_code_is_for_a_generic_cpu(native_fmus, tmp_path, kind):

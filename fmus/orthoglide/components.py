@@ -258,6 +258,15 @@ def frame_timing_problems(frame_rate: float, step_hz: float) -> list[tuple[str, 
              f"... Hz), or step the camera at a whole multiple of {frame_rate:g} Hz")]
 
 
+def _queue_problems(latency: float, rate: float, stop_time: float) -> list[tuple[str, str]]:
+    """A latency longer than the frames a camera holds (unless no frame arrives at all,
+    which the caller says)."""
+    if latency * rate > I.CAMERA_QUEUE and not (stop_time > 0.0 and latency >= stop_time):
+        return [("latency", f"{latency:g} s is more than {I.CAMERA_QUEUE} frame periods at "
+                            f"{rate:g} Hz (the most frames a camera holds)")]
+    return []
+
+
 class Camera(CompiledComponent):
     """High-speed camera: pose with Gaussian noise, at a frame rate, after a latency.
 
@@ -290,9 +299,8 @@ class Camera(CompiledComponent):
                                          f"{values['frame_rate']}")]
         if float(values["latency"]) < 0.0:
             out.append(("latency", f"expected a value >= 0 s instead of {values['latency']}"))
-        elif latency * rate > I.CAMERA_QUEUE and not (stop_time > 0.0 and latency >= stop_time):
-            out.append(("latency", f"{latency:g} s is more than {I.CAMERA_QUEUE} frame periods "
-                                   f"at {rate:g} Hz (the most frames a camera holds)"))
+        else:
+            out += _queue_problems(latency, rate, stop_time)
         if float(values["sigma"]) < 0.0:
             out.append(("sigma", f"expected a value >= 0 m instead of {values['sigma']}"))
         if step_hz > 0.0:
@@ -364,9 +372,7 @@ class ImageCamera(CompiledComponent):
         if float(values["threshold"]) >= float(values["background"]) + float(values["blob_peak"]):
             out.append(("threshold", "at or above the blobs' peak grey level: no blob would "
                                      "ever be seen"))
-        if latency * rate > I.CAMERA_QUEUE and not (stop_time > 0.0 and latency >= stop_time):
-            out.append(("latency", f"{latency:g} s is more than {I.CAMERA_QUEUE} frame periods "
-                                   f"at {rate:g} Hz (the most frames a camera holds)"))
+        out += _queue_problems(latency, rate, stop_time)
         for name in ("focal_px", "distance", "pattern_size", "blob_sigma_px"):
             if not float(values[name]) > 0.0:
                 out.append((name, f"expected a value > 0 instead of {values[name]}"))

@@ -249,9 +249,9 @@ _CI_TARGET = IP["target_x"]
 assert (IP["target_y"], IP["target_z"]) == (_CI_TARGET + 1, _CI_TARGET + 2)
 _CI_CAL_ROT, _CI_CAL_TRANS, _CI_CAL_FOCAL = (IP["calib_rotation"], IP["calib_translation"],
                                              IP["calib_focal"])
-_CI_T_FRAME, _CI_FRAME, _CI_LOST = 3, 4, 5
-assert [I.index(I.CAMERA_IMAGE, "output")[n] for n in ("x_m", "t_frame", "frame", "lost")] \
-    == [0, _CI_T_FRAME, _CI_FRAME, _CI_LOST]
+_co = I.index(I.CAMERA_IMAGE, "output")
+_CI_T_FRAME, _CI_FRAME, _CI_LOST = _co["t_frame"], _co["frame"], _co["lost"]
+assert [_co[n] for n in ("x_m", "y_m", "z_m")] == [0, 1, 2]     # y[0:3] is the measure
 
 
 @njit(cache=True)

@@ -67,7 +67,6 @@ call_step3 = _indirect((types.float64, types.float64, types.int32, types.uintp, 
                         types.uintp, types.uintp), "fmi3DoStep")
 
 
-
 @intrinsic
 def load_f64(typingctx, address):
     """The double at an address."""

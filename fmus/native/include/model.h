@@ -100,6 +100,17 @@ HIDDEN Status instance_step(Instance *inst, double t, double h, const char *func
 HIDDEN Status instance_terminate(Instance *inst);
 HIDDEN int allowed(Instance *inst, unsigned states, const char *function);
 
+/* the FMU state (FMI 2.0 and 3.0 alike): a copy of the instance's values, of
+   instance_state_size() bytes, which is also its serialised form */
+HIDDEN size_t instance_state_size(void);
+/* the instance's values copied into `into`, or into a new state if it is NULL (returns
+   it; NULL: out of memory) */
+HIDDEN void *instance_save(const Instance *inst, void *into);
+HIDDEN void instance_restore(Instance *inst, const void *saved);
+/* the state of `bytes` (instance_state_size() of them) copied into `into`, or into a new
+   state if it is NULL (returns it; NULL: out of memory) */
+HIDDEN void *instance_state_copy(void *into, const void *bytes);
+
 /* value access by index into model_variables (the FMI layer maps its value references) */
 HIDDEN Status get_real(Instance *inst, size_t k, double *value, const char *function);
 HIDDEN Status set_real(Instance *inst, size_t k, double value, const char *function);

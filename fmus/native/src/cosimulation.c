@@ -311,3 +311,47 @@ Status set_string(Instance *inst, size_t k, const char *value, const char *funct
                 v->name, choices, value ? value : "(null)");
     return STATUS_ERROR;
 }
+
+
+/* -- the FMU state: a copy of the instance's values --------------------------------------- */
+typedef struct {
+    State state;
+    double time;
+    int dirty, initialised;
+    double p[N_P > 0 ? N_P : 1], u[N_U > 0 ? N_U : 1], y[N_Y > 0 ? N_Y : 1];
+    double x[N_X > 0 ? N_X : 1];
+} Saved;
+
+size_t instance_state_size(void) { return sizeof(Saved); }
+
+void *instance_save(const Instance *inst, void *into) {
+    Saved *s = into ? (Saved *)into : malloc(sizeof(Saved));
+    if (!s) return NULL;
+    s->state = inst->state;
+    s->time = inst->time;
+    s->dirty = inst->dirty;
+    s->initialised = inst->initialised;
+    memcpy(s->p, inst->p, sizeof s->p);
+    memcpy(s->u, inst->u, sizeof s->u);
+    memcpy(s->y, inst->y, sizeof s->y);
+    memcpy(s->x, inst->x, sizeof s->x);
+    return s;
+}
+
+void instance_restore(Instance *inst, const void *saved) {
+    const Saved *s = (const Saved *)saved;
+    inst->state = s->state;
+    inst->time = s->time;
+    inst->dirty = s->dirty;
+    inst->initialised = s->initialised;
+    memcpy(inst->p, s->p, sizeof s->p);
+    memcpy(inst->u, s->u, sizeof s->u);
+    memcpy(inst->y, s->y, sizeof s->y);
+    memcpy(inst->x, s->x, sizeof s->x);
+}
+
+void *instance_state_copy(void *into, const void *bytes) {
+    void *s = into ? into : malloc(sizeof(Saved));
+    if (s) memcpy(s, bytes, sizeof(Saved));
+    return s;
+}

@@ -17,7 +17,7 @@ typedef struct {
 static const char *const CATEGORIES[] = {"logAll", "logStatusWarning", "logStatusDiscard",
                                          "logStatusError", "logStatusFatal"};
 
-static void log2(Instance *inst, Status status, const char *message) {
+static void fmi2_log(Instance *inst, Status status, const char *message) {
     Env2 *e = (Env2 *)inst->env;
     if (e && e->cb.logger)
         e->cb.logger(e->cb.componentEnvironment, inst->name, (fmi2Status)status,
@@ -58,7 +58,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     env = calloc(1, sizeof(Env2));
     if (!env) return NULL;
     env->cb = *functions;
-    inst = instance_new(instanceName, log2, env, NULL, loggingOn != 0);
+    inst = instance_new(instanceName, fmi2_log, env, NULL, loggingOn != 0);
     if (!inst) {
         free(env);
         return NULL;
@@ -171,44 +171,13 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
     return nvr == 0 ? fmi2OK : fail(c, "fmi2SetBoolean", MODEL_NAME " has no Boolean variable");
 }
 
-/* -- the FMU state: a copy of the instance's values --------------------------------- */
-typedef struct {
-    State state;
-    double time;
-    int dirty, initialised;
-    double p[N_P > 0 ? N_P : 1], u[N_U > 0 ? N_U : 1], y[N_Y > 0 ? N_Y : 1];
-    double x[N_X > 0 ? N_X : 1];
-} Saved;
-
-static void save(const Instance *inst, Saved *s) {
-    s->state = inst->state;
-    s->time = inst->time;
-    s->dirty = inst->dirty;
-    s->initialised = inst->initialised;
-    memcpy(s->p, inst->p, sizeof s->p);
-    memcpy(s->u, inst->u, sizeof s->u);
-    memcpy(s->y, inst->y, sizeof s->y);
-    memcpy(s->x, inst->x, sizeof s->x);
-}
-
-static void restore(Instance *inst, const Saved *s) {
-    inst->state = s->state;
-    inst->time = s->time;
-    inst->dirty = s->dirty;
-    inst->initialised = s->initialised;
-    memcpy(inst->p, s->p, sizeof s->p);
-    memcpy(inst->u, s->u, sizeof s->u);
-    memcpy(inst->y, s->y, sizeof s->y);
-    memcpy(inst->x, s->x, sizeof s->x);
-}
-
+/* -- the FMU state (cosimulation.c) ------------------------------------------------- */
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
-    Saved *s;
+    void *s;
     CHECK(ANY, "fmi2GetFMUstate")
     if (!FMUstate) return fail(c, "fmi2GetFMUstate", "a NULL pointer");
-    s = *FMUstate ? (Saved *)*FMUstate : malloc(sizeof(Saved));
+    s = instance_save(I, *FMUstate);
     if (!s) return fail(c, "fmi2GetFMUstate", "out of memory");
-    save(I, s);
     *FMUstate = s;
     return fmi2OK;
 }
@@ -216,7 +185,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *FMUstate) {
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
     CHECK(ANY, "fmi2SetFMUstate")
     if (!FMUstate) return fail(c, "fmi2SetFMUstate", "a NULL state");
-    restore(I, (const Saved *)FMUstate);
+    instance_restore(I, FMUstate);
     return fmi2OK;
 }
 
@@ -233,29 +202,28 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, si
     (void)FMUstate;
     CHECK(ANY, "fmi2SerializedFMUstateSize")
     if (!size) return fail(c, "fmi2SerializedFMUstateSize", "a NULL pointer");
-    *size = sizeof(Saved);
+    *size = instance_state_size();
     return fmi2OK;
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate,
                                  fmi2Byte serializedState[], size_t size) {
     CHECK(ANY, "fmi2SerializeFMUstate")
-    if (!FMUstate || !serializedState || size != sizeof(Saved))
+    if (!FMUstate || !serializedState || size != instance_state_size())
         return fail(c, "fmi2SerializeFMUstate", "expected a state and a buffer of "
                     "fmi2SerializedFMUstateSize bytes");
-    memcpy(serializedState, FMUstate, sizeof(Saved));
+    instance_state_copy(serializedState, FMUstate);
     return fmi2OK;
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[],
                                    size_t size, fmi2FMUstate *FMUstate) {
-    Saved *s;
+    void *s;
     CHECK(ANY, "fmi2DeSerializeFMUstate")
-    if (!serializedState || !FMUstate || size != sizeof(Saved))
+    if (!serializedState || !FMUstate || size != instance_state_size())
         return fail(c, "fmi2DeSerializeFMUstate", "expected a serialised state of this FMU");
-    s = *FMUstate ? (Saved *)*FMUstate : malloc(sizeof(Saved));
+    s = instance_state_copy(*FMUstate, serializedState);
     if (!s) return fail(c, "fmi2DeSerializeFMUstate", "out of memory");
-    memcpy(s, serializedState, sizeof(Saved));
     *FMUstate = s;
     return fmi2OK;
 }

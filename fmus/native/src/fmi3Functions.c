@@ -14,7 +14,7 @@
 static const char *const CATEGORIES[] = {"logAll", "logStatusWarning", "logStatusDiscard",
                                          "logStatusError", "logStatusFatal"};
 
-static void log3(Instance *inst, Status status, const char *message) {
+static void fmi3_log(Instance *inst, Status status, const char *message) {
     fmi3LogMessageCallback cb = (fmi3LogMessageCallback)inst->env2;
     if (cb) cb(inst->env, (fmi3Status)status, CATEGORIES[status], message);
 }
@@ -58,7 +58,7 @@ fmi3Instance fmi3InstantiateCoSimulation(
     (void)resourcePath; (void)visible; (void)earlyReturnAllowed;
     (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables;
     (void)intermediateUpdate;
-    inst = instance_new(instanceName, log3, instanceEnvironment, (void *)logMessage,
+    inst = instance_new(instanceName, fmi3_log, instanceEnvironment, (void *)logMessage,
                         loggingOn != 0);
     if (!inst) return NULL;
     if (eventModeUsed) {
@@ -188,45 +188,21 @@ fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference valueR
          : fail(instance, "fmi3SetBoolean", MODEL_NAME " has no Boolean variable");
 }
 
-/* -- the FMU state: a copy of the instance's values --------------------------------- */
-typedef struct {
-    State state;
-    double time;
-    int dirty, initialised;
-    double p[N_P > 0 ? N_P : 1], u[N_U > 0 ? N_U : 1], y[N_Y > 0 ? N_Y : 1];
-    double x[N_X > 0 ? N_X : 1];
-} Saved;
-
+/* -- the FMU state (cosimulation.c) ------------------------------------------------- */
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState) {
-    Saved *s;
+    void *s;
     CHECK(ANY, "fmi3GetFMUState")
     if (!FMUState) return fail(instance, "fmi3GetFMUState", "a NULL pointer");
-    s = *FMUState ? (Saved *)*FMUState : malloc(sizeof(Saved));
+    s = instance_save(I, *FMUState);
     if (!s) return fail(instance, "fmi3GetFMUState", "out of memory");
-    s->state = I->state;
-    s->time = I->time;
-    s->dirty = I->dirty;
-    s->initialised = I->initialised;
-    memcpy(s->p, I->p, sizeof s->p);
-    memcpy(s->u, I->u, sizeof s->u);
-    memcpy(s->y, I->y, sizeof s->y);
-    memcpy(s->x, I->x, sizeof s->x);
     *FMUState = s;
     return fmi3OK;
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
-    const Saved *s = (const Saved *)FMUState;
     CHECK(ANY, "fmi3SetFMUState")
-    if (!s) return fail(instance, "fmi3SetFMUState", "a NULL state");
-    I->state = s->state;
-    I->time = s->time;
-    I->dirty = s->dirty;
-    I->initialised = s->initialised;
-    memcpy(I->p, s->p, sizeof s->p);
-    memcpy(I->u, s->u, sizeof s->u);
-    memcpy(I->y, s->y, sizeof s->y);
-    memcpy(I->x, s->x, sizeof s->x);
+    if (!FMUState) return fail(instance, "fmi3SetFMUState", "a NULL state");
+    instance_restore(I, FMUState);
     return fmi3OK;
 }
 
@@ -244,30 +220,29 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUSta
     (void)FMUState;
     CHECK(ANY, "fmi3SerializedFMUStateSize")
     if (!size) return fail(instance, "fmi3SerializedFMUStateSize", "a NULL pointer");
-    *size = sizeof(Saved);
+    *size = instance_state_size();
     return fmi3OK;
 }
 
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState,
                                  fmi3Byte serializedState[], size_t size) {
     CHECK(ANY, "fmi3SerializeFMUState")
-    if (!FMUState || !serializedState || size != sizeof(Saved))
+    if (!FMUState || !serializedState || size != instance_state_size())
         return fail(instance, "fmi3SerializeFMUState", "expected a state and a buffer of "
                     "fmi3SerializedFMUStateSize bytes");
-    memcpy(serializedState, FMUState, sizeof(Saved));
+    instance_state_copy(serializedState, FMUState);
     return fmi3OK;
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[],
                                    size_t size, fmi3FMUState *FMUState) {
-    Saved *s;
+    void *s;
     CHECK(ANY, "fmi3DeserializeFMUState")
-    if (!serializedState || !FMUState || size != sizeof(Saved))
+    if (!serializedState || !FMUState || size != instance_state_size())
         return fail(instance, "fmi3DeserializeFMUState", "expected a serialised state of "
                     "this FMU");
-    s = *FMUState ? (Saved *)*FMUState : malloc(sizeof(Saved));
+    s = instance_state_copy(*FMUState, serializedState);
     if (!s) return fail(instance, "fmi3DeserializeFMUState", "out of memory");
-    memcpy(s, serializedState, sizeof(Saved));
     *FMUState = s;
     return fmi3OK;
 }
