@@ -14,18 +14,25 @@
 A scenario is a file or a dict (the YAML's content); ``overrides`` lay dotted keys over
 it as a sweep's grid does. Every run goes through the same pipeline as the CLI
 (:func:`master.cosim.pipeline.simulate`), so a run here gives the numbers ``python -m master
-run`` gives. A scenario that is wrong raises :class:`master.cosim.errors.ScenarioError` (its
-``problems`` name the file and the key); a component that fails does not raise: the run
-says so (``completed``, ``reason``) and keeps the rows up to the failure.
+run`` gives. A scenario that is wrong (a file, a dict, ``overrides``, ``where``) raises
+:class:`master.cosim.errors.ScenarioError` (its ``problems`` name the file and the key, or
+the argument); another argument that is wrong (``mode``, ``out``, ``seeds``, ...) raises its
+base, :class:`master.cosim.errors.InputError`, naming the argument, before anything runs. A
+component that fails does not raise: the run says so (``completed``, ``reason``) and keeps
+the rows up to the failure.
 """
 from __future__ import annotations
 
+import contextlib
 import copy
+import numbers
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from master.cosim import outlock
 from master.cosim import results as _results
 from master.cosim import scenario as _scenario
 from master.cosim.engine import RunResult
@@ -35,17 +42,83 @@ __all__ = ["read", "load", "run", "sweep", "Run", "MasterError", "InputError", "
            "RunError", "ScenarioError"]
 
 
+#: the modes a run takes (master.cosim.pipeline.simulate's); the CLI's --mode
+MODES = ("fmu", "in-process")
+#: the largest ``seeds`` and ``workers`` a sweep takes, as the CLI's --seeds and --workers
+MAX_SEEDS, MAX_WORKERS = 1000, 256
+
+
+def _shown(value) -> str:
+    """An argument's value for a message: its repr, cut to 60 characters."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _path(value, name: str, what: str = "a path", error=InputError) -> Path:
+    """An argument that names a file or a folder, as a Path; ``error`` naming the argument
+    if it is not a str or an os.PathLike."""
+    if isinstance(value, (str, os.PathLike)):
+        return Path(value)
+    raise error(f"{name}: expected {what} (a str or a pathlib.Path) instead of "
+                f"{_shown(value)}")
+
+
+def _folder(value, name: str) -> Path:
+    """An argument that names a folder (it may not exist yet); InputError naming it if it
+    is not a path or names something else."""
+    path = _path(value, name)
+    if path.exists() and not path.is_dir():
+        raise InputError(f"{name}: {path} is not a folder")
+    return path
+
+
+def _choice(value, name: str, choices: tuple[str, ...]) -> str:
+    """An argument that takes one of a fixed set of values; InputError naming it if not."""
+    if isinstance(value, str) and value in choices:
+        return value
+    expected = ", ".join(map(repr, choices[:-1])) + f" or {choices[-1]!r}"
+    raise InputError(f"{name}: expected {expected} instead of {_shown(value)}")
+
+
+def _whole(value, name: str, low: int, high: int) -> int:
+    """An argument that is a whole number in [low, high] (a Boolean is not one);
+    InputError naming it if not."""
+    if isinstance(value, numbers.Integral) and not isinstance(value, bool) \
+            and low <= value <= high:
+        return int(value)
+    raise InputError(f"{name}: expected a whole number from {low} to {high} instead of "
+                     f"{_shown(value)}")
+
+
+def _overrides(overrides) -> dict:
+    """``overrides`` checked: a dict of dotted keys (text) whose values form a tree;
+    ScenarioError naming the argument otherwise."""
+    if overrides is None:
+        return {}
+    if not isinstance(overrides, dict):
+        raise ScenarioError("overrides: expected a dict of dotted keys and values "
+                            f"({{'components.camera.parameters.sigma': 1e-5}}) instead of "
+                            f"{_shown(overrides)}")
+    for key in overrides:
+        if not isinstance(key, str):
+            raise ScenarioError(f"overrides: expected dotted keys (text) instead of "
+                                f"{_shown(key)}")
+    _scenario.check_tree(overrides, "overrides")
+    return overrides
+
+
 def read(path: str | Path) -> dict:
     """A scenario file's content as a dict, its ``base`` files merged in (to edit, then
     pass to :func:`load` or :func:`run` with ``where=path``)."""
-    return _scenario.read_raw(Path(path))
+    return _scenario.read_raw(_path(path, "path", "the path of a scenario file",
+                                    ScenarioError))
 
 
-def _overlay(raw: dict, overrides: dict | None) -> dict:
+def _overlay(raw: dict, overrides: dict) -> dict:
     from master.study.sweep import _set_path
 
     raw = copy.deepcopy(raw)
-    for dotted, value in (overrides or {}).items():
+    for dotted, value in overrides.items():
         _set_path(raw, dotted, value)
     return raw
 
@@ -55,10 +128,13 @@ def load(source: str | Path | dict, overrides: dict | None = None,
     """A checked scenario from a YAML file or a dict, with ``overrides`` (dotted keys such
     as ``"components.camera.parameters.sigma"``) laid over it. ``where`` names a dict's
     scenario in messages and locates its relative FMU paths (default: the working folder)."""
+    overrides = _overrides(overrides)
     if isinstance(source, dict):
-        path = Path(where) if where else Path.cwd() / "scenario.yaml"
+        path = (_path(where, "where", error=ScenarioError) if where is not None
+                else Path.cwd() / "scenario.yaml")
+        _scenario.check_tree(source, str(path))
         return _scenario.from_dict(_overlay(source, overrides), path)
-    path = Path(source)
+    path = _path(source, "source", "the path of a scenario file or a dict", ScenarioError)
     return _scenario.from_dict(_overlay(_scenario.read_raw(path), overrides), path)
 
 
@@ -113,24 +189,27 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
     """Run a scenario (a file, a dict or a loaded Scenario) and return its :class:`Run`.
 
     ``mode``: ``fmu`` or ``in-process``; ``out``: also write ``results.csv`` and
-    ``summary.json`` there, as ``python -m master run --out`` does."""
+    ``summary.json`` there, as ``python -m master run --out`` does (the folder held for the
+    run, :func:`master.cosim.outlock.hold`)."""
     from master.cosim.pipeline import simulate
 
+    mode = _choice(mode, "mode", MODES)
+    out = _path(out, "out") if out is not None else None
+    fmu_dir = _folder(fmu_dir, "fmu_dir") if fmu_dir is not None else None
     if isinstance(source, _scenario.Scenario) and overrides:
-        raise ValueError("overrides apply to a file or a dict, not to a loaded Scenario")
+        raise InputError("overrides: they apply to a file or a dict, not to a loaded "
+                         "Scenario")
     sc = source if isinstance(source, _scenario.Scenario) else load(source, overrides, where)
     from master.study import metrics
 
-    files = (_results.RunFiles(Path(out), sc, measure=metrics.accuracy) if out is not None
-             else None)
-    try:
-        res = simulate(sc, mode, Path(fmu_dir) if fmu_dir else None,
-                       sink=files.rows if files else None)
-    except MasterError as exc:
-        if files:
-            files.finish(None, str(exc))
-        raise
-    summary = files.finish(res) if files else metrics.summary(res)
+    with contextlib.ExitStack() as held:     # an error that ends it: the summary says why
+        files = None
+        if out is not None:                  # held, checked, the old files gone
+            held.enter_context(outlock.hold(out, "api.run", where="out"))
+            files = held.enter_context(_results.RunFiles(out, sc, where="out",
+                                                         measure=metrics.accuracy))
+        res = simulate(sc, mode, fmu_dir, sink=files.rows if files else None)
+        summary = files.finish(res) if files else metrics.summary(res)
     return Run(res, summary)
 
 
@@ -143,8 +222,12 @@ def sweep(path: str | Path, seeds: int | None = None, *, workers: int | None = N
     from master.study import sweep as _sweep
     from master.cosim.pipeline import prebuild
 
+    path = _path(path, "path", "the path of a sweep file", ScenarioError)
+    seeds = _whole(seeds, "seeds", 1, MAX_SEEDS) if seeds is not None else None
+    workers = _whole(workers, "workers", 1, MAX_WORKERS) if workers is not None else None
+    mode = _choice(mode, "mode", MODES) if mode is not None else None
+    fmu = _folder(fmu_dir, "fmu_dir") if fmu_dir is not None else build.DEFAULT_OUT
     sw = _sweep.load(path, seeds)
-    fmu = Path(fmu_dir) if fmu_dir else build.DEFAULT_OUT
     if (mode or sw.mode) == "fmu":
         prebuild(sw.kinds, fmu)
     rows = _sweep.execute(sw, fmu, None, workers, None, mode or sw.mode)

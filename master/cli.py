@@ -17,17 +17,21 @@ from pathlib import Path
 import click
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from master.library import build as fmu_build
+from master.cosim import outlock, results
 from master.cosim.errors import InputError, MasterError, ScenarioError
 from master.cosim.scenario import ALGORITHMS
 
-out = Console(highlight=False)
+#: what the commands print holds names from files (a scenario's, an FMU's model name):
+#: printed as they are, never read as console markup (styles are given as Text styles)
+out = Console(highlight=False, markup=False)
 #: where our FMUs are built and cached (the same option on every command that runs FMUs)
 fmu_dir_option = click.option("--fmu-dir", type=click.Path(file_okay=False),
                               default=str(fmu_build.DEFAULT_OUT), show_default=True,
                               help="Where our FMUs are built and cached.")
-err = Console(stderr=True, highlight=False)
+err = Console(stderr=True, highlight=False, markup=False)
 
 
 #: what str.splitlines() splits on besides \n: escaped in a message, which stays one line
@@ -169,8 +173,9 @@ def run(scenario, out_dir, mode, algorithm, flavour, fmu_dir, plot_it) -> None:
             foreign = next(c.name for c in sc.components if c.kind is None)
             raise ScenarioError(f"{scenario}: components.{foreign}: a foreign FMU cannot run "
                                 "in-process; use --mode fmu")
-        target = Path(out_dir) if out_dir else Path("results") / sc.name
-        _run_and_report(sc, target, mode, Path(fmu_dir), plot_it)
+        target = Path(out_dir) if out_dir else results.default_folder(sc.name)
+        with outlock.hold(target, "run"):
+            _run_and_report(sc, target, mode, Path(fmu_dir), plot_it)
     except MasterError as exc:
         _fail(exc)
 
@@ -192,7 +197,6 @@ def _build_of(c) -> str:
 
 def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -> None:
     """Run a checked scenario, write its results, print the table; exit 1 if it failed."""
-    from master.cosim import results
     from master.study import metrics
 
     ctrl = ""
@@ -206,15 +210,11 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
         builds = Counter(_build_of(c) for c in sc.components)
         how = (f"{n} {next(iter(builds))} FMUs" if len(builds) == 1 else
                f"{n} FMUs ({', '.join(f'{k} {b}' for b, k in sorted(builds.items()))})")
-    out.print(f"[bold]{sc.name}[/]: {ctrl}{sc.stop_time:g} s at {sc.rate_hz:g} Hz, "
-              f"{how}, {sc.algorithm}", soft_wrap=True)
+    out.print(Text.assemble((sc.name, "bold"), f": {ctrl}{sc.stop_time:g} s at "
+                            f"{sc.rate_hz:g} Hz, {how}, {sc.algorithm}"), soft_wrap=True)
     files = results.RunFiles(target, sc, measure=metrics.accuracy)  # checked; old files gone
-    with _Signals() as signals:
-        try:
-            res = execute(sc, mode, fmu_dir, sink=files.rows, stop=signals.stop)
-        except MasterError as exc:            # it did not load: the summary says why
-            files.finish(None, str(exc))
-            raise
+    with files, _Signals() as signals:        # an error that ends it: the summary says why
+        res = execute(sc, mode, fmu_dir, sink=files.rows, stop=signals.stop)
     s = files.finish(res)
     table = Table(show_header=True, header_style="bold")
     rtf = s["real_time_factor"]
@@ -326,7 +326,7 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
     warnings.filterwarnings("ignore", module="control")
     try:
         name = _load(scenario).name
-        target = Path(out_dir) if out_dir else Path("results") / name / "analysis"
+        target = Path(out_dir) if out_dir else results.default_folder(name) / "analysis"
         done = study.analyse_scenario(Path(scenario), target, True, "fmu", Path(fmu_dir),
                                       report=lambda text: out.print(text, markup=False))
     except MasterError as exc:
@@ -406,10 +406,11 @@ def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
             # checked under the package's name: every message names the .ssp, and nothing
             # is written into an unpacked package's folder
             sc = sc_mod.from_dict(raw, Path(system))
-            target = Path(out_dir) if out_dir else Path("results") / sc.name
+            target = Path(out_dir) if out_dir else results.default_folder(sc.name)
             out.print(f"imported {system}: {len(sc.components)} components, "
                       f"{len(sc.connections)} connections")
-            _run_and_report(sc, target, "fmu", fmu_build.DEFAULT_OUT, False)
+            with outlock.hold(target, "import"):
+                _run_and_report(sc, target, "fmu", fmu_build.DEFAULT_OUT, False)
     except MasterError as exc:
         _fail(exc)
 
@@ -434,7 +435,8 @@ def export(scenario, out_dir, ssv, flavour, fmu_dir) -> None:
         if flavour:
             sc = sc.with_flavour(flavour)
         _prebuild(sc, Path(fmu_dir))
-        path = ssp.export(sc, Path(out_dir) / f"{sc.name}.ssp", ssv_files=ssv,
+        ssp_file = Path(out_dir) / f"{results.safe_name(sc.name)}.ssp"   # a name, not a path
+        path = ssp.export(sc, ssp_file, ssv_files=ssv,
                           fmu_dir=Path(fmu_dir),
                           report=lambda text: out.print(text, markup=False))
     except MasterError as exc:
@@ -449,8 +451,6 @@ def export(scenario, out_dir, ssv, flavour, fmu_dir) -> None:
 @click.option("--json", "as_json", is_flag=True, help="Print the description as JSON.")
 def inspect(fmu, as_json) -> None:
     """Print an FMU's identity, capabilities and variables."""
-    import json as _json
-
     from master.cosim.fmu_info import describe, problem
 
     path = Path(fmu)
@@ -464,10 +464,11 @@ def inspect(fmu, as_json) -> None:
         _fail(InputError(f"{fmu}: {trouble or str(exc).splitlines()[0]}"))
         return
     if as_json:
-        out.print_json(_json.dumps(info, default=str))
+        # plain: rich's highlighter took 2 min and 3.6 GB on 100,000 variables
+        click.echo(results.strict_json(info, default=str, indent=2))
         return
-    out.print(f"[bold]{info['model_name']}[/] ({path.name}): FMI {info['fmi_version']}, "
-              f"{info['generation_tool'] or 'unknown tool'}")
+    out.print(Text.assemble((str(info["model_name"]), "bold"), f" ({path.name}): FMI "
+                            f"{info['fmi_version']}, {info['generation_tool'] or 'unknown tool'}"))
     if info["description"]:
         out.print(info["description"], markup=False)
     caps = info["co_simulation"]
@@ -683,7 +684,7 @@ def camera_bench(scenario, out_dir, seeds, mode, fit_it, fmu_dir) -> None:
 
     try:
         sc = _load(scenario)
-        target = Path(out_dir) if out_dir else Path("results") / sc.name
+        target = Path(out_dir) if out_dir else results.default_folder(sc.name)
         if mode == "fmu":
             _prebuild(sc, Path(fmu_dir))
         camera, files = None, []
@@ -784,7 +785,7 @@ def sensitivity(spec, out_dir, scheduler, workers, fmu_dir) -> None:
     try:
         checked = study.load(Path(spec))
         name = checked.spec.name or Path(spec).stem
-        target = Path(out_dir) if out_dir else Path("results") / name
+        target = Path(out_dir) if out_dir else results.default_folder(name)
         if checked.spec.mode == "fmu":
             from master.cosim.pipeline import flavoured, prebuild
 
@@ -798,7 +799,8 @@ def sensitivity(spec, out_dir, scheduler, workers, fmu_dir) -> None:
                 bar.reset(task, total=todo, description=f"{method} runs")
 
             result = study.run(Path(spec), target, Path(fmu_dir), scheduler, workers,
-                               progress=lambda _: bar.advance(task), stage=stage)
+                               progress=lambda _: bar.advance(task), stage=stage,
+                               say=lambda text: out.print(text, markup=False))
     except MasterError as exc:
         _fail(exc)
         return
@@ -817,8 +819,9 @@ def _print_sensitivity(result: dict) -> None:
 
     cells = result["cells"] or [""]
     label = {k: f["label"] for k, f in result["factors"].items()}
-    out.print(f"[bold]{result['name']}[/]: {len(cells)} cell(s), {result['runs_total']} "
-              f"runs ({result['runs_now_total']} now), {result['wall_time_s']:.0f} s")
+    out.print(Text.assemble((result["name"], "bold"), f": {len(cells)} cell(s), "
+                            f"{result['runs_total']} runs ({result['runs_now_total']} now), "
+                            f"{result['wall_time_s']:.0f} s"))
     for st in result["stages"]:
         morris = st["method"] == "morris"
         out.print(f"{st['method']}: {len(st['factors'])} factors, {st['points']} points, "

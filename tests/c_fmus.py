@@ -3,7 +3,8 @@
 ``compile_c_fmu`` compiles one source into ``<identifier>.so`` and packs it with its model
 description (FMI 2.0, or FMI 3.0 with the functions the source leaves out generated as
 stubs); ``build_probe(root, variant)`` builds the c_probe FMU (c_probe.c and the
-c_probe.xml template) in one of its variants. Not a test module: the tests import it.
+c_probe.xml template) in one of its variants, ``build_hostile(root)`` the c_hostile FMU,
+whose faults are parameters. Not a test module: the tests import it.
 """
 from __future__ import annotations
 
@@ -112,14 +113,26 @@ def build_probe(root: Path, variant: str = "plain") -> Path:
     return fmu
 
 
-def build_dahlquist(root: Path, fmi3: bool = False) -> Path:
-    """Compile and pack the c_dahlquist FMU (``fmi3``: its FMI 3.0 twin, c_dahlquist3)
-    under ``root``; its path (fails if gcc warns)."""
-    name = "c_dahlquist3" if fmi3 else "c_dahlquist"
+def _build(root: Path, name: str) -> Path:
+    """Compile and pack the FMU of ``c_fmu/<name>.c`` and ``<name>.xml`` under ``root``;
+    its path (fails if gcc warns)."""
     fmu, messages = compile_c_fmu(root, C_DIR / f"{name}.c", name,
                                   (C_DIR / f"{name}.xml").read_text(encoding="utf-8"))
     assert messages.strip() == "", messages
     return fmu
+
+
+def build_dahlquist(root: Path, fmi3: bool = False) -> Path:
+    """Compile and pack the c_dahlquist FMU (``fmi3``: its FMI 3.0 twin, c_dahlquist3)
+    under ``root``; its path (fails if gcc warns)."""
+    return _build(root, "c_dahlquist3" if fmi3 else "c_dahlquist")
+
+
+def build_hostile(root: Path) -> Path:
+    """Compile and pack the c_hostile FMU under ``root``: its parameters ``fault`` and
+    ``at`` choose how and when its step misbehaves (spin, junk on its file descriptors;
+    see c_fmu/c_hostile.c); its path (fails if gcc warns)."""
+    return _build(root, "c_hostile")
 
 
 if __name__ == "__main__":

@@ -265,3 +265,165 @@ def _children(pid: int) -> list[int]:
     except OSError:
         return []
     return [int(x) for x in text.split()]
+
+
+# -- a NaN is blamed on the component whose output it first is ---------------------------------
+def blame_system(faulty, tmp: Path, algorithm: str, record=None, nan="camera") -> Path:
+    """The paper's loop and order with probes: plant, camera (fed the plant's sample
+    count: no feedthrough, so no algebraic loop), controller; the one named ``nan`` is the
+    NaN probe (y = NaN from the step that reaches 0.5 s), the others refuse a non-finite
+    input."""
+    comps = {"plant": {"fmu": str(faulty["plain"]), "parameters": {"bias": 1.0}},
+             "camera": {"fmu": str(faulty["plain"])},
+             "controller": {"fmu": str(faulty["plain"])}}
+    comps[nan]["fmu"] = str(faulty["nan"])
+    raw = {"name": "blame", "stop_time": 1.0, "rate_hz": 10.0, "algorithm": algorithm,
+           "components": comps,
+           "connections": ["controller.y -> plant.u", "plant.samples -> camera.u",
+                           "camera.y -> controller.u"]}
+    if record:
+        raw["record"] = record
+    path = tmp / f"blame_{algorithm}.yaml"
+    path.write_text(yaml.safe_dump(raw, sort_keys=False))      # the order is the stepping
+    return path
+
+
+@pytest.mark.parametrize("loop", ["python", "compiled"])
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("nan, record", [("camera", None), ("camera", ["plant.y"]),
+                                         ("controller", None), ("controller", ["plant.y"])],
+                         ids=["camera", "camera not recorded", "controller",
+                              "controller not recorded"])
+def test_a_nan_from_the_camera_or_controller_is_blamed_on_it(faulty, tmp_path, loop,
+                                                             algorithm, nan, record):
+    """The component fed the NaN failed on it ('u = nan, expected a finite input') and was
+    named: the controller for the camera's, the plant for the controller's. Now the source
+    is, with its output and the time, in both loops, whatever is recorded; the row of that
+    tick is kept, the plant's value in it finite."""
+    from master.cosim import scenario
+    from master.cosim.pipeline import simulate
+
+    res = simulate(scenario.load(blame_system(faulty, tmp_path, algorithm, record, nan)),
+                   "fmu", loop=loop)
+    assert res.loop.startswith(loop), res.loop
+    assert res.reason == (f"{nan} failed in its step from t = 0.4 s: its output y is nan at "
+                          "t = 0.5 s (a non-finite value would poison every component it "
+                          "reaches)"), res.reason
+    assert res.steps == 5 and res.data.shape[0] == 6
+    assert np.isfinite(res.column("plant.y")).all()
+    if record is None:
+        y = res.column(f"{nan}.y")
+        assert np.isnan(y[-1]) and np.isfinite(y[:-1]).all()
+
+
+class _Held:
+    """An in-process component that passes its input on (y = k u), NaN included."""
+
+    def __init__(self):
+        self.k, self.u, self.y = 1.0, 0.0, 0.0
+
+    def initialize(self):
+        self.y = self.k * self.u
+
+    def step(self, t, h):
+        self.y = self.k * self.u
+
+
+class _NanCamera(_Held):
+    """y = u until the step that reaches t_nan, NaN from there on (t_nan = 0: from
+    initialisation on)."""
+
+    def __init__(self):
+        super().__init__()
+        self.t_nan = 0.5
+
+    def initialize(self):
+        self.y = float("nan") if self.t_nan == 0.0 else self.u
+
+    def step(self, t, h):
+        self.y = float("nan") if t + h >= self.t_nan else self.u
+
+
+class _Passing:
+    name = "passing"
+    default_fmu_dir = REPO / "build" / "passing"
+
+    def kinds(self):
+        from master.cosim.kinds import Kind
+        from master.cosim.scenario import Variable
+
+        def var(name, causality, start):
+            return Variable(name, causality, "Real", "", "fixed" if causality == "parameter"
+                            else "continuous", start)
+
+        variables = {"k": var("k", "parameter", 1.0), "u": var("u", "input", 0.0),
+                     "y": var("y", "output", 0.0)}
+        return {"passing_gain": Kind("passing_gain", variables, lambda v, s, t: [], _Held,
+                                     library=self.name),
+                "passing_nan_camera": Kind("passing_nan_camera",
+                                           {**variables, "t_nan": var("t_nan", "parameter",
+                                                                      0.5)},
+                                           lambda v, s, t: [], _NanCamera, library=self.name)}
+
+    def fmu(self, kind, fmu_dir):
+        raise AssertionError("in-process only")
+
+    def stale(self, kinds_, fmu_dir):
+        return []
+
+    def prepare(self, many=False, report=None):
+        return None
+
+
+@pytest.mark.parametrize("t_nan, blame", [
+    (0.5, "camera failed in its step from t = 0.4 s: its output y is nan at t = 0.5 s"),
+    (0.0, "camera failed during initialisation: its output y is nan in initialisation")])
+def test_a_nan_passed_on_in_process_is_blamed_on_its_source_not_the_plant(tmp_path,
+                                                                          monkeypatch, t_nan,
+                                                                          blame):
+    """In-process components that pass a NaN on: the camera's reached the controller and
+    then the plant, the one recorded output, and the plant was named (at 0.6 s, or after
+    initialisation)."""
+    from master.cosim import kinds, scenario
+    from master.cosim.pipeline import simulate
+
+    monkeypatch.setattr(kinds, "_libraries", list(kinds.libraries()))   # undone after
+    monkeypatch.setattr(kinds._by_name, "cache", None)
+    kinds.register(library=_Passing())
+    raw = {"name": "passing", "stop_time": 1.0, "rate_hz": 10.0,
+           "components": {"plant": {"fmu": "passing_gain"},
+                          "source": {"fmu": "passing_gain", "inputs": {"u": 1.0}},
+                          "camera": {"fmu": "passing_nan_camera",
+                                     "parameters": {"t_nan": t_nan}},
+                          "controller": {"fmu": "passing_gain", "parameters": {"k": 2.0}}},
+           "connections": ["source.y -> camera.u", "camera.y -> controller.u",
+                           "controller.y -> plant.u"],
+           "record": ["plant.y"]}
+    res = simulate(scenario.from_dict(raw, tmp_path / "passing.yaml"), "in-process")
+    assert res.reason.startswith(blame), res.reason
+    if t_nan:
+        assert res.steps == 5 and list(res.column("plant.y")) == [2.0] * 6
+
+
+@pytest.mark.parametrize("loop", ["python", "compiled"])
+@pytest.mark.parametrize("mode", ["in-process", "fmu"])
+def test_a_nan_from_our_trajectory_is_blamed_on_it_not_on_the_camera(fmu_dir, tmp_path, mode,
+                                                                     loop):
+    """Our trajectory along a line of 1.5e308 m from x0 = 1.5e308 m gives x = NaN in its
+    first step; the camera passed it on and, its x_m the one recorded output, was named
+    at the next tick. Both loops (the compiled one calling our compiled steps directly
+    in-process, our standalone FMUs in FMU mode) now name the trajectory."""
+    from master.cosim import scenario
+    from master.cosim.pipeline import simulate
+
+    raw = {"name": "far", "stop_time": 0.1, "rate_hz": 400.0,
+           "components": {"trajectory": {"fmu": "trajectory", "parameters": {
+               "shape": "line", "size": 1.5e308, "x0": 1.5e308, "peak_accel": 1e308}},
+               "camera": {"fmu": "camera", "parameters": {"sigma": 0.0}}},
+           "connections": ["trajectory.{x,y,z} -> camera.{x,y,z}"],
+           "record": ["camera.x_m"]}
+    res = simulate(scenario.from_dict(raw, tmp_path / "far.yaml"), mode, fmu_dir, loop=loop)
+    assert res.loop.startswith(loop), res.loop
+    assert res.reason.startswith("trajectory failed in its step from t = 0 s: its output x "
+                                 "is nan at t = 0.0025 s"), res.reason
+    assert res.steps == 1 and res.data.shape[0] == 2

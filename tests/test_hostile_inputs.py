@@ -278,6 +278,55 @@ def test_hostile_fmus(tmp_path, case, monkeypatch):
     assert not (tmp_path.parent / "evil.so").exists() and not Path("/tmp/evil.so").exists()
 
 
+def _many_variables(path: Path, n: int) -> Path:
+    """An FMU whose model description declares n Real variables (and no binary)."""
+    one = '<ScalarVariable name="v{0}" valueReference="{0}"><Real/></ScalarVariable>\n'
+    body = "".join(one.format(i) for i in range(n))
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_DEFLATED, compresslevel=1) as z:
+        z.writestr("modelDescription.xml",
+                   MD.replace("<ModelVariables/>", f"<ModelVariables>{body}</ModelVariables>"))
+    return path
+
+
+@pytest.mark.parametrize("env, n, needle", [
+    ({"ORTHOGLIDE_MAX_FMU_VARIABLES": "100"}, 101,
+     "declares 101 model variables, more than the 100 this master reads "
+     "(ORTHOGLIDE_MAX_FMU_VARIABLES raises the limit)"),
+    ({}, 100_001, "declares 100,001 model variables, more than the 100,000"),
+    ({"ORTHOGLIDE_MAX_MODEL_DESCRIPTION_MB": "1"}, 20_000,
+     "modelDescription.xml is 1.5 MB, more than the 1 MB this master parses "
+     "(ORTHOGLIDE_MAX_MODEL_DESCRIPTION_MB raises the limit)"),
+    ({}, 1_000_000, "modelDescription.xml is 76.1 MB, more than the 64 MB"),
+    ({"ORTHOGLIDE_MAX_FMU_VARIABLES": "many"}, 1,
+     "ORTHOGLIDE_MAX_FMU_VARIABLES='many': expected a whole number >= 1"),
+], ids=["over a lowered limit", "over the default", "over a lowered size", "10^6 variables",
+        "a bad limit"])
+def test_a_model_description_too_large_is_refused_before_it_is_parsed(tmp_path, monkeypatch,
+                                                                      env, n, needle):
+    """10^6 variables (a 153 MB description) took `run` 38 s and 3.1 GB, `inspect --json`
+    past 5 GB: the size and the count of variables are bounded (and said) before fmpy parses
+    the whole description into a tree."""
+    for name in ("ORTHOGLIDE_MAX_FMU_VARIABLES", "ORTHOGLIDE_MAX_MODEL_DESCRIPTION_MB"):
+        monkeypatch.delenv(name, raising=False)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    import fmpy
+
+    def never(*args, **kwargs):
+        raise AssertionError("fmpy parsed the model description")
+
+    monkeypatch.setattr(fmpy, "read_model_description", never)
+    fmu = _many_variables(tmp_path / "many.fmu", n)
+    raw = copy.deepcopy(SQUARE)
+    raw["components"]["encoders"] = {"fmu": str(fmu)}
+    path = tmp_path / "many.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    assert_refused(cli("run", str(path), "--out", str(tmp_path / "out")), str(path),
+                   "components.encoders.fmu: many.fmu: ", needle)
+    assert_refused(cli("inspect", "--json", str(fmu)), str(fmu), needle)
+    assert not (tmp_path / "out").exists()
+
+
 def _package(tmp: Path, edit_ssd) -> Path:
     """A tiny SSP package of one missing-binary FMU, its SSD edited."""
     ssd = ('<?xml version="1.0"?><ssd:SystemStructureDescription version="1.0" name="s" '

@@ -5,6 +5,8 @@ file's text too."""
 
 #: the code ``ticks`` returns, as the FMI function, for an FMI 3.0 step that asked to end
 TERMINATE = 7
+#: ... and for a slot whose output just read is NaN or infinite
+NOT_FINITE = 8
 #: the operations of a step table (master.cosim.engine.Op)
 LATCH, STEP, STEP_LATCHED = 0, 1, 2
 #: the kinds of slot: an FMI 2.0 FMU, an FMI 3.0 FMU, a compiled step driven directly

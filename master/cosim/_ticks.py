@@ -23,7 +23,7 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 from ._abi import (D_A, D_ERROR, D_FN, D_N, D_OUT, D_S, D_U, D_Y, DIRECT,  # noqa: F401
-                   FMI3, LATCH, STEP_LATCHED, TERMINATE)
+                   FMI3, LATCH, NOT_FINITE, STEP_LATCHED, TERMINATE)
 
 _I64, _I32, _F64 = ir.IntType(64), ir.IntType(32), ir.DoubleType()
 
@@ -177,8 +177,13 @@ def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_p
                 if st != 0:
                     return n - n0, s, 3, st
                 ya = direct[s, D_Y]
+                finite = True
                 for e in range(out_ptr[0, s], out_ptr[0, s + 1]):
-                    cache[out_dst[e]] = load_f64(ya + np.uintp(8 * out_vr[e]))
+                    v = load_f64(ya + np.uintp(8 * out_vr[e]))
+                    cache[out_dst[e]] = v
+                    finite = finite and np.isfinite(v)
+                if not finite:
+                    return n - n0, s, NOT_FINITE, 1
                 if timed:
                     prof[s] += cycles()
                 continue
@@ -213,7 +218,9 @@ def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_p
                 st = call_step(fns[s, 3], c, t_begin, t_next - t_begin, np.int32(1))
                 if st > 1:
                     return n - n0, s, 3, st
-            # outputs: reals, integers, booleans (FmuInstance.get_outputs's order)
+            # outputs: reals, integers, booleans (FmuInstance.get_outputs's order); a real
+            # that is not finite stops the loop once they are read (as in the Python loop)
+            finite = True
             for k in range(3):
                 lo, hi = out_ptr[k, s], out_ptr[k, s + 1]
                 if hi > lo:
@@ -227,8 +234,11 @@ def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_p
                     if st > 1:
                         return n - n0, s, 4 + k, st
                     for e in range(lo, hi):
-                        cache[out_dst[e]] = real_buf[e - lo] if k == 0 else \
-                            float(int_buf[e - lo])
+                        v = real_buf[e - lo] if k == 0 else float(int_buf[e - lo])
+                        cache[out_dst[e]] = v
+                        finite = finite and np.isfinite(v)
+            if not finite:
+                return n - n0, s, NOT_FINITE, 1
             if timed:
                 prof[s] += cycles()
         r = n - n0

@@ -18,16 +18,28 @@ MAX_MB = 512
 MAX_ENTRIES = 20_000
 
 
+def env_limit(name: str, default: int) -> int:
+    """The limit the environment variable ``name`` sets (a whole number >= 1), or
+    ``default`` where it is not set; InputError naming it for any other value (a limit
+    the user meant to raise is never silently the default)."""
+    raw = os.environ.get(name)
+    if raw is None:
+        return default
+    try:
+        value = int(raw)
+    except ValueError:
+        value = 0
+    if value < 1:
+        from .errors import InputError
+
+        raise InputError(f"{name}={raw!r}: expected a whole number >= 1")
+    return value
+
+
 def limits() -> tuple[int, int]:
     """(bytes, entries) an archive may hold unpacked."""
-    def env(name: str, default: int) -> int:
-        try:
-            return max(1, int(os.environ.get(name, default)))
-        except ValueError:
-            return default
-
-    return env("ORTHOGLIDE_MAX_ARCHIVE_MB", MAX_MB) * 1024 * 1024, \
-        env("ORTHOGLIDE_MAX_ARCHIVE_ENTRIES", MAX_ENTRIES)
+    return env_limit("ORTHOGLIDE_MAX_ARCHIVE_MB", MAX_MB) * 1024 * 1024, \
+        env_limit("ORTHOGLIDE_MAX_ARCHIVE_ENTRIES", MAX_ENTRIES)
 
 
 def problem(z: zipfile.ZipFile) -> str | None:

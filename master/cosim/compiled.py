@@ -18,7 +18,8 @@ The calls and their order are those of :class:`master.cosim.instances.FmuInstanc
 step; reals, integers, booleans read), on the same doubles, so the results are the same
 bit for bit. A call that returns a status above Warning, or an FMI 3.0 step that sets
 terminateSimulation, stops the chunk there; the instance then raises the error the
-Python loop would have raised, with the FMU's own message.
+Python loop would have raised, with the FMU's own message. So does an output read that is
+NaN or infinite (of an FMU or a compiled step): the engine names that slot and output.
 
 The loop also drives compiled steps without FMI (the in-process mode's
 :class:`master.cosim.instances.StepInstance`): their inputs written into their arrays, the
@@ -273,10 +274,11 @@ class Plan:
     def run(self, n0: int, n1: int, rows: np.ndarray):
         """Ticks n0 .. n1 - 1, their rows (the time, then the recorded values) in
         ``rows[: n1 - n0]``: returns the ticks done and, for a call that failed, (slot,
-        FMI function, status)."""
+        FMI function, status), or (slot, None, None) for a slot whose outputs, just read
+        into ``cache``, are not all finite (the loop stops there)."""
         import time
 
-        from ._abi import DIRECT, FMI3
+        from ._abi import DIRECT, FMI3, NOT_FINITE
 
         t0 = time.perf_counter()
         done, slot, call, status = _ticks(
@@ -288,6 +290,8 @@ class Plan:
         self.prof_wall += time.perf_counter() - t0
         for i, s in enumerate(self.slots):
             s.inst._t = float(self.last_t[i])
+        if call == NOT_FINITE:
+            return done, (self.slots[slot], None, None)
         if status:
             kind = self.kind[slot]
             name = ("step" if kind == DIRECT else

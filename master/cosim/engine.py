@@ -146,40 +146,37 @@ def _getter(indices):
 
 
 class _NotFinite(RunError):
-    """A recorded output is NaN or infinite: the run stops there (``row``: rows index)."""
+    """An output read from a component is NaN or infinite: the run stops there, naming
+    that component (the first whose output is not finite: the others' came from it) and
+    the output. ``tick``: the tick whose step gave it (0: initialisation)."""
 
-    def __init__(self, component: str, message: str, time: float, row: int):
-        super().__init__(component, message, time)
-        self.row = row
-
-
-def _check_finite(rows, start: int, columns: list[str], rate: float, offset: int = 0) -> None:
-    """Raise _NotFinite at the first NaN or infinite value among rows[start:] (rows[k] is
-    tick offset + k + 1): a non-finite output passed on would make every later value
-    meaningless, and the component that produced it must be the one named."""
-    if start >= len(rows) or not columns:
-        return
-    found = _first_not_finite(rows[start:], columns)
-    if found is None:
-        return
-    r, component, variable, value = found
-    start += offset
-    tick = start + r + 1
-    raise _NotFinite(component, f"its output {variable} is {value} at t = {tick / rate:.6g} s "
-                     "(a non-finite value would poison every component it reaches)",
-                     (tick - 1) / rate, start + r)
+    def __init__(self, slot: _Slot, variable: str, value: float, tick: int, rate: float):
+        harm = "a non-finite value would poison every component it reaches"
+        if tick == 0:
+            super().__init__(slot.name, f"its output {variable} is {value} in "
+                             f"initialisation ({harm})", 0.0, during="initialisation")
+        else:
+            super().__init__(slot.name, f"its output {variable} is {value} at t = "
+                             f"{tick / rate:.6g} s ({harm})", (tick - slot.every) / rate)
+        self.tick = tick
 
 
-def _first_not_finite(rows, columns: list[str]):
-    """(row index, component, variable, value) of the first NaN or infinite value in rows
-    (row by row, in the columns' order), or None."""
-    block = np.asarray(rows, dtype=float).reshape(len(rows), len(columns))
-    bad = ~np.isfinite(block)
-    if not bad.any():
-        return None
-    r, c = (int(i) for i in np.argwhere(bad)[0])
-    component, variable = columns[c].split(".", 1)
-    return r, component, variable, block[r, c]
+def _not_finite(slot: _Slot, values) -> tuple[str, float] | None:
+    """(name, value) of the first NaN or infinite number among a slot's outputs
+    ``values``, or None."""
+    for (name, _), value in zip(slot.binding[1], values):
+        if not isinstance(value, str) and not math.isfinite(value):
+            return name, value
+    return None
+
+
+def _check_outputs(slot: _Slot, values, tick: int, rate: float) -> None:
+    """Raise _NotFinite for the first NaN or infinite number among the outputs ``values``
+    just read from ``slot`` in ``tick``. The loops call it where a sum of the values is
+    not finite (a NaN or an infinity among them, or finite ones too large to add)."""
+    found = _not_finite(slot, values)
+    if found is not None:
+        raise _NotFinite(slot, *found, tick, rate)
 
 
 def _same(a, b) -> bool:
@@ -187,7 +184,29 @@ def _same(a, b) -> bool:
 
 
 def _initialise(sc: Scenario, slots: list, cache: list, names: list) -> None:
-    """Steps 1-3 of the module docstring; ``cache`` holds the outputs afterwards."""
+    """Steps 1-3 of the module docstring; ``cache`` holds the outputs afterwards.
+
+    An output not finite once every instance has left initialisation mode stops the run,
+    naming the component whose output was the first not finite in the rounds of exchange
+    (in a round every input comes from the round before, so the first such round shows
+    who made it), else the first in the order with one; so does another component's
+    failure after that first one (a NaN input it refused). An FMU may also give such a
+    value in initialisation mode and then refuse its own exit with the reason."""
+    first: list = []          # the first (slot, output, value) not finite in the rounds
+    try:
+        _exchange(sc, slots, cache, names, first)
+    except RunError as exc:
+        if first and exc.component != first[0][0].name:
+            raise _NotFinite(*first[0], 0, sc.rate_hz) from None
+        raise
+    bad = [(s, *found) for s in slots
+           for found in [_not_finite(s, cache[s.out_offset:s.out_offset + s.n_out])] if found]
+    if bad:
+        raise _NotFinite(*(first[0] if first else bad[0]), 0, sc.rate_hz)
+
+
+def _exchange(sc: Scenario, slots: list, cache: list, names: list, first: list) -> None:
+    """_initialise's calls, noting in ``first`` the first output not finite."""
     for s in slots:
         s.inst.setup(0.0, sc.stop_time)
         s.inst.set_parameters(s.comp.parameters)
@@ -204,7 +223,11 @@ def _initialise(sc: Scenario, slots: list, cache: list, names: list) -> None:
                 s.inst.set_inputs(s.inputs(before))
         for s in slots:
             if s.n_out:
-                cache[s.out_offset:s.out_offset + s.n_out] = s.inst.get_initial_outputs()
+                values = s.inst.get_initial_outputs()
+                cache[s.out_offset:s.out_offset + s.n_out] = values
+                found = None if first else _not_finite(s, values)
+                if found:
+                    first.append((s, *found))
         now = {i for i, (x, y) in enumerate(zip(cache, before)) if not _same(x, y)}
         if not now:
             break
@@ -343,34 +366,35 @@ class _Timed:
 
 class _Recorder:
     """The observer that keeps a row per tick in ``data`` (row k: tick k, the time then
-    the recorded values), checks them and hands them on in batches (``sink(first_tick,
-    rows)``) every FLUSH_ROWS ticks. The compiled loop writes its rows into ``data``
-    itself and sets ``count``."""
+    the recorded values) and hands them on in batches (``sink(first_tick, rows)``) every
+    FLUSH_ROWS ticks. The compiled loop writes its rows into ``data`` itself and sets
+    ``count``."""
 
-    def __init__(self, cache: list, rec_idx: list[int], columns: list[str], rate: float,
-                 sink, data: np.ndarray):
-        self.cache, self.columns, self.rate, self.sink = cache, columns, rate, sink
+    def __init__(self, cache: list, rec_idx: list[int], sink, data: np.ndarray):
+        self.cache, self.sink = cache, sink
         self.record = _getter(rec_idx) or (lambda seq: ())
         self.data = data
         self.count = 0                   # ticks recorded: rows 1 .. count
-        self.flushed = 0                 # ticks checked and handed to the sink
+        self.flushed = 0                 # ticks handed to the sink
 
     def __call__(self, done: int, t_now: float) -> None:
+        self.keep(done, t_now)
+        if done - self.flushed >= FLUSH_ROWS:
+            self.check()
+
+    def keep(self, done: int, t_now: float) -> None:
+        """Row ``done`` from the outputs now."""
         row = self.data[done]
         row[0] = t_now
         row[1:] = self.record(self.cache)
         self.count = done
-        if done - self.flushed >= FLUSH_ROWS:
-            self.check()
 
     def check(self) -> None:
-        """Check the rows not checked yet (raises _NotFinite) and hand them on."""
+        """Hand on the rows not handed on yet (their outputs were checked as they were
+        read)."""
         lo, hi = self.flushed, self.count
-        if hi > lo:
-            block = self.data[lo + 1:hi + 1, 1:]
-            _check_finite(block, 0, self.columns, self.rate, offset=lo)
-            if self.sink is not None:
-                self.sink(lo + 1, block.tolist())
+        if hi > lo and self.sink is not None:
+            self.sink(lo + 1, self.data[lo + 1:hi + 1, 1:].tolist())
         self.flushed = hi
 
 
@@ -397,7 +421,10 @@ def _run_compiled(sc: Scenario, fast, cache: list, recorder, observers,
             recorder.count = n
             if failure is not None:
                 slot, what, status = failure
-                if what == "fmi2DoStep":
+                if what is None:             # an output not finite, read in tick n + 1
+                    _check_outputs(slot, fast.cache[slot.out_offset:slot.out_offset +
+                                                     slot.n_out].tolist(), n + 1, sc.rate_hz)
+                elif what == "fmi2DoStep":
                     slot.inst._fail(what, status, slot.inst._t)
                 else:                        # as each instance reports it in the Python loop
                     slot.inst._fail(what, status)
@@ -472,7 +499,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     data = np.full((sc.n_ticks + 1, len(rec_idx) + 1), np.nan)
     cache = list(start)
     rate = sc.rate_hz
-    recorder = _Recorder(cache, rec_idx, columns, rate, sink, data)
+    recorder = _Recorder(cache, rec_idx, sink, data)
     observers = [recorder]
     if progress is not None:
         observers.append(lambda done, t_now: progress(done))
@@ -486,11 +513,6 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         _initialise(sc, slots, cache, names)
         data[0, 0] = 0.0
         data[0, 1:] = [cache[i] for i in rec_idx]
-        found = _first_not_finite([data[0, 1:]], columns) if columns else None
-        if found is not None:
-            _, component, variable, value = found
-            raise RunError(component, f"its output {variable} is {value} after "
-                           "initialisation", 0.0, during="initialisation")
         setup_time_s += time.perf_counter() - t0
         if sink is not None:
             sink(0, [tuple(data[0, 1:])])
@@ -537,7 +559,13 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                     t_begin = (n + 1 - every) / rate
                     do_step(t_begin, t_next - t_begin)
                     if get_outputs is not None:
-                        cache[lo:hi] = get_outputs()
+                        cache[lo:hi] = out = get_outputs()
+                        try:
+                            suspect = sum(out) * 0.0       # NaN if one is not finite
+                        except TypeError:                  # a String among them
+                            suspect = True
+                        if suspect:
+                            _check_outputs(slots[slot], out, n + 1, rate)
                 n_done = n + 1
                 for observe in observers:
                     observe(n_done, t_next)
@@ -549,7 +577,8 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         reason = str(exc)
         interrupted = getattr(exc, "signum", None)
         if isinstance(exc, _NotFinite):
-            n_done = exc.row + 1                 # keep the rows up to the first bad one
+            recorder.keep(exc.tick, exc.tick / rate)   # the row of the bad value is kept
+            n_done = exc.tick
         wall = time.perf_counter() - t_start
     finally:
         for s in slots:
@@ -567,9 +596,12 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
 
 
 def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,
-                   unpack_root: Path | None = None, report=None) -> dict:
+                   unpack_root: Path | None = None, report=None,
+                   stop: list | None = None) -> dict:
     """Instantiate every component: ``fmu`` (a library's kind built into its FMU if
-    needed) or ``in-process`` (a library's kind, its model driven directly)."""
+    needed) or ``in-process`` (a library's kind, its model driven directly). ``stop``:
+    the run's signal flag (as :func:`run` takes it), which an isolated FMU's waits look at
+    (:mod:`master.cosim.isolation`: a signal ends the run whatever its process does)."""
     from . import kinds
     from .fmu_info import model_description
     from .instances import FmuInstance, FmuInstance3, PyInstance, StepInstance
@@ -593,7 +625,8 @@ def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,
             if c.isolation == "process":
                 from .isolation import IsolatedInstance
 
-                out[c.name] = IsolatedInstance(c, path, fmi3, unpack_root, c.timeout_s)
+                out[c.name] = IsolatedInstance(c, path, fmi3, unpack_root, c.timeout_s,
+                                               stop)
             else:
                 out[c.name] = (FmuInstance3 if fmi3 else FmuInstance)(c, path, unpack_root)
     except BaseException:

@@ -1,4 +1,13 @@
-"""What an FMU file is and can do: for ``inspect``, the variable tables and load-time checks."""
+"""What an FMU file is and can do: for ``inspect``, the variable tables and load-time checks.
+
+A model description is parsed (by fmpy, into a tree of the whole file) only once it is
+known to be of a bounded size: at most :data:`MAX_DESCRIPTION_MB` (the size the archive's
+directory gives, which is all zipfile reads of it) and :data:`MAX_VARIABLES` model
+variables (counted by a streaming parse that keeps no tree), limits the environment
+variables ``ORTHOGLIDE_MAX_MODEL_DESCRIPTION_MB`` and ``ORTHOGLIDE_MAX_FMU_VARIABLES``
+raise. fmpy's parse takes about 60 us and 3 KB per variable (10^6 variables: 38 s and
+3.1 GB).
+"""
 from __future__ import annotations
 
 import functools
@@ -9,6 +18,11 @@ import zipfile
 from pathlib import Path
 
 
+#: the defaults: our FMUs' model descriptions hold at most 44 variables in 14 KB
+MAX_VARIABLES = 100_000
+MAX_DESCRIPTION_MB = 64
+
+
 @functools.lru_cache(maxsize=64)
 def _read(path: str, mtime_ns: int, size: int):
     from fmpy import read_model_description
@@ -16,11 +30,89 @@ def _read(path: str, mtime_ns: int, size: int):
     return read_model_description(path, validate=False)
 
 
+def _key(path) -> tuple[str, int, int]:
+    """A version of a file: (its resolved path, mtime, size)."""
+    st = os.stat(path)
+    return str(Path(path).resolve()), st.st_mtime_ns, st.st_size
+
+
 def model_description(path) -> object:
     """fmpy's model description of an FMU file, read once per version of the file (checking
-    a scenario, building its loop and loading its instances all need it)."""
-    st = os.stat(path)
-    return _read(str(Path(path).resolve()), st.st_mtime_ns, st.st_size)
+    a scenario, building its loop and loading its instances all need it); ValueError
+    with the reason if it is larger than the limits (nothing is parsed then)."""
+    trouble = _too_large(path)
+    if trouble:
+        raise ValueError(trouble)
+    return _read(*_key(path))
+
+
+class _VariableCount:
+    """The number of model variables (the children of ModelVariables) in a model
+    description, counted by expat as it streams the file (no tree is kept); a file that
+    declares entities is refused (they could expand without end)."""
+
+    def __init__(self):
+        self.depth, self.inside, self.n = 0, 0, 0
+
+    def start(self, name: str, attrs) -> None:
+        self.depth += 1
+        if not self.inside:
+            if name == "ModelVariables":
+                self.inside = self.depth
+        elif self.depth == self.inside + 1:
+            self.n += 1
+
+    def end(self, name: str) -> None:
+        if self.depth == self.inside:
+            self.inside = 0
+        self.depth -= 1
+
+    @staticmethod
+    def entity(name, *_) -> None:
+        raise ValueError(f"it declares the XML entity {name!r}")
+
+    def of(self, stream) -> int:
+        import pyexpat
+
+        parser = pyexpat.ParserCreate()
+        parser.StartElementHandler, parser.EndElementHandler = self.start, self.end
+        parser.EntityDeclHandler = self.entity
+        try:
+            parser.ParseFile(stream)
+        except pyexpat.ExpatError as exc:
+            raise ValueError(f"malformed XML ({exc})") from None
+        return self.n
+
+
+def _too_large(path) -> str | None:
+    """None if the FMU's model description is within the limits (the module docstring),
+    else a sentence with its size or its count, the limit and how to raise it."""
+    from .archive import env_limit
+
+    return _measured(*_key(path),
+                     env_limit("ORTHOGLIDE_MAX_MODEL_DESCRIPTION_MB", MAX_DESCRIPTION_MB),
+                     env_limit("ORTHOGLIDE_MAX_FMU_VARIABLES", MAX_VARIABLES))
+
+
+@functools.lru_cache(maxsize=64)
+def _measured(path: str, mtime_ns: int, size: int, max_mb: int, max_vars: int) -> str | None:
+    """_too_large for one version of a file under these limits."""
+    with zipfile.ZipFile(path) as z:
+        nbytes = z.getinfo("modelDescription.xml").file_size
+        if nbytes > max_mb * 1048576:
+            return (f"its modelDescription.xml is {nbytes / 1048576:,.1f} MB, more than the "
+                    f"{max_mb:,} MB this master parses (ORTHOGLIDE_MAX_MODEL_DESCRIPTION_MB "
+                    "raises the limit)")
+        with z.open("modelDescription.xml") as stream:     # reads at most nbytes
+            try:
+                n = _VariableCount().of(stream)
+            except ValueError as exc:
+                return f"its modelDescription.xml cannot be read: {exc}"
+    if n > max_vars:
+        return (f"its modelDescription.xml declares {n:,} model variables, more than the "
+                f"{max_vars:,} this master reads (ORTHOGLIDE_MAX_FMU_VARIABLES raises the "
+                "limit)")
+    return None
 
 
 def platform_dir() -> str:
@@ -43,7 +135,17 @@ def _version(z: zipfile.ZipFile) -> str | None:
 
 
 def problem(path: Path) -> str | None:
-    """None if our master can run this file, else a sentence saying why not."""
+    """None if our master can run this file, else a sentence saying why not (also when
+    an environment variable that sets a limit is wrong)."""
+    from .errors import InputError
+
+    try:
+        return _problem(path)
+    except InputError as exc:
+        return str(exc)
+
+
+def _problem(path: Path) -> str | None:
     from .archive import problem as archive_problem
 
     try:
@@ -60,6 +162,9 @@ def problem(path: Path) -> str | None:
         return "not an FMU (no modelDescription.xml in the archive)"
     if version is not None and version not in ("2.0", "3.0"):
         return f"FMI {version} is not supported (this master runs FMI 2.0 and 3.0)"
+    trouble = _too_large(path)
+    if trouble:
+        return trouble
     try:
         md = model_description(path)
     except Exception as exc:

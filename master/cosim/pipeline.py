@@ -93,7 +93,7 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     for lib in kinds.libraries():
         _prepare(lib, many, report, sc, mode)   # load kernels before the clock starts
     with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
-        instances = engine.make_instances(sc, mode, fmu_dir, report=report)
+        instances = engine.make_instances(sc, mode, fmu_dir, report=report, stop=stop)
         res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,
                          sink=sink, stop=stop, progress=progress, mode=mode, loop=loop)
     return replace(res, fmu_output=cap.text)

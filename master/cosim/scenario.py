@@ -13,6 +13,7 @@ import csv
 import difflib
 import math
 import re
+import sys
 import zlib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,7 +21,8 @@ from typing import Annotated, Any, Literal
 
 import numpy as np
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationError
+from pydantic_core import PydanticCustomError
 
 from . import kinds
 from .errors import ScenarioError
@@ -33,8 +35,18 @@ class _Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
-Seed = Annotated[int, Field(ge=0, le=2 ** 31 - 1)]
-Finite = Annotated[float, Field(allow_inf_nan=False)]
+def _not_a_boolean(value):
+    """pydantic's check before a number: YAML's true and false are not numbers (Python
+    would take True for 1)."""
+    if isinstance(value, bool):
+        raise PydanticCustomError("bool_for_number", "expected a number, not true or false")
+    return value
+
+
+#: a number of a scenario, sweep or study file: an int or a float, never a Boolean
+Number = Annotated[float, BeforeValidator(_not_a_boolean)]
+Finite = Annotated[Number, Field(allow_inf_nan=False)]
+Seed = Annotated[int, BeforeValidator(_not_a_boolean), Field(ge=0, le=2 ** 31 - 1)]
 
 
 class SeriesSpec(_Strict):
@@ -62,11 +74,11 @@ class ConnectionSpec(_Strict):
 class ComponentSpec(_Strict):
     fmu: str
     flavour: str | None = None
-    rate_hz: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+    rate_hz: Number | None = Field(default=None, gt=0, allow_inf_nan=False)
     parameters: dict[str, float | int | str | bool] = Field(default_factory=dict)
     inputs: dict[str, bool | int | Finite | SeriesSpec] = Field(default_factory=dict)
     isolation: Literal["none", "process"] | None = None
-    timeout_s: float | None = Field(default=None, gt=0, allow_inf_nan=False)
+    timeout_s: Number | None = Field(default=None, gt=0, allow_inf_nan=False)
 
 
 class MetricsSpec(_Strict):
@@ -81,8 +93,8 @@ class MetricsSpec(_Strict):
 class ScenarioSpec(_Strict):
     name: str | None = None
     description: str | None = None
-    stop_time: float = Field(gt=0, allow_inf_nan=False)
-    rate_hz: float = Field(default=400.0, gt=0, allow_inf_nan=False)
+    stop_time: Number = Field(gt=0, allow_inf_nan=False)
+    rate_hz: Number = Field(default=400.0, gt=0, allow_inf_nan=False)
     seed: Seed = 0
     algorithm: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
     flavour: str | None = None
@@ -311,6 +323,7 @@ def _loc(loc) -> str:
 #: limits on what a scenario or sweep file may be and ask for (documented in the README)
 MAX_FILE_BYTES = 1_000_000
 MAX_YAML_NODES = 100_000        # values after alias expansion
+MAX_DEPTH = 64                  # levels of nesting (a scenario has 5)
 MAX_TICKS = 10_000_000          # base ticks of one run (7 h at 400 Hz)
 MAX_RECORDED = 50_000_000       # recorded values of one run (400 MB in memory)
 INT_MIN, INT_MAX = -2 ** 31, 2 ** 31 - 1     # an FMI 2.0 Integer (C int)
@@ -338,20 +351,32 @@ class _Loader(yaml.SafeLoader):
         return super().construct_mapping(node, deep)
 
 
-def _size(obj, limit: int) -> int:
-    """How many values ``obj`` holds with every alias expanded, counting up to ``limit``."""
-    count, stack = 0, [obj]
+def check_tree(obj, where: str, what: str = "scenario") -> None:
+    """Refuse (ScenarioError naming ``where``) a file's content or a dict given to the API
+    that is not a tree of at most MAX_YAML_NODES values (YAML aliases expanded) nested at
+    most MAX_DEPTH deep: one that contains itself, is nested too deeply or holds too many
+    values. Walked without recursion, so that nothing later recurses without end."""
+    count, inside, stack = 0, set(), [(obj, 1)]
     while stack:
-        item = stack.pop()
+        item, depth = stack.pop()
+        if depth == 0:                        # leaving the container whose id is item
+            inside.discard(item)
+            continue
         count += 1
-        if count > limit:
-            return count
-        if isinstance(item, dict):
-            stack.extend(item.keys())
-            stack.extend(item.values())
-        elif isinstance(item, list):
-            stack.extend(item)
-    return count
+        if count > MAX_YAML_NODES:
+            raise ScenarioError(f"{where}: more than {MAX_YAML_NODES:,} values once its YAML "
+                                f"aliases are expanded; a {what} needs a few hundred")
+        if depth > MAX_DEPTH:
+            raise ScenarioError(f"{where}: nested too deeply to be a {what} (more than "
+                                f"{MAX_DEPTH} levels)")
+        if isinstance(item, (dict, list, tuple)):
+            if id(item) in inside:
+                raise ScenarioError(f"{where}: it contains itself (a mapping or a list "
+                                    f"within itself); a {what} is a tree of values")
+            inside.add(id(item))
+            stack.append((id(item), 0))
+            children = [*item.keys(), *item.values()] if isinstance(item, dict) else item
+            stack.extend((child, depth + 1) for child in children)
 
 
 def read_yaml(path: Path, what: str = "scenario") -> dict:
@@ -386,9 +411,7 @@ def read_yaml(path: Path, what: str = "scenario") -> dict:
         raise ScenarioError(f"{where}:{at}: malformed YAML: {problem}") from None
     except RecursionError:
         raise ScenarioError(f"{where}: nested too deeply to be a {what}") from None
-    if _size(raw, MAX_YAML_NODES) > MAX_YAML_NODES:
-        raise ScenarioError(f"{where}: more than {MAX_YAML_NODES:,} values once its YAML "
-                            "aliases are expanded; a scenario needs a few hundred")
+    check_tree(raw, where, what)
     if not isinstance(raw, dict):
         raise ScenarioError(f"{where}: expected a mapping of {what} keys at the top level")
     return raw
@@ -467,7 +490,7 @@ def validation_problems(exc: ValidationError, where: str, at: tuple = (),
         elif err["type"] == "missing":
             problems.append(f"{where}: {loc}: required key is missing")
         else:
-            problems.append(f"{where}: {loc}: {err['msg']} (got {err.get('input')!r})")
+            problems.append(f"{where}: {loc}: {err['msg']} (got {_shown(err.get('input'))})")
     return problems
 
 
@@ -477,30 +500,41 @@ _UNION_TAGS = {"bool": "true/false", "int": "an integer", "float": "a number",
                "ConnectionSpec": "a connection {from, to, factor, offset, map}"}
 
 
+def _member(part) -> str | None:
+    """The union member a part of an error's location names (``float`` for pydantic's
+    ``function-after[..., function-before[_not_a_boolean(), float]]``), or None if the
+    part is a key."""
+    if isinstance(part, str) and part.startswith("function-"):
+        part = re.sub(r"\W+$", "", part).rsplit(" ", 1)[-1].rsplit("[", 1)[-1]
+    return part if part in _UNION_TAGS else None
+
+
 def _merge_unions(errors: list[dict]) -> list[dict]:
     """pydantic reports a value that fits no member of a union once per member: keep one
     error per location, saying what was expected; a mapping is judged against the union's
-    mapping member alone (whose errors name the key)."""
+    mapping member alone (whose errors name the key), where the union has one."""
     def clean(loc):
-        return tuple(p for p in loc if p not in _UNION_TAGS)
+        return tuple(p for p in loc if _member(p) is None)
 
     deep = [clean(e["loc"]) for e in errors
-            if any(p in _UNION_TAGS for p in e["loc"][:-1])]
+            if any(_member(p) for p in e["loc"][:-1])]
+    mapped = {clean(e["loc"][:i]) for e in errors for i, p in enumerate(e["loc"])
+              if _member(p) in ("SeriesSpec", "ConnectionSpec")}
     out, merged = [], {}
     for err in errors:
         loc = err["loc"]
-        if not loc or loc[-1] not in _UNION_TAGS:
+        if not loc or _member(loc[-1]) is None:
             out.append({**err, "loc": clean(loc)})
             continue
         at = clean(loc)
         if any(d[:len(at)] == at and len(d) > len(at) for d in deep) \
-                or isinstance(err.get("input"), dict) and loc[-1] not in ("SeriesSpec",
-                                                                          "ConnectionSpec"):
+                or isinstance(err.get("input"), dict) and at in mapped \
+                and _member(loc[-1]) not in ("SeriesSpec", "ConnectionSpec"):
             continue              # the mapping member's own errors say what is wrong
         if at not in merged:
             merged[at] = {"loc": at, "type": "union", "input": err.get("input"), "_w": []}
             out.append(merged[at])
-        merged[at]["_w"].append(_UNION_TAGS[loc[-1]])
+        merged[at]["_w"].append(_UNION_TAGS[_member(loc[-1])])
     for m in merged.values():
         w = list(dict.fromkeys(m.pop("_w")))
         m["msg"] = "expected " + (", ".join(w[:-1]) + " or " + w[-1] if len(w) > 1 else w[0])
@@ -557,17 +591,29 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict, source: dict,
         description=spec.description, spec=source)
 
 
+def finite_number(value) -> bool:
+    """Whether ``value`` is a number (an int or a float; a Boolean is not one) that a
+    double holds as a finite value."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    try:
+        return math.isfinite(value)
+    except OverflowError:                 # an int beyond a double's range
+        return False
+
+
 def _value_problem(var: Variable, value) -> str:
     """'' if a value fits a variable's type and declared range, else what was expected
     (the same check for a parameter and for an input's constant)."""
-    if var.type == "Real" and (isinstance(value, (str, bool)) or not math.isfinite(value)):
+    if var.type == "Real" and not finite_number(value):
         return f"expected a finite number instead of {_shown(value)}"
     if var.type == "Integer":
-        if isinstance(value, (str, bool)) or not math.isfinite(value) \
-                or not float(value).is_integer():
+        whole = isinstance(value, int) or finite_number(value) and float(value).is_integer()
+        if isinstance(value, bool) or not whole:
             return f"expected an integer instead of {_shown(value)}"
         if not INT_MIN <= int(value) <= INT_MAX:
-            return f"{int(value)} is outside the FMI Integer range [{INT_MIN}, {INT_MAX}]"
+            return f"{_shown(int(value))} is outside the FMI Integer range [{INT_MIN}, " \
+                   f"{INT_MAX}]"
     if var.type == "Boolean" and not isinstance(value, bool):
         return f"expected true or false instead of {_shown(value)}"
     if var.type == "String" and not isinstance(value, str):
@@ -859,12 +905,20 @@ class _Checker:
             return None                  # the parameter's own problem is reported
 
     def size(self, n_record: int) -> None:
-        """The run's length and what it records, against the limits."""
+        """The run's length and what it records, against the limits (whatever the stop
+        time and the rate: their product may be beyond a double's range)."""
         spec, n = self.spec, self.n_ticks
         if n > MAX_TICKS:
-            self.say("stop_time", f"{spec.stop_time:g} s at {spec.rate_hz:g} Hz is {n:,.0f} "
-                     f"ticks, more than the {MAX_TICKS:,} a run may have")
-        elif n * (n_record + 1) > MAX_RECORDED:
+            run = f"{spec.stop_time:g} s at {spec.rate_hz:g} Hz"
+            if math.isfinite(n):
+                count = f"{n:,.0f}" if n < 1e15 else f"{n:.3g}"
+                self.say("stop_time", f"{run} is {count} ticks, more than the "
+                         f"{MAX_TICKS:,} a run may have")
+            else:
+                self.say("stop_time", f"{run} is more than {sys.float_info.max:.3g} ticks; "
+                         f"a run may have at most {MAX_TICKS:,}")
+            return
+        if n * (n_record + 1) > MAX_RECORDED:
             self.say("record", f"{n_record} columns over {n:,.0f} ticks are "
                      f"{n * (n_record + 1):,.0f} values, more than the {MAX_RECORDED:,} a run "
                      "may keep; record fewer (record: [...]) or shorten stop_time")
@@ -885,9 +939,12 @@ def _out_of_range(var: Variable, value) -> str:
 
 
 def _shown(value) -> str:
-    """A value as the YAML file spelled it (true, not True)."""
+    """A value as the YAML file spelled it (true, not True); an integer too long to read
+    by its number of digits."""
     if isinstance(value, bool):
         return "true" if value else "false"
+    if isinstance(value, int) and abs(value) >= 10 ** 20:
+        return f"an integer of {len(str(abs(value)))} digits"
     return repr(value)
 
 

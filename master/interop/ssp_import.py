@@ -9,7 +9,8 @@ is either honoured or refused with an error naming it; none is dropped. Honoured
 - ``ssd:ParameterBinding`` with inline ``ssv:ParameterSet`` values or an ``.ssv`` file,
   applied in order (a later binding overrides an earlier one); an entry naming an input
   connector becomes that input's value; a Real value with a ``unit`` is converted to the
-  connector's unit;
+  connector's unit (a unit on a value of another type is refused, and so is a value of
+  another type than its variable's, but an Integer for a Real: none is converted);
 - ``ssd:Connection`` with ``ssc:LinearTransformation``, ``ssc:IntegerMappingTransformation``
   or ``ssc:BooleanMappingTransformation``, and the conversion between the units of its two
   connectors (``ssd:Units``: factor and offset to the SI base unit) unless
@@ -28,6 +29,7 @@ semantics of the tools that write SSP, unless told otherwise.
 """
 from __future__ import annotations
 
+import copy
 import math
 import tempfile
 import xml.etree.ElementTree as ET
@@ -57,10 +59,20 @@ def _tag(e) -> str:
 
 
 class _Reader:
-    def __init__(self, where: str, base: Path):
-        self.where = where
+    """Reads one file of a package, unpacked in ``base``: every refusal names the package
+    and the file (``where``); the readers of a package's files share its units."""
+
+    def __init__(self, package: str, name: str, base: Path):
+        self.package = package
+        self.where = f"{package}: {name}"
         self.base = base
         self.units: dict[str, tuple[tuple, float, float]] = {}
+
+    def member(self, name: str) -> "_Reader":
+        """A reader of the package's file ``name`` (an .ssv it binds), sharing the units."""
+        other = copy.copy(self)
+        other.where = f"{self.package}: {name}"
+        return other
 
     def inside(self, src: str, at: str) -> Path:
         """The file ``src`` names, which must lie in the package: an SSP never makes the
@@ -82,6 +94,31 @@ class _Reader:
             self.refuse(at, f"{attr}={raw!r}: expected a {'positive' if positive else 'finite'}"
                             " number")
         return value
+
+    def exponent(self, b, at: str, name: str) -> int:
+        """The exponent of the SI base unit ``name`` in an ssc:BaseUnit (0 if not given):
+        an integer, as the standard's xs:int says, or refused."""
+        raw = b.get(name, "0")
+        try:
+            return int(raw)
+        except ValueError:
+            self.refuse(at, f"ssc:BaseUnit {name}={raw!r}: expected an integer exponent")
+
+    def map_entry(self, m, at: str, boolean: bool) -> tuple:
+        """(source, target) of an ssc:MapEntry: integers, or booleans if ``boolean``;
+        both must be given."""
+        out = []
+        for attr in ("source", "target"):
+            raw = m.get(attr)
+            if raw is None:
+                self.refuse(at, f"ssc:MapEntry has no {attr}")
+            try:
+                out.append({"true": True, "false": False}[raw.strip().lower()] if boolean
+                           else int(raw))
+            except (ValueError, KeyError):
+                self.refuse(at, f"ssc:MapEntry {attr}={raw!r}: expected "
+                                f"{'true or false' if boolean else 'an integer'}")
+        return tuple(out)
 
     def refuse(self, at: str, what: str):
         raise ScenarioError(f"{self.where}: {at}: {what}")
@@ -106,8 +143,9 @@ class _Reader:
             if _tag(u) != "ssc:Unit":
                 self.refuse(at, f"element {_tag(u)} in a unit list")
             b = u.find("ssc:BaseUnit", NS)
-            exps = tuple(int(b.get(k, "0")) for k in _BASE) if b is not None else (0,) * 8
             where_u = f"unit {u.get('name')!r}"
+            exps = tuple(self.exponent(b, where_u, k) for k in _BASE) if b is not None \
+                else (0,) * 8
             factor = self.number(b.get("factor"), where_u, "factor", True, "1") \
                 if b is not None else 1.0
             offset = self.number(b.get("offset"), where_u, "offset", False, "0") \
@@ -152,16 +190,22 @@ class _Reader:
                     self.refuse(pat, f"ssv:{kind} values are not supported by this master")
                 if raw is None:
                     self.refuse(pat, "the value element has no value attribute")
+                unit = values[0].get("unit")
+                if unit is not None and kind != "Real":
+                    self.refuse(pat, f"ssv:{kind} unit={unit!r}: only an ssv:Real value has "
+                                     "a unit")
                 try:
                     value = {"Real": float, "Integer": int, "String": str,
                              "Boolean": lambda v: {"true": True, "false": False, "1": True,
                                                    "0": False}[v.strip().lower()]}[kind](raw)
                 except (ValueError, KeyError):
                     self.refuse(pat, f"{raw!r} is not a {kind} value")
-                out.append((name, kind, value, values[0].get("unit")))
+                out.append((name, kind, value, unit, self))
         return out
 
     def binding(self, b, at: str) -> list:
+        """(name, type, value, unit, the reader of the file that gave it) of every value
+        the ssd:ParameterBinding ``b`` binds, in order."""
         for attr in ("prefix",):
             if b.get(attr):
                 self.refuse(at, f"ssd:ParameterBinding {attr}={b.get(attr)!r} is not "
@@ -185,13 +229,17 @@ class _Reader:
                 root = SafeET.parse(path).getroot()
             except (ET.ParseError, ValueError) as exc:
                 self.refuse(at, f"{src}: malformed XML ({exc})")
-            return self.parameter_set(root, f"{at} ({src})")
+            return self.member(src).parameter_set(root, at)
         values = [p for p in parts if _tag(p) == "ssd:ParameterValues"]
         out = []
         for v in values:
             for ps in v:
                 out += self.parameter_set(ps, at)
         return out
+
+
+def _article(word: str) -> str:
+    return "an" if word[:1] in "AEIOU" else "a"
 
 
 def _osp(e, name: str):
@@ -237,7 +285,7 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
         root = SafeET.parse(ssd).getroot()   # no DTD entities: they could expand without end
     except (ET.ParseError, ValueError) as exc:
         raise ScenarioError(f"{where}: SystemStructure.ssd: malformed XML ({exc})") from None
-    r = _Reader(f"{where}: SystemStructure.ssd", base)
+    r = _Reader(where, "SystemStructure.ssd", base)
     top = r.children(root, "ssd:SystemStructureDescription",
                      {"ssd:System", "ssd:Units", "ssd:Enumerations", "ssd:DefaultExperiment",
                       "ssd:Signature"})
@@ -292,6 +340,7 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
             variables[name] = {}
         inner = r.children(c, at, {"ssd:Connectors", "ssd:ParameterBindings"})
         kinds: dict[str, str] = {}
+        types: dict[str, str] = {}        # the connectors' types (Real, Integer, ...)
         for part in inner:
             if _tag(part) == "ssd:Connectors":
                 for con in r.children(part, at, {"ssd:Connector"}):
@@ -304,17 +353,25 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
                                       "master")
                     if typed and typed[0].get("unit"):
                         units[(name, con.get("name"))] = typed[0].get("unit")
+                    if typed:
+                        types[con.get("name")] = _tag(typed[0]).split(":")[1]
                     kinds[con.get("name")] = con.get("kind", "")
         params, inputs = {}, {}
         for part in inner:
             if _tag(part) != "ssd:ParameterBindings":
                 continue
             for b in r.children(part, at, {"ssd:ParameterBinding"}):
-                for pname, ptype, value, unit in r.binding(b, at):
+                for pname, ptype, value, unit, file in r.binding(b, at):
                     var = variables[name].get(pname)
+                    pat = f"{at}: parameter {pname!r}"
+                    vtype = var.type if var else types.get(pname)
+                    if vtype and ptype != vtype and (ptype, vtype) != ("Integer", "Real"):
+                        file.refuse(pat, f"an ssv:{ptype} value for {_article(vtype)} "
+                                         f"{vtype} variable (no value is converted between "
+                                         "types)")
                     have = units.get((name, pname)) or (var.unit if var else "") or None
                     if unit and have and unit != have:
-                        f, o = r.conversion(unit, have, f"{at}: parameter {pname!r}")
+                        f, o = file.conversion(unit, have, pat)
                         value = value * f + o
                     causality = var.causality if var else kinds.get(pname, "parameter")
                     (inputs if causality == "input" else params)[pname] = value
@@ -353,14 +410,10 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
                 item["factor"] = r.number(tf[0].get("factor"), at, "factor", default="1")
                 item["offset"] = r.number(tf[0].get("offset"), at, "offset", default="0")
             else:
-                conv = int if t == "ssc:IntegerMappingTransformation" else (
-                    lambda v: {"true": True, "false": False}[v.strip().lower()])
                 entries = r.children(tf[0], at, {"ssc:MapEntry"})
-                try:
-                    item["map"] = {conv(m.get("source")): conv(m.get("target"))
-                                   for m in entries}
-                except (ValueError, KeyError, AttributeError):
-                    r.refuse(at, f"{t}: expected map entries with source and target values")
+                item["map"] = dict(r.map_entry(m, f"{at}: {t}",
+                                               t == "ssc:BooleanMappingTransformation")
+                                   for m in entries)
         u1, u2 = units.get((a, e.get("startConnector"))), units.get((b, e.get("endConnector")))
         if u1 and u2 and u1 != u2 and e.get("suppressUnitConversion", "false") != "true":
             if tf:

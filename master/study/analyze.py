@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import copy
 import csv
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -14,6 +13,7 @@ import numpy as np
 
 from master.cosim import scenario
 from master.cosim.errors import ScenarioError
+from master.cosim.results import strict_json
 
 from . import analysis, metrics
 from master.cosim.pipeline import simulate
@@ -161,7 +161,7 @@ def analyse_scenario(path: Path, out: Path, with_cosim: bool = True, mode: str =
                  for a, r in per_axis.items()},
     }
     out.mkdir(parents=True, exist_ok=True)
-    (out / "analysis.json").write_text(json.dumps(report, indent=2, default=float) + "\n")
+    (out / "analysis.json").write_text(strict_json(report, indent=2, default=float) + "\n")
     return Analysis(report, plots(out, sc.name, lp, main, cosim))
 
 

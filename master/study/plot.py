@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -14,9 +15,38 @@ def _signal(header, data, name):
     return data[:, 1 + header.index(name)]
 
 
+def _summary(results_dir: Path) -> dict:
+    """A results folder's summary.json, or {} if it has none that can be read (the plot
+    takes names, the window and the figures from it where it has them)."""
+    try:
+        summary = json.loads((results_dir / "summary.json").read_text())
+    except (OSError, ValueError):
+        return {}
+    return summary if isinstance(summary, dict) else {}
+
+
+def _rows(csv: Path) -> tuple[list[str], np.ndarray]:
+    """A results file's columns and rows (none: an array of no rows); ResultsError if it
+    is not one of ours."""
+    try:
+        with warnings.catch_warnings():           # a header alone: "Empty input file"
+            warnings.simplefilter("ignore", UserWarning)
+            header, data = read_csv(csv)
+    except (ValueError, StopIteration, OSError, UnicodeDecodeError) as exc:
+        raise ResultsError(f"{csv}: not a results file of this tool ({exc})") from None
+    if data.size == 0:
+        return header, np.empty((0, len(header) + 1))
+    if data.ndim != 2 or data.shape[1] != len(header) + 1 or not np.isfinite(data[:, 0]).all():
+        raise ResultsError(f"{csv}: not a results file of this tool (expected a time column "
+                            f"and {len(header)} numeric columns on every row)")
+    return header, data
+
+
 def path_and_error(results_dir: Path, out: Path | None = None,
                    reference: str = "trajectory", actual: str = "plant") -> Path:
-    """XY path against the reference (with a zoom on the first corner) and the error."""
+    """XY path against the reference (with a zoom on the first corner) and the error; a
+    run with fewer than two rows (one that failed at its initialisation) is a
+    ResultsError saying so and why the run failed."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -26,17 +56,14 @@ def path_and_error(results_dir: Path, out: Path | None = None,
     csv = results_dir / "results.csv"
     if not csv.is_file():
         raise ResultsError(f"{csv}: no such results file (run the scenario first)")
-    try:
-        header, data = read_csv(csv)
-    except (ValueError, StopIteration, OSError, UnicodeDecodeError) as exc:
-        raise ResultsError(f"{csv}: not a results file of this tool ({exc})") from None
-    if data.ndim != 2 or data.shape[1] != len(header) + 1 or not np.isfinite(data[:, 0]).all():
-        raise ResultsError(f"{csv}: not a results file of this tool (expected a time column "
-                            f"and {len(header)} numeric columns on every row)")
-    try:
-        summary = json.loads((results_dir / "summary.json").read_text())
-    except (OSError, ValueError):
-        summary = {}                      # only the controller's name is read from it
+    header, data = _rows(csv)
+    summary = _summary(results_dir)
+    if len(data) < 2:
+        why = summary.get("reason") if summary.get("status") in ("failed", "interrupted") \
+            else None
+        raise ResultsError(f"{csv}: {len(data)} row(s), nothing to plot (a path needs at "
+                           "least two)" + (f"; the run {summary['status']}: {why}" if why
+                                           else ""))
     try:
         ref = np.column_stack([_signal(header, data, f"{reference}.{a}") for a in "xyz"])
         act = np.column_stack([_signal(header, data, f"{actual}.{a}") for a in "xyz"])
@@ -54,7 +81,8 @@ def path_and_error(results_dir: Path, out: Path | None = None,
     ax1.set_ylabel("Y - Y(0) [mm]")
     ax1.set_aspect("equal", "datalim")
     ax1.legend(loc="lower center", bbox_to_anchor=(0.5, 0.08), fontsize=9)
-    ax1.set_title(f"{summary['scenario']}: XY path")
+    stopped = "" if summary.get("completed", True) else " (the run stopped early)"
+    ax1.set_title(f"{summary.get('scenario') or results_dir.name}: XY path{stopped}")
     corner = _first_corner(r)
     ins = ax1.inset_axes([0.3, 0.36, 0.4, 0.4])
     ins.plot(r[:, 0], r[:, 1], "k--", lw=1)
@@ -68,13 +96,15 @@ def path_and_error(results_dir: Path, out: Path | None = None,
     lo, hi = summary.get("metrics_window_s") or (t[0], t[-1])
     if lo > t[0]:                       # the settle time, before the accuracy is measured
         ax2.axvspan(t[0], lo, color="0.9", lw=0, label="before the metrics window")
-    ax2.hlines(summary["static_error_um"] or 0, lo, hi, color="C1", lw=1,
-               label=f"mean {summary['static_error_um']:.1f} um, "
-                     f"std {summary['dynamic_error_um']:.1f} um")
+    mean, std = summary.get("static_error_um"), summary.get("dynamic_error_um")
+    if mean is not None and std is not None:      # a run that failed has no figures
+        ax2.hlines(mean, lo, hi, color="C1", lw=1,
+                   label=f"mean {mean:.1f} um, std {std:.1f} um")
     ax2.set_xlabel("time [s]")
     ax2.set_ylabel("|X - X_ref| [um]")
     ax2.set_title("position error")
-    ax2.legend(loc="upper right")
+    if ax2.get_legend_handles_labels()[0]:
+        ax2.legend(loc="upper right")
     ax2.grid(alpha=0.3)
     fig.tight_layout()
     out = Path(out) if out else results_dir / "path_error.png"

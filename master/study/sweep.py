@@ -18,7 +18,7 @@ import csv
 import itertools
 import math
 import os
-import re
+import string
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -44,10 +44,19 @@ class FigureSpec(_Strict):
     scenarios: list[str] | None = None                   # or run these files (seed 0)
 
 
+#: the most seeds per cell a sweep takes (the CLI's --seeds, the API's ``seeds``)
+MAX_SEEDS = 1000
+#: the most runs (cells x seeds) a sweep builds unless its file's ``max_runs`` says more
+MAX_RUNS = 100_000
+#: a grid of at least this many cells is checked with a progress line (see :func:`load`)
+LARGE_GRID = 500
+
+
 class SweepSpec(_Strict):
     name: str | None = None
     description: str | None = None
-    seeds: int = Field(default=3, ge=1)
+    seeds: int = Field(default=3, ge=1, le=MAX_SEEDS, strict=True)
+    max_runs: int = Field(default=MAX_RUNS, ge=1, strict=True)
     scenario: str
     grid: dict[str, list[str] | dict[str, dict[str, Any]]]
     set: dict[str, Any] = Field(default_factory=dict)
@@ -92,8 +101,32 @@ def _set_path(raw: dict, dotted: str, value) -> None:
     node[keys[-1]] = value
 
 
-def load(path: str | Path, seeds: int | None = None) -> Sweep:
-    """Read and check a sweep file; every cell's scenario is checked, nothing is run."""
+def _template_problems(where: str, key: str, template: str, axes) -> list[str]:
+    """What is wrong with a template whose fields name grid axes (``{trajectory}``): a
+    lone brace, a field that is not an axis, a conversion or a format spec."""
+    try:
+        fields = [(name, spec, conv) for _, name, spec, conv
+                  in string.Formatter().parse(template) if name is not None]
+    except ValueError as exc:              # a lone { or }
+        return [f"{where}: {key}: {exc} in {template!r}; write {{{{ and }}}} for a brace"]
+    problems = []
+    for name, spec, conv in fields:
+        if spec or conv:
+            problems.append(f"{where}: {key}: {{{name}{'!' + conv if conv else ''}"
+                            f"{':' + spec if spec else ''}}}: expected a grid axis alone, "
+                            "{axis}, without a conversion or a format spec")
+        elif name not in axes:
+            problems.append(f"{where}: {key}: {{{name}}} is not a grid axis"
+                            f"{scenario._close(name, axes)}")
+    return problems
+
+
+def load(path: str | Path, seeds: int | None = None, progress=None) -> Sweep:
+    """Read and check a sweep file; every cell's scenario is checked, nothing is run.
+
+    The number of runs (cells x seeds, ``seeds`` overriding the file's) is checked against
+    the file's ``max_runs`` (default :data:`MAX_RUNS`) before any is built;
+    ``progress(cells_checked, cells)`` hears of each cell as it is checked."""
     path = Path(path)
     where = str(path)
     raw = scenario.read_yaml(path, "sweep")
@@ -141,14 +174,16 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
         if head not in fields:
             problems.append(f"{where}: {loc}: {head!r} is not a scenario key"
                             f"{scenario._close(head, fields)}")
-    template_names = set(re.findall(r"\{(\w+)\}", spec.scenario))
-    for name in template_names - set(axes):
-        problems.append(f"{where}: scenario: {{{name}}} is not a grid axis"
-                        f"{scenario._close(name, axes)}")
+    problems += _template_problems(where, "scenario", spec.scenario, axes)
     if problems:
         raise ScenarioError(problems)
 
     n_seeds = seeds or spec.seeds
+    n_cells = math.prod(len(v) for v in axes.values())
+    if n_cells * n_seeds > spec.max_runs:
+        raise ScenarioError(f"{where}: grid: {n_cells} cells x {n_seeds} seeds = "
+                            f"{n_cells * n_seeds} runs, more than max_runs "
+                            f"({spec.max_runs}); fewer cells or seeds, or a larger max_runs")
     cells = [tuple(zip(axes, combo)) for combo in itertools.product(*axes.values())]
     runs: list[Run] = []
     sensor_um: dict[tuple, float | None] = {}
@@ -156,7 +191,9 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
     bases: dict[Path, dict] = {}
     first_cells: dict[str, scenario.Scenario] = {}
     used: set[str] = set()
-    for cell in cells:
+    for checked, cell in enumerate(cells):
+        if progress:
+            progress(checked, n_cells)
         label = ", ".join(f"{a}={v}" for a, v in cell)
         base_path = (path.parent / spec.scenario.format(**dict(cell))).resolve()
         try:
@@ -189,6 +226,8 @@ def load(path: str | Path, seeds: int | None = None) -> Sweep:
             r = copy.deepcopy(cell_raw)
             r["seed"] = seed
             runs.append(Run(cell, seed, r, str(base_path)))
+    if progress:
+        progress(n_cells, n_cells)
     for loc, key in every_key:
         if key.startswith("components.") and key not in matched and not problems:
             comp = key.split(".")[1]
@@ -241,13 +280,163 @@ def run_batch(items, mode: str, fmu_dir: str) -> list[dict]:
     return [run_one(raw, path, mode, fmu_dir) for raw, path in items]
 
 
+#: how long a --scheduler peer has to accept the connection and send Dask's handshake, s
+SCHEDULER_TIMEOUT_S = 5.0
+#: how long a scheduler without workers is given for one to join, s
+WORKERS_WAIT_S = 10.0
+#: the longest handshake a scheduler may send, bytes (a few hundred in practice)
+_HANDSHAKE_MAX = 1 << 20
+
+
+def _shown(address: str) -> str:
+    """An address as a message quotes it: in full if short, else its start and length."""
+    return repr(address) if len(address) <= 80 else \
+        f"{address[:60]!r}... ({len(address)} characters)"
+
+
+def scheduler_address(address: str) -> tuple[str, int]:
+    """(host, port) of a ``--scheduler`` address, ``tcp://HOST:PORT`` or ``HOST:PORT``
+    (HOST a name or an IP address, IPv6 in brackets); InputError naming --scheduler for
+    any other form. Dask's other schemes are refused by name: ``inproc://`` exists only
+    inside the process that made it, ``tls://`` and ``wss://`` need certificates that no
+    option passes."""
+    import ipaddress
+    import re
+
+    from master.cosim.errors import InputError
+
+    where = f"--scheduler {_shown(address)}"
+    expected = f"{where}: expected tcp://HOST:PORT, the address of a Dask scheduler"
+    scheme, sep, rest = address.partition("://")
+    if not sep:
+        scheme, rest = "tcp", address
+    scheme = scheme.lower()
+    if scheme == "inproc":
+        raise InputError(f"{where}: an inproc:// address exists only inside the process "
+                         "that made it; expected tcp://HOST:PORT")
+    if scheme in ("tls", "wss"):
+        raise InputError(f"{where}: a {scheme}:// scheduler needs certificates, which no "
+                         "option passes; expected tcp://HOST:PORT")
+    if scheme != "tcp" or not rest or any(c in rest for c in "/?#@ \t\r\n"):
+        raise InputError(expected)
+    host, sep, port = rest.rpartition(":")
+    if not sep or not host:
+        raise InputError(expected)
+    if not (port.isascii() and port.isdigit() and 1 <= int(port) <= 65535):
+        raise InputError(f"{where}: port {_shown(port)}: expected a number from 1 to 65535")
+    if host.startswith("[") and host.endswith("]"):
+        try:
+            ipaddress.IPv6Address(host[1:-1])
+        except ValueError:
+            raise InputError(f"{where}: {_shown(host)} is not an IPv6 address") from None
+        return host[1:-1], int(port)
+    if len(host) > 253 or not re.fullmatch(r"[A-Za-z0-9]([A-Za-z0-9-]{0,62})"
+                                           r"(\.[A-Za-z0-9]([A-Za-z0-9-]{0,62}))*\.?", host):
+        raise InputError(f"{where}: host name {_shown(host)}: expected a host name (at most "
+                         "253 characters, labels of letters, digits and hyphens) or an IP "
+                         "address")
+    return host, int(port)
+
+
+def _read_within(sock, n: int, deadline: float) -> bytes:
+    """Up to ``n`` bytes from ``sock``, fewer if it closes or ``deadline`` passes."""
+    import socket
+
+    data = b""
+    while len(data) < n:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            break
+        sock.settimeout(left)
+        try:
+            chunk = sock.recv(n - len(data))
+        except (socket.timeout, OSError):
+            break
+        if not chunk:
+            break
+        data += chunk
+    return data
+
+
+def _probe_scheduler(address: str, host: str, port: int) -> None:
+    """Check that a Dask scheduler answers at (host, port) before Dask is given the
+    address: the connection accepted and the scheduler's handshake (which it sends first)
+    received whole, within SCHEDULER_TIMEOUT_S, and of a plausible length. Dask's own
+    connect waits for that handshake without a limit (a silent peer hangs it) and takes
+    its first 8 bytes as the length to read (an HTTP server's answer makes that 3 EiB).
+    What the network says is MasterError (exit 1: the address has the right form, so it is
+    not an input error, which is reported before anything is written): no such host, a
+    connection refused, no answer in time, an answer that is not Dask's."""
+    import socket
+    import struct
+
+    from master.cosim.errors import MasterError
+
+    where = f"--scheduler {_shown(address)}"
+    silent = (f"{where}: no Dask scheduler answered within {SCHEDULER_TIMEOUT_S:g} s")
+    deadline = time.monotonic() + SCHEDULER_TIMEOUT_S
+    try:
+        sock = socket.create_connection((host, port), timeout=SCHEDULER_TIMEOUT_S)
+    except socket.timeout:
+        raise MasterError(f"{silent} (the connection was not accepted)") from None
+    except (OSError, UnicodeError) as exc:
+        why = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+        raise MasterError(f"{where}: cannot reach it ({why})") from None
+    with sock:
+        head = _read_within(sock, 8, deadline)
+        if len(head) < 8:
+            raise MasterError(f"{silent} (a peer accepted the connection, then "
+                              + ("closed it without" if time.monotonic() < deadline
+                                 else "sent no") + " Dask handshake)")
+        (size,) = struct.unpack("Q", head)           # as distributed's TCP comm reads it
+        if not 0 < size <= _HANDSHAKE_MAX:
+            raise MasterError(f"{where}: what answers there is not a Dask scheduler (its "
+                             f"first bytes {head!r} are not the length of a handshake)")
+        if len(_read_within(sock, size, deadline)) < size:
+            raise MasterError(f"{silent} (its handshake did not arrive whole)")
+
+
+def connect(address: str, report=None):
+    """A Dask client of the scheduler at ``address`` (checked by :func:`scheduler_address`
+    and :func:`_probe_scheduler` first), once it has a worker: a scheduler without one is
+    given WORKERS_WAIT_S for one to join (``report(text)`` is told it waits), then
+    MasterError."""
+    from dask.distributed import Client
+
+    from master.cosim.errors import MasterError
+
+    host, port = scheduler_address(address)
+    _probe_scheduler(address, host, port)
+    where = f"--scheduler {_shown(address)}"
+    try:
+        client = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
+    except (OSError, TimeoutError) as exc:
+        raise MasterError(f"{where}: cannot connect to it ({type(exc).__name__}: "
+                          f"{(str(exc).splitlines() or [''])[0]})") from None
+    try:
+        if not client.scheduler_info().get("workers"):
+            if report:
+                report(f"the scheduler at {address} has no workers: waiting up to "
+                       f"{WORKERS_WAIT_S:g} s for one to join")
+            client.wait_for_workers(1, timeout=WORKERS_WAIT_S)
+    except (OSError, TimeoutError):
+        client.close()
+        raise MasterError(f"{where}: the scheduler has no workers (none joined within "
+                          f"{WORKERS_WAIT_S:g} s); start one with: dask worker "
+                          f"{address}") from None
+    return client
+
+
 def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
             workers: int | None = None, progress=None, mode: str | None = None,
-            done=None, clock: dict | None = None) -> list[dict]:
+            done=None, clock: dict | None = None, report=None) -> list[dict]:
     """Run every run of the sweep on Dask; returns one row per run, in the sweep's order.
     ``progress(result)`` and ``done(index, result)`` hear of each run as it ends;
     ``clock`` gets ``cluster_s`` (starting or reaching the cluster), ``runs_s`` (from
-    the first submission to the last result) and ``ends`` (when each result came)."""
+    the first submission to the last result) and ``ends`` (when each result came).
+    ``scheduler``: the address of a running scheduler (:func:`connect`: a bad or silent
+    one is an error within seconds), else a local cluster of ``workers``; ``report(text)``
+    is told of a wait for the scheduler's workers."""
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -264,13 +453,12 @@ def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
     cluster = None
     scratch = tempfile.TemporaryDirectory(prefix="dask-")   # Dask's scratch space, removed
     dask.config.set({"temporary-directory": scratch.name})
-    if scheduler:
+    if scheduler is not None:
         try:
-            client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as exc:
+            client = connect(scheduler, report)
+        except BaseException:
             scratch.cleanup()
-            raise ScenarioError(f"--scheduler {scheduler}: cannot reach it "
-                                f"({type(exc).__name__}: {str(exc).splitlines()[0]})") from None
+            raise
     else:
         n = workers or os.cpu_count() or 1
         cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
@@ -313,11 +501,14 @@ def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         if cluster is not None:
             cluster.close()
         scratch.cleanup()
-    rows = []
-    for run, res in zip(sw.runs, out):
-        rows.append({**dict(run.cell), "seed": run.seed,
-                     "sensor_accuracy_um": sw.sensor_um.get(run.cell), **res})
-    return rows
+    return [row(sw, run, res) for run, res in zip(sw.runs, out)]
+
+
+def row(sw: Sweep, run: Run, result: dict) -> dict:
+    """A run's row of ``runs.csv`` (and line of ``runs.jsonl``): its cell's axis values,
+    its seed, the accuracy of its cell's sensor, then its result (:func:`run_one`)."""
+    return {**dict(run.cell), "seed": run.seed,
+            "sensor_accuracy_um": sw.sensor_um.get(run.cell), **result}
 
 
 def _ci95(values: np.ndarray) -> float | None:
@@ -393,4 +584,4 @@ def read_csv(path: Path) -> list[dict]:
         return [{k: conv(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
-__all__ = ["load", "execute", "table", "write_csv", "read_csv", "Sweep", "Run"]
+__all__ = ["load", "execute", "row", "table", "write_csv", "read_csv", "Sweep", "Run"]

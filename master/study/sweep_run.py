@@ -1,6 +1,7 @@
 """The ``sweep`` command: check, build, run on Dask, tabulate, draw the figures."""
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import time
@@ -9,13 +10,14 @@ from pathlib import Path
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich import box
 from rich.table import Table
+from rich.text import Text
 
 from . import differences
 from . import findings
 from . import plot
 from . import sweep
 from . import tables
-from master.cosim import scenario
+from master.cosim import outlock, results, scenario
 from master.cosim.errors import ScenarioError
 from master.cosim.pipeline import prebuild, simulate
 
@@ -51,11 +53,61 @@ def _figure_runs(sw: sweep.Sweep, fig, fmu_dir: Path, mode: str):
     return out
 
 
+#: what a sweep writes into its folder besides its figures (``<figure name>.png``)
+FILES = ("runs.jsonl", "runs.csv", "table.csv", "tables.md", "sweep.json")
+
+
+def _load(path: Path, seeds, out) -> sweep.Sweep:
+    """The sweep file read and checked, with a progress bar while a large grid's cells
+    (:data:`master.study.sweep.LARGE_GRID` or more) are checked."""
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=out, transient=True) as bar:
+        task = None
+
+        def checked(done: int, cells: int) -> None:
+            nonlocal task
+            if cells < sweep.LARGE_GRID:
+                return
+            if task is None:
+                out.print(f"checking {cells} cells ...")
+                task = bar.add_task(f"checking {cells} cells", total=cells)
+            bar.update(task, completed=done)
+
+        return sweep.load(path, seeds, checked)
+
+
+def _figure_file(fig) -> str:
+    """A figure's file name: its name made one safe file name, a name never a path."""
+    return f"{results.safe_name(fig.name, 'figure')}.png"
+
+
+def _clear(target: Path, sw: sweep.Sweep) -> None:
+    """Remove what a sweep before this one left in ``target`` (:data:`FILES`, the figures
+    its ``sweep.json`` lists, files named as this sweep's figures), so that the folder's
+    files are always one sweep's."""
+    try:
+        listed = json.loads((target / "sweep.json").read_text()).get("files", [])
+        before = [n for n in listed if isinstance(n, str) and n == Path(n).name
+                  and not n.startswith(".")]
+    except (OSError, ValueError, AttributeError, TypeError):
+        before = []
+    for name in (*FILES, *before, *(_figure_file(f) for f in sw.figures)):
+        (target / name).unlink(missing_ok=True)
+
+
 def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Path,
               out, err) -> int:
-    sw = sweep.load(path, seeds)
+    """Check the sweep file and its figures, then hold the output folder (its previous
+    sweep's files removed) for the sweep: ``sweep.json`` says ``running`` from the start
+    and how the sweep ended at the end (``completed``, or ``failed`` / ``interrupted``
+    with the reason), ``runs.jsonl`` gets each run's line as it ends. Returns the number
+    of runs that failed; an OSError that stops the sweep is raised as
+    :class:`master.cosim.results.RunStopped`."""
+    sw = _load(path, seeds, out)
+    if scheduler is not None:
+        sweep.scheduler_address(scheduler)     # its form checked before anything is written
     mode = mode or sw.mode
-    target = Path(out_dir) if out_dir else Path("results") / sw.name
+    target = Path(out_dir) if out_dir else results.default_folder(sw.name)
     n_workers = workers or os.cpu_count() or 1
     # check the figures' scenario files too, before anything runs
     for fig in sw.figures:
@@ -64,19 +116,53 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
         if fig.cells and not _cells_matching(sw, fig.cells):
             raise ScenarioError(f"{path}: figures.{fig.name}.cells: no cell matches "
                                 f"{fig.cells}")
-    out.print(f"[bold]{sw.name}[/]: {len(sw.cells)} cells x {sw.seeds} seeds = {len(sw.runs)} "
-              f"runs, {mode} mode, "
-              + (f"scheduler {scheduler}" if scheduler else f"{n_workers} local worker(s)"))
+    with outlock.hold(target, "sweep"):
+        info = {"sweep": sw.name, "file": str(path), "status": "running",
+                "runs": len(sw.runs), "seeds": sw.seeds, "mode": mode,
+                "workers": n_workers if not scheduler else None, "scheduler": scheduler}
+        try:
+            _clear(target, sw)
+            results.write_json(target / "sweep.json", info)
+            return _run_into(target, sw, info, scheduler, mode, fmu_dir, out)
+        except BaseException as exc:
+            reason = (results.os_reason(exc) if isinstance(exc, OSError) else
+                      str(exc) or type(exc).__name__)
+            info.update(status="interrupted" if isinstance(exc, KeyboardInterrupt)
+                        else "failed", reason=reason)
+            with contextlib.suppress(OSError):
+                results.write_json(target / "sweep.json", info)
+            if isinstance(exc, OSError):
+                raise results.RunStopped(reason) from None
+            raise
+
+
+def _run_into(target: Path, sw: sweep.Sweep, info: dict, scheduler, mode: str,
+              fmu_dir: Path, out) -> int:
+    """The sweep's runs, each written to ``runs.jsonl`` as it ends, then its tables,
+    figures and final ``sweep.json`` (``info`` completed); returns the runs that failed."""
+    workers = info["workers"]
+    out.print(Text.assemble((sw.name, "bold"), f": {len(sw.cells)} cells x {sw.seeds} seeds = "
+                            f"{len(sw.runs)} runs, {mode} mode, "
+                            + (f"scheduler {scheduler}" if scheduler
+                               else f"{workers} local worker(s)")))
     if mode == "fmu":                  # once, before the workers start
         prebuild(sw.kinds, fmu_dir, lambda text: out.print(text, markup=False))
+    lines = results.LineFile(target / "runs.jsonl")
+
+    def done(i: int, res: dict) -> None:
+        lines.write(results.strict_json(sweep.row(sw, sw.runs[i], res)) + "\n")
+
     t0 = time.perf_counter()
-    with Progress(TextColumn("runs"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  console=out, transient=False) as bar:
-        task = bar.add_task("runs", total=len(sw.runs))
-        rows = sweep.execute(sw, fmu_dir, scheduler, workers, lambda r: bar.advance(task),
-                             mode)
+    try:
+        with Progress(TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
+                      TimeElapsedColumn(), console=out, transient=False) as bar:
+            task = bar.add_task("runs", total=len(sw.runs))
+            rows = sweep.execute(sw, fmu_dir, scheduler, workers, lambda r: bar.advance(task),
+                                 mode, done=done,
+                                 report=lambda text: out.print(text, markup=False))
+    finally:
+        lines.close()
     wall = time.perf_counter() - t0
-    target.mkdir(parents=True, exist_ok=True)
     sweep.write_csv(target / "runs.csv", rows)
     tab = sweep.table(sw, rows)
     sweep.write_csv(target / "table.csv", tab)
@@ -85,25 +171,29 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
     failed = sum(1 for r in rows if not r.get("completed"))
     tables.write(target / "tables.md", tab, found,
                  {"name": sw.name, "seeds": sw.seeds, "runs": len(rows), "failed": failed,
-                  "wall_time_s": wall, "workers": "scheduler" if scheduler else n_workers,
+                  "wall_time_s": wall, "workers": "scheduler" if scheduler else workers,
                   "mode": mode, "notes": differences.explain(tab) if paper_grid else "",
                   "readings": " ".join(findings.READINGS) if paper_grid else "",
                   "assumptions": tables.assumptions_md(sw.scenarios.values())
                   if sw.scenarios else ""})
-    (target / "sweep.json").write_text(json.dumps(
-        {"sweep": sw.name, "file": str(path), "runs": len(rows), "failed": failed,
-         "wall_time_s": wall, "workers": n_workers if not scheduler else None,
-         "scheduler": scheduler, "mode": mode, "seeds": sw.seeds}, indent=2) + "\n")
-
     for fig in sw.figures:
         runs = _figure_runs(sw, fig, fmu_dir, mode)
-        png = target / f"{fig.name}.png"
+        png = target / _figure_file(fig)
         if fig.kind == "paths":
             plot.compare_paths(runs, png, fig.title or fig.name)
         else:
             plot.compare_z_error(runs, png, fig.title or fig.name)
         out.print(f"figure: {png}")
+    info.update(status="completed", failed=failed, wall_time_s=wall,
+                files=[*FILES, *(_figure_file(f) for f in sw.figures)])
+    results.write_json(target / "sweep.json", info)
+    _show(sw, rows, tab, found, wall, target, out)
+    return failed
 
+
+def _show(sw: sweep.Sweep, rows: list, tab: list, found: list, wall: float, target: Path,
+          out) -> None:
+    """The sweep's table on the console, its findings and where its files are."""
     show = Table(title=f"{sw.name}: position error (um), mean ± 95 % CI over {sw.seeds} seeds",
                  header_style="bold", box=box.SIMPLE_HEAD, pad_edge=False, padding=(0, 1))
     names = [a for a in tab[0] if a in sw.axes]
@@ -128,4 +218,3 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
                   f"{f.detail}", markup=False)
     out.print(f"{len(rows)} runs in {wall:.1f} s; {target / 'table.csv'}, "
               f"{target / 'tables.md'}, {target / 'runs.csv'}")
-    return failed
