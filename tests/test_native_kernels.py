@@ -152,7 +152,7 @@ def test_a_strict_choice_that_cannot_be_honoured_is_an_error(tmp_path, monkeypat
     with pytest.raises(native.NativeError, match="ORTHOGLIDE_KERNELS=native: no machine code"):
         kernel_api._choose("numba")
     monkeypatch.setenv(kernel_api.ENV, "fast")
-    with pytest.raises(ValueError, match="ORTHOGLIDE_KERNELS='fast': expected auto, native"):
+    with pytest.raises(ValueError, match="ORTHOGLIDE_KERNELS: 'fast': expected auto, native"):
         kernel_api._choose("native")
 
 

@@ -21,17 +21,30 @@ engine that record the error and the pickled exception numba would have raised, 
 Python side raises after the call. A function that allocates memory (it would need
 numba's allocator) is refused by :func:`build`.
 
+The cache is trusted as ssh trusts its keys: machine code is loaded, and written, only
+where the cache's root, every folder from it down to the files, and the files themselves
+are owned by the user and writable by no one else (:func:`check_private`); a cache that
+is not is refused whole (:class:`CacheUnusable`), and the caller runs numba instead. What
+:func:`build` writes is private (folders 0o700, files 0o600). The manifest is sealed
+(``manifest.sha256``: the hash of its text and of the folder's name, the sources' key),
+and it holds each object file's hash: a folder whose seal, manifest or objects do not
+match is damaged, and built again. A file is read only if it is a regular one, of bounded
+size (:func:`read_private`): never a FIFO, a device or a symbolic link.
+
 Used by the Orthoglide model (:mod:`orthoglide.native`, its kernels) and by the master's
 compiled tick loop; embedded in our FMUs beside the model package.
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import errno
 import hashlib
 import json
 import operator
 import os
 import pickle
+import stat
 import struct
 import sys
 import threading
@@ -47,8 +60,29 @@ _ALLOCATING = ("NRT_MemInfo_alloc", "NRT_MemInfo_new", "NRT_Allocate", "NRT_MemI
 DTYPES = ("float64", "int64", "uint64", "int32", "uint32", "uint8")
 
 
+#: the largest file the cache reads (a manifest, an object file, a numba index)
+MAX_FILE_BYTES = 256 << 20
+#: the name of the manifest's seal in a machine code's folder
+SEAL = "manifest.sha256"
+
+
 class NativeError(RuntimeError):
     """The machine code cannot be built, found or loaded here (use numba instead)."""
+
+
+class CacheUnusable(NativeError):
+    """The cache cannot be written, or is not trusted: nothing is loaded from it, nor
+    written into it."""
+
+
+class CacheDamaged(NativeError):
+    """The machine code in the cache does not match its seal or its hashes, or is not laid
+    out as it is written: :func:`build` writes it again."""
+
+
+#: the cache problems told to the user in this process (by whoever met them first: the
+#: same cause, met again, is not told twice)
+TOLD: list[str] = []
 
 
 def cache_root() -> Path:
@@ -59,6 +93,139 @@ def cache_root() -> Path:
         return Path(env)
     xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
     return Path(xdg) / "orthoglide-cosim"
+
+
+def _untrusted(st: os.stat_result, path) -> str | None:
+    """Why a file or folder with this status is not trusted (None: it is)."""
+    if st.st_uid != os.getuid():
+        return f"{path} is owned by uid {st.st_uid}, not by this user (uid {os.getuid()})"
+    if st.st_mode & stat.S_IWOTH:
+        return f"{path} is writable by others (mode {stat.S_IMODE(st.st_mode):o})"
+    if st.st_mode & stat.S_IWGRP:
+        return f"{path} is writable by its group (mode {stat.S_IMODE(st.st_mode):o})"
+    return None
+
+
+def _distrust(why: str) -> CacheUnusable:
+    return CacheUnusable(f"the cache is not trusted: {why} (as ssh does with its keys, "
+                         "code is loaded only from folders and files the user owns and no "
+                         "one else can write)")
+
+
+def _chain(path: Path, root: Path | None = None) -> tuple[Path, list[Path]]:
+    """The cache's root (``root``, else :func:`cache_root`; symbolic links resolved) and
+    the folders from it down to ``path``, which must lie in it."""
+    root = Path(root) if root is not None else cache_root()
+    path = Path(path)
+    try:
+        rel = Path(os.path.abspath(path)).relative_to(os.path.abspath(root))
+    except ValueError:
+        raise NativeError(f"{path} is not in the cache {root}") from None
+    real = Path(os.path.realpath(root))
+    return real, [real.joinpath(*rel.parts[:i + 1]) for i in range(len(rel.parts))]
+
+
+def check_private(path: Path, root: Path | None = None) -> bool:
+    """Whether the folder ``path`` of the cache exists, having checked that the cache's
+    root and every folder down to ``path`` that exists is a folder (not a symbolic link,
+    below the root) owned by the user and writable by no one else; raises
+    :class:`CacheUnusable` if one is not. ``root``: the cache's (:func:`cache_root`)."""
+    root, folders = _chain(path, root)
+    for i, p in enumerate([root, *folders]):
+        try:
+            st = os.stat(p) if i == 0 else os.lstat(p)
+        except FileNotFoundError:
+            return False
+        except OSError as e:
+            raise CacheUnusable(f"the cache cannot be read: {p}: {e.strerror}") from None
+        if not stat.S_ISDIR(st.st_mode):
+            raise CacheUnusable(f"the cache cannot be written: {p} is not a folder")
+        why = _untrusted(st, p)
+        if why:
+            raise _distrust(why)
+    return True
+
+
+def make_private(path: Path, root: Path | None = None) -> Path:
+    """The folder ``path`` of the cache, made where missing (with its parents, 0o700)
+    and checked as :func:`check_private` does; raises :class:`CacheUnusable` if it cannot
+    be made or is not trusted."""
+    root, folders = _chain(path, root)
+    missing = [p for p in [*reversed(root.parents), root, *folders] if not os.path.lexists(p)]
+    for p in missing:
+        try:
+            os.mkdir(p, 0o700)
+        except FileExistsError:          # made by another process meanwhile
+            pass
+        except OSError as e:
+            raise CacheUnusable(f"the cache cannot be written: {p}: {e.strerror}") from None
+    check_private(path, root)
+    return Path(path)
+
+
+def read_private(path: Path, limit: int = MAX_FILE_BYTES) -> bytes:
+    """The bytes of a file of the cache, read only if it is a regular file (never a
+    symbolic link, a FIFO or a device: it is opened without following links and without
+    blocking, then looked at), of at most ``limit`` bytes, owned by the user and writable
+    by no one else. Raises FileNotFoundError if it is missing, :class:`CacheUnusable` if
+    it is not trusted, :class:`NativeError` if it is not a regular file or too large."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC)
+    except FileNotFoundError:
+        raise
+    except OSError as e:
+        what = "is a symbolic link" if e.errno == errno.ELOOP else "cannot be opened"
+        raise NativeError(f"{Path(path).name} is not a regular file: it {what} "
+                          f"({e.strerror})") from None
+    try:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            raise NativeError(f"{Path(path).name} is not a regular file")
+        why = _untrusted(st, path)
+        if why:
+            raise _distrust(why)
+        if st.st_size > limit:
+            raise NativeError(f"{Path(path).name} is larger than {limit} bytes")
+        chunks, left = [], st.st_size + 1
+        while left > 0:
+            chunk = os.read(fd, min(left, 1 << 20))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            left -= len(chunk)
+        data = b"".join(chunks)
+    finally:
+        os.close(fd)
+    if len(data) > limit:
+        raise NativeError(f"{Path(path).name} is larger than {limit} bytes")
+    return data
+
+
+def write_private(path: Path, data: bytes) -> None:
+    """Write a file of the cache whole (a temporary file beside it, renamed over it),
+    readable and writable by the user alone (0o600)."""
+    path = Path(path)
+    tmp = path.with_name(f"{path.name}.tmp-{os.getpid()}-{threading.get_ident()}")
+    with contextlib.suppress(FileNotFoundError):     # left by a dead process of this id
+        os.unlink(tmp)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW | os.O_CLOEXEC,
+                 0o600)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except OSError:
+            pass
+        raise
+
+
+def _seal(target: Path, manifest: bytes) -> str:
+    """The seal of a manifest: the hash of the folder's name (the key of what made it)
+    and of its text."""
+    return hashlib.sha256(Path(target).name.encode() + b"\0" + manifest).hexdigest()
 
 
 def _llvm():
@@ -79,9 +246,10 @@ def _version(dist: str) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
 
-def folder(name: str, sources) -> Path:
+def folder(name: str, sources, root: Path | None = None) -> Path:
     """Where the machine code named ``name`` lives for these source files (their text),
-    this package, the installed numba and llvmlite, and this machine's CPU."""
+    this package, the installed numba and llvmlite, and this machine's CPU, in the cache
+    ``root`` (else :func:`cache_root`)."""
     llvm = _llvm()
     h = hashlib.sha256()
     for path in (*sources, Path(__file__)):
@@ -89,7 +257,7 @@ def folder(name: str, sources) -> Path:
     for part in (_version("numba"), _version("llvmlite"), llvm.get_host_cpu_name(),
                  llvm.get_host_cpu_features().flatten(), sys.platform):
         h.update(part.encode())
-    return cache_root() / "native" / f"{name}-{h.hexdigest()[:24]}"
+    return Path(root or cache_root()) / "native" / f"{name}-{h.hexdigest()[:24]}"
 
 
 def built(target: Path) -> bool:
@@ -169,18 +337,21 @@ def _wrapper_source(args: list[str], ret) -> str:
     return "def w(s, n, a, out):\n" + "".join(f"    {line}\n" for line in lines)
 
 
-def build(target: Path, functions: dict) -> Path:
+def build(target: Path, functions: dict, root: Path | None = None) -> Path:
     """Compile a wrapper of each numba function of ``functions`` (name -> (dispatcher,
     tuple of numba argument types)) and write their machine code to ``target`` (nothing
-    to do if it is there and sound). Raises :class:`NativeError` if a function cannot
-    have a wrapper."""
+    to do if it is there and sound; built again if it is damaged), in the cache ``root``
+    (else :func:`cache_root`). Raises :class:`NativeError` if a function cannot have a
+    wrapper, :class:`CacheUnusable` if the cache cannot be written or is not trusted."""
+    import shutil
+
     target = Path(target)
-    if built(target):
+    make_private(target.parent, root)    # before compiling: a cache it cannot write
+    if check_private(target, root) and built(target):
         try:
-            _read(target, functions)
+            _read(target, functions, root)
             return target
-        except NativeError:              # damaged: built again
-            import shutil
+        except CacheDamaged:             # built again
             shutil.rmtree(target, ignore_errors=True)
     llvm = _llvm()
     from numba import carray, cfunc, types
@@ -218,17 +389,32 @@ def build(target: Path, functions: dict) -> Path:
                                      "sha256": hashlib.sha256(objects[name]).hexdigest()}
     for key in ("stubs", "data", "libc"):
         manifest[key] = sorted(manifest[key])
+    _write(target, manifest, objects)
+    return target
+
+
+def _write(target: Path, manifest: dict, objects: dict[str, bytes]) -> None:
+    """The folder ``target``: its object files, manifest and seal written to a private
+    folder beside it, renamed to it whole."""
+    import shutil
+
     tmp = target.with_name(f"{target.name}.tmp-{os.getpid()}")
-    tmp.mkdir(parents=True, exist_ok=True)
-    for name, code in objects.items():
-        (tmp / f"{name}.o").write_bytes(code)
-    (tmp / "manifest.json").write_text(json.dumps(manifest, indent=1))
+    shutil.rmtree(tmp, ignore_errors=True)           # left by a dead process of this id
+    text = json.dumps(manifest, indent=1).encode()
+    try:
+        os.mkdir(tmp, 0o700)
+        for name, code in objects.items():
+            write_private(tmp / f"{name}.o", code)
+        write_private(tmp / "manifest.json", text)
+        write_private(tmp / SEAL, _seal(target, text).encode())
+    except OSError as e:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise CacheUnusable(f"the cache cannot be written: {e.filename or tmp}: "
+                            f"{e.strerror or e}") from None
     try:
         os.rename(tmp, target)
     except OSError:  # another process wrote it first
-        import shutil
         shutil.rmtree(tmp, ignore_errors=True)
-    return target
 
 
 # --- loading (no numba) -----------------------------------------------------------------
@@ -439,36 +625,73 @@ def _rebuild(leaves, ret):
 _ENGINES: list = []    # the JIT engines stay alive as long as the process
 
 
-def _read(target: Path, names) -> tuple[dict, dict[str, bytes]]:
-    """The manifest and the object code of each entry, checked against the hashes the
-    manifest holds (linking damaged object code would crash the process)."""
-    path = target / "manifest.json"
-    if not path.is_file():
+def _read(target: Path, names, root: Path | None = None) -> tuple[dict, dict[str, bytes]]:
+    """The manifest and the object code of each entry, read from a trusted folder
+    (:func:`check_private`), the manifest checked against its seal and the objects
+    against the hashes it holds (linking damaged object code would crash the process)."""
+    if not (check_private(target, root) and os.path.lexists(target / "manifest.json")):
         raise NativeError(f"no machine code built yet in {target}")
     try:
-        manifest = json.loads(path.read_text())
-        entries = manifest["entries"]
-        if sorted(entries) != sorted(names):
-            raise ValueError(f"it holds {', '.join(sorted(entries))}, not "
-                             f"{', '.join(sorted(names))}")
+        text = _read_part(target, "manifest.json")
+        if _read_part(target, SEAL, 256).decode("ascii", "replace").strip() != \
+                _seal(target, text):
+            raise ValueError("manifest.json does not match its seal")
+        manifest = json.loads(text)
+        _check_manifest(manifest, names)
         code = {}
-        for name, entry in entries.items():
-            code[name] = (target / entry["object"]).read_bytes()
+        for name, entry in manifest["entries"].items():
+            code[name] = _read_part(target, entry["object"])
             if hashlib.sha256(code[name]).hexdigest() != entry["sha256"]:
                 raise ValueError(f"{entry['object']} does not match its hash")
-    except (OSError, ValueError, KeyError, TypeError) as e:
-        raise NativeError(f"the machine code in {target} is damaged ({e}); the next run "
-                          "that loads numba builds it again") from None
+    except CacheUnusable:
+        raise
+    except (NativeError, ValueError) as e:
+        raise CacheDamaged(f"the machine code in {target} is damaged ({e}); the next run "
+                           "that loads numba builds it again") from None
     return manifest, code
 
 
-def load(target: Path, names) -> dict[str, Function]:
-    """The functions ``names`` from their machine code in ``target``. Raises
-    :class:`NativeError` if it is not built, is damaged, or cannot be linked here."""
+def _read_part(target: Path, name: str, limit: int = MAX_FILE_BYTES) -> bytes:
+    try:
+        return read_private(target / name, limit)
+    except FileNotFoundError:
+        raise ValueError(f"{name} is missing") from None
+    except CacheUnusable:
+        raise
+    except OSError as e:
+        raise ValueError(f"{name} cannot be read: {e.strerror}") from None
+
+
+def _check_manifest(manifest, names) -> None:
+    """Raise ValueError unless ``manifest`` is laid out as :func:`build` writes it, with an
+    entry for each of ``names`` (its seal matched: this guards what a seal cannot, a
+    manifest of another layout written whole)."""
+    entries = manifest.get("entries") if isinstance(manifest, dict) else None
+    if not isinstance(entries, dict):
+        raise ValueError("its entries are not a table")
+    if sorted(entries) != sorted(names):
+        raise ValueError(f"it holds {', '.join(sorted(entries))}, not "
+                         f"{', '.join(sorted(names))}")
+    for key in ("stubs", "data", "libc"):
+        if not (isinstance(manifest.get(key), list)
+                and all(isinstance(v, str) for v in manifest[key])):
+            raise ValueError(f"its {key} are not a list of names")
+    for name, e in entries.items():
+        if not (isinstance(e, dict) and isinstance(e.get("symbol"), str)
+                and isinstance(e.get("args"), list) and isinstance(e.get("sha256"), str)
+                and e.get("object") == f"{name}.o" and "ret" in e):
+            raise ValueError(f"its entry {name} is not one it writes")
+
+
+def load(target: Path, names, root: Path | None = None) -> dict[str, Function]:
+    """The functions ``names`` from their machine code in ``target`` (in the cache
+    ``root``, else :func:`cache_root`). Raises :class:`NativeError` if it is not built or
+    cannot be linked here, :class:`CacheDamaged` if it is damaged,
+    :class:`CacheUnusable` if the cache is not trusted."""
     if os.name != "posix":
         raise NativeError("the machine code is linked in process on POSIX systems only")
     target = Path(target)
-    manifest, code = _read(target, names)
+    manifest, code = _read(target, names, root)
     try:
         return _link(manifest, code)
     except RuntimeError as e:           # llvmlite's errors

@@ -17,7 +17,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import native_code
-from native_code import NativeError  # noqa: F401  (re-exported)
+from native_code import CacheDamaged, CacheUnusable, NativeError  # noqa: F401  (re-exported)
 
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
@@ -37,10 +37,11 @@ ARRAY_PARAMS = frozenset({"p", "state", "joints", "out", "integral"})
 INT_PARAMS = frozenset({"n_sub"})
 
 
-def folder() -> Path:
-    """Where the kernels' machine code lives for this source text and this machine."""
+def folder(root: Path | None = None) -> Path:
+    """Where the kernels' machine code lives for this source text and this machine, in
+    the cache ``root`` (else :func:`native_code.cache_root`)."""
     # every source of the package: the steps compile in what they import
-    return native_code.folder("orthoglide-kernels", sorted(_PACKAGE_DIR.glob("*.py")))
+    return native_code.folder("orthoglide-kernels", sorted(_PACKAGE_DIR.glob("*.py")), root)
 
 
 def _argument_types(disp) -> tuple:
@@ -69,19 +70,21 @@ def dispatchers() -> dict:
 
 def build() -> Path:
     """Compile the wrappers of :data:`ENTRIES` with numba and write their machine code to
-    :func:`folder` (nothing to do if it is there and sound). Each kernel is compiled, or
-    loaded from numba's cache, for its wrapper's argument types there."""
+    :func:`folder` (nothing to do if it is there and sound; built again if damaged). Each
+    kernel is compiled, or loaded from numba's cache, for its wrapper's argument types
+    there. Raises :class:`CacheUnusable` where the cache cannot be written or trusted."""
     fns = dispatchers()
     return native_code.build(folder(), {
         name: (fn, step_argument_types() if name.startswith("step_") else _argument_types(fn))
         for name, fn in fns.items()})
 
 
-def load() -> dict:
-    """The kernels of :data:`ENTRIES` from their machine code (raises
-    :class:`NativeError` if it is not built for this source and machine, is damaged, or
-    cannot be linked here)."""
-    return native_code.load(folder(), ENTRIES)
+def load(root: Path | None = None) -> dict:
+    """The kernels of :data:`ENTRIES` from their machine code in the cache ``root`` (else
+    :func:`native_code.cache_root`). Raises :class:`NativeError` if it is not built for
+    this source and machine or cannot be linked here, :class:`CacheDamaged` if it is
+    damaged, :class:`CacheUnusable` if the cache is not trusted."""
+    return native_code.load(folder(root), ENTRIES, root)
 
 
 if __name__ == "__main__":          # python -m orthoglide.native: build the machine code

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from master.cosim.errors import InputError
 from master.cosim.kinds import Kind
 from master.cosim.scenario import Variable
 
@@ -126,6 +127,10 @@ class Orthoglide:
 
         from . import native
 
+        try:
+            kernel_api.choice()
+        except kernel_api.ChoiceError as exc:
+            raise InputError(str(exc)) from None
         if scenario is not None and mode == "fmu" and not any(
                 self._runs_python(c, native) for c in scenario.components):
             return "none (standalone FMUs)"

@@ -110,8 +110,9 @@ def _find_compiler(chosen: str, cc: str) -> list[str]:
 @functools.lru_cache(maxsize=None)
 def _identity(cc: tuple[str, ...]) -> str:
     """What the compiler says it is (``--version``), kept in the user cache by its
-    executable's path, size and time (running it costs a process: some 10 ms a run)."""
-    from native_code import cache_root
+    executable's path, size and time (running it costs a process: some 10 ms a run),
+    under the cache's trust rule (:func:`native_code.read_private`)."""
+    import native_code
 
     exe = shutil.which(cc[0]) or cc[0]
     try:
@@ -119,20 +120,19 @@ def _identity(cc: tuple[str, ...]) -> str:
         key = f"{' '.join(cc)}|{Path(exe).resolve()}|{st.st_size}|{st.st_mtime_ns}"
     except OSError:
         return _compiler_identity(list(cc))
-    store = cache_root() / "compilers.json"
+    store = native_code.cache_root() / "compilers.json"
     try:
-        known = json.loads(store.read_text())
+        known = json.loads(native_code.read_private(store, 1 << 20))
         if isinstance(known, dict) and isinstance(known.get(key), str):
             return known[key]
-    except (OSError, ValueError):
+    except (OSError, ValueError, native_code.NativeError):
         known = {}
     found = _compiler_identity(list(cc))
     try:
-        store.parent.mkdir(parents=True, exist_ok=True)
-        tmp = store.with_name(f"{store.name}.{os.getpid()}")
-        tmp.write_text(json.dumps({**(known if isinstance(known, dict) else {}), key: found}))
-        os.replace(tmp, store)
-    except OSError:
+        native_code.make_private(store.parent)
+        native_code.write_private(store, json.dumps(
+            {**(known if isinstance(known, dict) else {}), key: found}).encode())
+    except (OSError, native_code.NativeError):
         pass                                    # a cache that cannot be written: no cache
     return found
 
