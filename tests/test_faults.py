@@ -252,7 +252,7 @@ def test_sigint_stops_a_run_of_isolated_fmus_and_ends_their_processes(probe, tmp
     assert proc.returncode == 130, stderr
     summary, _, data = on_disk(out)
     assert summary["status"] == "interrupted" and data.shape[0] == summary["steps"] + 1
-    end = time.monotonic() + 10.0          # multiprocessing's helpers exit on their own
+    end = time.monotonic() + 10.0          # the master ends them; they may take a moment
     while time.monotonic() < end and any(Path(f"/proc/{c}").exists() for c in children):
         time.sleep(0.1)
     left = [c for c in children if Path(f"/proc/{c}").exists()]

@@ -213,3 +213,11 @@ def test_the_out_folder_is_held_checked_first_and_written_run_by_run(tmp_path, i
     result = _run(spec, out, progress=lambda _: stored.append(
         len(store.read_text().splitlines()) if store.exists() else 0))
     assert stored == list(range(result["runs_now_total"]))
+
+
+def test_a_malformed_scheduler_is_refused_before_anything_is_written(tmp_path, ishigami_fmu):
+    spec = _study(tmp_path, ishigami_fmu)
+    out = tmp_path / "o"
+    res = cli("sensitivity", str(spec), "--out", str(out), "--scheduler", "tcp://host:nope")
+    assert_refused(res, "--scheduler", "expected a number from 1 to 65535")
+    assert not out.exists()

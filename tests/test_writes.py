@@ -161,6 +161,23 @@ def test_any_oserror_that_ends_a_run_leaves_a_failed_summary(probe, tmp_path, mo
         assert error.filename in summary["reason"]
 
 
+def test_a_signal_while_the_fmus_load_leaves_an_interrupted_summary(probe, tmp_path,
+                                                                   monkeypatch):
+    """A signal that ends a run before its first tick (an isolated FMU still loading
+    raises Interrupted): exit 128 + the signal, the summary says interrupted, not failed."""
+    import master.cli
+    from master.cosim.errors import Interrupted
+
+    def interrupted(*args, **kwargs):
+        raise Interrupted(signal.SIGTERM, 0.0)
+
+    monkeypatch.setattr(master.cli, "execute", interrupted)
+    out = tmp_path / "out"
+    res = cli("run", probe_system(probe, tmp_path), "--out", out)
+    assert res.exit_code == 143, (res.stdout, res.stderr, res.exception)
+    summary = strict(out / "summary.json")
+    assert summary["status"] == "interrupted" and "SIGTERM" in summary["reason"], summary
+
 # -- 6. strict JSON -------------------------------------------------------------------------
 def test_a_summary_with_a_nan_is_strict_json(tmp_path, tmp_path_factory):
     nan = build_probe(tmp_path_factory.mktemp("nan"), "nan")

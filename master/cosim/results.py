@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from .engine import RunResult
-from .errors import InputError, MasterError, RunError
+from .errors import InputError, Interrupted, MasterError, RunError
 
 #: the longest folder name :func:`default_folder` makes from a name
 NAME_MAX = 96
@@ -233,10 +233,11 @@ class RunFiles:
         self._append("".join(_cells((time(k), *row)) for k, row in enumerate(values, first)),
                      first + len(values))
 
-    def finish(self, res: RunResult | None, reason: str | None = None) -> dict:
+    def finish(self, res: RunResult | None, reason: str | None = None,
+               status: str = "failed") -> dict:
         """Write what is not on disk yet and the final summary; returns the summary.
-        ``res`` None: the run ended without a result (it failed to load, or an error
-        stopped it: ``reason``). A write that fails makes the summary say ``failed`` with
+        ``res`` None: the run ended without a result (it failed to load, or an error or a
+        signal stopped it: ``reason``, ``status`` failed or interrupted). A write that fails makes the summary say ``failed`` with
         its reason, of the rows on disk; :class:`RunStopped` is raised only when the
         summary itself cannot be written."""
         if self._summary is not None:
@@ -254,7 +255,7 @@ class RunFiles:
                 self.failure = os_reason(exc, log.name)
                 log.unlink(missing_ok=True)
         if res is None:
-            s = {"scenario": self.sc.name, "completed": False, "status": "failed",
+            s = {"scenario": self.sc.name, "completed": False, "status": status,
                  "steps": max(self.written - 1, 0), "reason": reason,
                  "scenario_file": str(self.sc.path)}
         else:
@@ -291,7 +292,8 @@ class RunFiles:
 
     def __exit__(self, kind, exc, tb) -> bool:
         """An exception before ``finish``: the summary says ``failed`` with its reason
-        (an OSError's file and the system's words); an OSError is raised again as
+        (an OSError's file and the system's words), or ``interrupted`` where a signal
+        ended it (:class:`Interrupted`, raised while the FMUs load); an OSError is raised again as
         :class:`RunStopped` (exit 1, one line)."""
         if exc is None or self._summary is not None:
             return False
@@ -301,7 +303,7 @@ class RunFiles:
             reason = str(exc)
         else:
             reason = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-        self.finish(None, reason)
+        self.finish(None, reason, "interrupted" if isinstance(exc, Interrupted) else "failed")
         if isinstance(exc, OSError):
             raise RunStopped(reason) from None
         return False

@@ -870,6 +870,8 @@ def run(path: Path, out: Path, fmu_dir: Path, scheduler: str | None = None,
 
     t0 = time.perf_counter()
     study = load(path)
+    if scheduler is not None:
+        sweep.scheduler_address(scheduler)    # its form checked before anything is written
     spec = study.spec
     out = Path(out)
     notes: list[str] = []
