@@ -37,6 +37,7 @@ from master.cosim import results as _results
 from master.cosim import scenario as _scenario
 from master.cosim.engine import RunResult
 from master.cosim.errors import InputError, MasterError, ResultsError, RunError, ScenarioError
+from master.study import MAX_SEEDS, MAX_WORKERS
 
 __all__ = ["read", "load", "run", "sweep", "Run", "MasterError", "InputError", "ResultsError",
            "RunError", "ScenarioError"]
@@ -44,8 +45,6 @@ __all__ = ["read", "load", "run", "sweep", "Run", "MasterError", "InputError", "
 
 #: the modes a run takes (master.cosim.pipeline.simulate's); the CLI's --mode
 MODES = ("fmu", "in-process")
-#: the largest ``seeds`` and ``workers`` a sweep takes, as the CLI's --seeds and --workers
-MAX_SEEDS, MAX_WORKERS = 1000, 256
 
 
 def _shown(value) -> str:

@@ -23,6 +23,7 @@ from master.library import build as fmu_build
 from master.cosim import outlock, results
 from master.cosim.errors import InputError, MasterError, ScenarioError
 from master.cosim.scenario import ALGORITHMS
+from master.study import MAX_SEEDS, MAX_WORKERS
 
 #: what the commands print holds names from files (a scenario's, an FMU's model name):
 #: printed as they are, never read as console markup (styles are given as Text styles)
@@ -282,11 +283,11 @@ def plot(results_dir, out_file) -> None:
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for table.csv, tables.md, runs.csv and the figures "
                    "[default: results/<sweep name>].")
-@click.option("--seeds", type=click.IntRange(1, 1000), default=None,
+@click.option("--seeds", type=click.IntRange(1, MAX_SEEDS), default=None,
               help="Seeds per cell [default: the sweep file's].")
 @click.option("--scheduler", default=None, help="Address of an existing Dask scheduler "
               "[default: a local cluster, one worker per core].")
-@click.option("--workers", type=click.IntRange(1, 256), default=None,
+@click.option("--workers", type=click.IntRange(1, MAX_WORKERS), default=None,
               help="Workers of the local cluster [default: one per core].")
 @click.option("--mode", type=click.Choice(["fmu", "in-process"]), default=None,
               help="Override the sweep file's mode.")

@@ -29,6 +29,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from master.cosim import kinds, scenario
 from master.cosim.errors import ScenarioError
+from master.study import MAX_SEEDS
 from master.study.metrics import METRICS
 
 
@@ -44,8 +45,6 @@ class FigureSpec(_Strict):
     scenarios: list[str] | None = None                   # or run these files (seed 0)
 
 
-#: the most seeds per cell a sweep takes (the CLI's --seeds, the API's ``seeds``)
-MAX_SEEDS = 1000
 #: the most runs (cells x seeds) a sweep builds unless its file's ``max_runs`` says more
 MAX_RUNS = 100_000
 #: a grid of at least this many cells is checked with a progress line (see :func:`load`)
