@@ -150,11 +150,13 @@ class Run:
 
     @property
     def completed(self) -> bool:
-        return self.result.completed
+        """The run reached its stop time and, with ``out=``, its files hold it whole (a
+        write that failed makes it false, as its summary says)."""
+        return self.summary["completed"]
 
     @property
     def reason(self) -> str | None:
-        return self.result.reason
+        return self.summary.get("reason")
 
     @property
     def columns(self) -> list[str]:

@@ -108,6 +108,21 @@ def test_a_file_size_limit_leaves_whole_rows_and_a_failed_summary(probe, tmp_pat
     assert (out / "results.csv").stat().st_size < 100_000
 
 
+def test_the_apis_run_says_what_its_files_hold_when_a_write_fails(probe, tmp_path):
+    """api.run(out=...) under a file-size limit that only the last write meets (the rows
+    are all left to the end): the Run is not completed and its reason is the write's, as
+    its summary.json says."""
+    script = ("from master import api\nfrom master.cosim import results\n"
+              "results.RunFiles.rows = lambda self, first, values: None\n"
+              f"r = api.run({str(probe_system(probe, tmp_path))!r}, out={str(tmp_path / 'o')!r})\n"
+              "print(r.completed, '|', r.reason)\n")
+    proc = subprocess.run([sys.executable, "-c", script], cwd=REPO, capture_output=True,
+                          text=True, timeout=300, preexec_fn=limited(100_000))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.strip() == "False | results.csv: File too large", proc.stdout
+    assert strict(tmp_path / "o" / "summary.json")["status"] == "failed"
+
+
 def test_a_full_disk_leaves_whole_rows_and_a_failed_summary(probe, tmp_path):
     """On a 128 kB tmpfs (mounted here; root only): results.csv fills it, the summary
     still says why the run failed."""
