@@ -36,7 +36,8 @@ from master.cosim import outlock
 from master.cosim import results as _results
 from master.cosim import scenario as _scenario
 from master.cosim.engine import RunResult
-from master.cosim.errors import InputError, MasterError, ResultsError, RunError, ScenarioError
+from master.cosim.errors import (InputError, MasterError, ResultsError, RunError,
+                                  ScenarioError, quoted)
 from master.study import MAX_SEEDS, MAX_WORKERS
 
 __all__ = ["read", "load", "run", "sweep", "Run", "MasterError", "InputError", "ResultsError",
@@ -47,19 +48,13 @@ __all__ = ["read", "load", "run", "sweep", "Run", "MasterError", "InputError", "
 MODES = ("fmu", "in-process")
 
 
-def _shown(value) -> str:
-    """An argument's value for a message: its repr, cut to 60 characters."""
-    text = repr(value)
-    return text if len(text) <= 60 else text[:57] + "..."
-
-
 def _path(value, name: str, what: str = "a path", error=InputError) -> Path:
     """An argument that names a file or a folder, as a Path; ``error`` naming the argument
     if it is not a str or an os.PathLike."""
     if isinstance(value, (str, os.PathLike)):
         return Path(value)
     raise error(f"{name}: expected {what} (a str or a pathlib.Path) instead of "
-                f"{_shown(value)}")
+                f"{quoted(value)}")
 
 
 def _folder(value, name: str) -> Path:
@@ -76,7 +71,7 @@ def _choice(value, name: str, choices: tuple[str, ...]) -> str:
     if isinstance(value, str) and value in choices:
         return value
     expected = ", ".join(map(repr, choices[:-1])) + f" or {choices[-1]!r}"
-    raise InputError(f"{name}: expected {expected} instead of {_shown(value)}")
+    raise InputError(f"{name}: expected {expected} instead of {quoted(value)}")
 
 
 def _whole(value, name: str, low: int, high: int) -> int:
@@ -86,7 +81,7 @@ def _whole(value, name: str, low: int, high: int) -> int:
             and low <= value <= high:
         return int(value)
     raise InputError(f"{name}: expected a whole number from {low} to {high} instead of "
-                     f"{_shown(value)}")
+                     f"{quoted(value)}")
 
 
 def _overrides(overrides) -> dict:
@@ -97,11 +92,11 @@ def _overrides(overrides) -> dict:
     if not isinstance(overrides, dict):
         raise ScenarioError("overrides: expected a dict of dotted keys and values "
                             f"({{'components.camera.parameters.sigma': 1e-5}}) instead of "
-                            f"{_shown(overrides)}")
+                            f"{quoted(overrides)}")
     for key in overrides:
         if not isinstance(key, str):
             raise ScenarioError(f"overrides: expected dotted keys (text) instead of "
-                                f"{_shown(key)}")
+                                f"{quoted(key)}")
     _scenario.check_tree(overrides, "overrides")
     return overrides
 

@@ -2,6 +2,13 @@
 from __future__ import annotations
 
 
+def quoted(value, limit: int = 80) -> str:
+    """A value as a message quotes it: its repr in full if short, else its start and its
+    length (a hostile argument or address does not fill the line)."""
+    text = repr(value)
+    return text if len(text) <= limit else f"{text[:limit - 20]}... ({len(text)} characters)"
+
+
 class MasterError(Exception):
     """Base of every error the CLI reports without a traceback."""
 

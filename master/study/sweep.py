@@ -28,7 +28,7 @@ import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 from master.cosim import kinds, scenario
-from master.cosim.errors import ScenarioError
+from master.cosim.errors import ScenarioError, quoted
 from master.study import MAX_SEEDS
 from master.study.metrics import METRICS
 
@@ -287,12 +287,6 @@ WORKERS_WAIT_S = 10.0
 _HANDSHAKE_MAX = 1 << 20
 
 
-def _shown(address: str) -> str:
-    """An address as a message quotes it: in full if short, else its start and length."""
-    return repr(address) if len(address) <= 80 else \
-        f"{address[:60]!r}... ({len(address)} characters)"
-
-
 def scheduler_address(address: str) -> tuple[str, int]:
     """(host, port) of a ``--scheduler`` address, ``tcp://HOST:PORT`` or ``HOST:PORT``
     (HOST a name or an IP address, IPv6 in brackets); InputError naming --scheduler for
@@ -304,7 +298,7 @@ def scheduler_address(address: str) -> tuple[str, int]:
 
     from master.cosim.errors import InputError
 
-    where = f"--scheduler {_shown(address)}"
+    where = f"--scheduler {quoted(address)}"
     expected = f"{where}: expected tcp://HOST:PORT, the address of a Dask scheduler"
     scheme, sep, rest = address.partition("://")
     if not sep:
@@ -322,16 +316,16 @@ def scheduler_address(address: str) -> tuple[str, int]:
     if not sep or not host:
         raise InputError(expected)
     if not (port.isascii() and port.isdigit() and 1 <= int(port) <= 65535):
-        raise InputError(f"{where}: port {_shown(port)}: expected a number from 1 to 65535")
+        raise InputError(f"{where}: port {quoted(port)}: expected a number from 1 to 65535")
     if host.startswith("[") and host.endswith("]"):
         try:
             ipaddress.IPv6Address(host[1:-1])
         except ValueError:
-            raise InputError(f"{where}: {_shown(host)} is not an IPv6 address") from None
+            raise InputError(f"{where}: {quoted(host)} is not an IPv6 address") from None
         return host[1:-1], int(port)
     if len(host) > 253 or not re.fullmatch(r"[A-Za-z0-9]([A-Za-z0-9-]{0,62})"
                                            r"(\.[A-Za-z0-9]([A-Za-z0-9-]{0,62}))*\.?", host):
-        raise InputError(f"{where}: host name {_shown(host)}: expected a host name (at most "
+        raise InputError(f"{where}: host name {quoted(host)}: expected a host name (at most "
                          "253 characters, labels of letters, digits and hyphens) or an IP "
                          "address")
     return host, int(port)
@@ -371,7 +365,7 @@ def _probe_scheduler(address: str, host: str, port: int) -> None:
 
     from master.cosim.errors import MasterError
 
-    where = f"--scheduler {_shown(address)}"
+    where = f"--scheduler {quoted(address)}"
     silent = (f"{where}: no Dask scheduler answered within {SCHEDULER_TIMEOUT_S:g} s")
     deadline = time.monotonic() + SCHEDULER_TIMEOUT_S
     try:
@@ -406,7 +400,7 @@ def connect(address: str, report=None):
 
     host, port = scheduler_address(address)
     _probe_scheduler(address, host, port)
-    where = f"--scheduler {_shown(address)}"
+    where = f"--scheduler {quoted(address)}"
     try:
         client = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
     except (OSError, TimeoutError) as exc:
