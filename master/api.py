@@ -187,7 +187,7 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
     ``mode``: ``fmu`` or ``in-process``; ``out``: also write ``results.csv`` and
     ``summary.json`` there, as ``python -m master run --out`` does (the folder held for the
     run, :func:`master.cosim.outlock.hold`)."""
-    from master.cosim.pipeline import simulate
+    from master.cosim.pipeline import check_environment, simulate
 
     mode = _choice(mode, "mode", MODES)
     out = _path(out, "out") if out is not None else None
@@ -198,6 +198,7 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
     sc = source if isinstance(source, _scenario.Scenario) else load(source, overrides, where)
     from master.study import metrics
 
+    check_environment()
     with contextlib.ExitStack() as held:     # an error that ends it: the summary says why
         files = None
         if out is not None:                  # held, checked, the old files gone

@@ -174,6 +174,9 @@ def run(scenario, out_dir, mode, algorithm, flavour, fmu_dir, plot_it) -> None:
             foreign = next(c.name for c in sc.components if c.kind is None)
             raise ScenarioError(f"{scenario}: components.{foreign}: a foreign FMU cannot run "
                                 "in-process; use --mode fmu")
+        from master.cosim.pipeline import check_environment
+
+        check_environment()
         target = Path(out_dir) if out_dir else results.default_folder(sc.name)
         with outlock.hold(target, "run"):
             _run_and_report(sc, target, mode, Path(fmu_dir), plot_it)

@@ -368,8 +368,7 @@ def test_a_bad_kernels_choice_is_one_line_exit_2(tmp_path, short, mode):
     lines = done.stderr.strip().splitlines()
     assert lines == ["error: ORTHOGLIDE_KERNELS: 'warp': expected auto, native or numba"], \
         done.stderr[-2000:]
-    summary = json.loads((tmp_path / "out" / "summary.json").read_text())   # nothing run
-    assert (summary["status"], summary["steps"]) == ("failed", 0), summary
+    assert not (tmp_path / "out").exists()                  # nothing written
 
 
 def test_a_bad_kernels_choice_is_the_apis_input_error(short, monkeypatch):
@@ -378,5 +377,7 @@ def test_a_bad_kernels_choice_is_the_apis_input_error(short, monkeypatch):
 
     monkeypatch.setattr(kernel_api, "_ORIGIN", [])
     monkeypatch.setenv(kernel_api.ENV, "warp")
+    out = short.parent / "api_out"
     with pytest.raises(InputError, match="ORTHOGLIDE_KERNELS: 'warp': expected auto"):
-        api.run(short, mode="in-process")
+        api.run(short, mode="in-process", out=out)
+    assert not out.exists()

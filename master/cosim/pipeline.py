@@ -41,6 +41,16 @@ def _libraries(kind_names) -> list:
     return libs
 
 
+def check_environment() -> None:
+    """Each installed library's check of what the environment asks of it (its
+    ``check_environment``, where it has one: an environment variable it reads), before a
+    command writes anything; raises the library's InputError."""
+    for lib in kinds.libraries():
+        check = getattr(lib, "check_environment", None)
+        if check is not None:
+            check()
+
+
 def flavoured(scenarios) -> set[tuple[str, str | None]]:
     """The (library kind, flavour) pairs these scenarios run in FMU mode."""
     return {(c.kind, c.flavour) for sc in scenarios for c in sc.components if c.kind}

@@ -117,6 +117,17 @@ class Orthoglide:
                 out.append(kind)
         return out
 
+    @staticmethod
+    def check_environment() -> None:
+        """``ORTHOGLIDE_KERNELS``, if set, names a way to run the model's kernels (auto,
+        native, numba): InputError naming the variable otherwise."""
+        from orthoglide import kernel_api
+
+        try:
+            kernel_api.choice()
+        except kernel_api.ChoiceError as exc:
+            raise InputError(str(exc)) from None
+
     def prepare(self, many: bool = False, report=None, scenario=None, mode: str = "fmu") -> str:
         """Load the model's compiled code where this process will run it: in-process, or
         in a pythonfmu FMU of ours (a kind in that flavour or without a standalone FMU, or
@@ -127,10 +138,7 @@ class Orthoglide:
 
         from . import native
 
-        try:
-            kernel_api.choice()
-        except kernel_api.ChoiceError as exc:
-            raise InputError(str(exc)) from None
+        self.check_environment()
         if scenario is not None and mode == "fmu" and not any(
                 self._runs_python(c, native) for c in scenario.components):
             return "none (standalone FMUs)"
