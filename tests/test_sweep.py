@@ -227,3 +227,22 @@ def test_sweep_on_an_existing_dask_cluster(tmp_path, fmu_dir, dask_scheduler):
     a, b = (sweep.read_csv(d / "table.csv") for d in (remote, local))
     assert [(r["static_um"], r["dynamic_um"]) for r in a] == \
         [(r["static_um"], r["dynamic_um"]) for r in b]
+
+
+def test_the_tables_state_the_identification_the_cells_resolve():
+    """tables.md's assumptions name the distribution of the cells' identification (the
+    default where the scenarios leave it out, not "None") and its sizes; another
+    distribution is named with what its size means."""
+    from master.study import tables
+
+    sw = sweep.load(SCENARIOS / "paper_tables.yaml", seeds=1)
+    rows = {r for sc in sw.scenarios.values() for r in tables._assumption_rows(sc)
+            if "identification" in r}
+    assert len(rows) == 1, rows
+    row = rows.pop()
+    assert "None" not in row, row
+    assert row.startswith("| identification errors | normal distribution (a Gaussian error "
+                          "whose standard deviation is the size), size 100 um / 10% "
+                          "(classical), 10 um / 1% (accurate)"), row
+    uniform = tables._identification_row({"level": "classical", "distribution": "uniform"})
+    assert "uniform distribution (an error uniform within plus or minus the size)" in uniform

@@ -125,16 +125,35 @@ def _assumption_rows(sc) -> list[str]:
             lines.append(f"| settle time (the loop holds the start pose before the trajectory)"
                          f" | {float(c.value('t_start')):g} s |")
     ctrl = sc.spec.get("components", {}).get(sc.controller or "", {})
-    ident = ctrl.get("identification") or {}
-    if ident:
-        lines.append(f"| identification errors | {ident.get('distribution')} distribution, "
-                     "standard deviation (or size) = the paper's 100 um / 10 % (classical) "
-                     "and 10 um / 1 % (accurate), on each leg's geometric parameters and every "
-                     "mass, inertia and friction coefficient of the controller's model |")
+    if ctrl.get("identification"):
+        lines.append(_identification_row(ctrl["identification"]))
     shape = next((str(c.value("shape")) for c in sc.components if c.kind == "trajectory"),
                  sc.name)
     lines.append(f"| metrics window ({shape}) | from {sc.window[0]:g} s to {sc.window[1]:g} s |")
     return lines
+
+
+#: what an identification error's size is, by its distribution (params.perturbed)
+_SIZE_IS = {"normal": "a Gaussian error whose standard deviation is the size",
+            "uniform": "an error uniform within plus or minus the size",
+            "sign": "an error of the full size with a random sign"}
+
+
+def _identification_row(given: dict) -> str:
+    """The identification errors a controller's model is given, as the scenario resolves
+    them (the distribution's default included), with the levels' sizes."""
+    from orthoglide.params import IDENTIFICATION_LEVELS
+
+    from .identification import IdentificationSpec
+
+    ident = IdentificationSpec.model_validate(given)
+    sizes = ", ".join(f"{IDENTIFICATION_LEVELS[level][0] * 1e6:g} um / "
+                      f"{IDENTIFICATION_LEVELS[level][1]:.0%} ({level})"
+                      for level in ("classical", "accurate"))
+    return (f"| identification errors | {ident.distribution} distribution "
+            f"({_SIZE_IS[ident.distribution]}), size {sizes}, on each leg's geometric "
+            "parameters and every mass, inertia and friction coefficient of the controller's "
+            "model |")
 
 
 def generic_md(rows: list[dict]) -> str:
