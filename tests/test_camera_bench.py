@@ -68,3 +68,25 @@ def test_the_fit_recovers_a_camera_from_its_own_figures():
     assert found.values["exposure"] == pytest.approx(1.6e-3, rel=0.1)
     assert found.values["calib_translation"] == pytest.approx(0.8e-3, rel=0.1)
     assert max(abs(r) for r in found.residuals) < 0.02
+
+
+def test_fig_8_plots_the_error_table_iii_is_made_of(tmp_path, monkeypatch):
+    """Fig. 8's error panel and Table III read one error: along the move, measure minus
+    truth (its mean |value| at rest is the table's static error, its std while moving the
+    dynamic one), not the 3-D error's norm."""
+    import matplotlib.figure
+
+    drawn = []
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig",
+                        lambda self, *a, **k: drawn.append(self))
+    bench = camera_bench.run(BENCH, seeds=1)
+    camera_bench.fig8(bench, tmp_path / "fig8.png")
+    lines = drawn[0].axes[1].get_lines()
+    assert len(lines) == len(bench.rows)
+    for line, row in zip(lines, bench.rows):
+        res = bench.runs[row.accel]
+        err = np.asarray(line.get_ydata())
+        moving = res.column("trajectory.vx") != 0.0
+        rest = ~moving & (res.time > 0.02)
+        assert np.mean(np.abs(err[rest])) == pytest.approx(row.static_um, rel=1e-12)
+        assert np.std(err[moving]) == pytest.approx(row.dynamic_um, rel=1e-12)

@@ -109,11 +109,18 @@ def _bench_raw(raw: dict, accel: float, where: Path, camera: dict | None = None)
     return r
 
 
+def along_move(res) -> np.ndarray:
+    """The error of the visual measure along the move (X), measure minus truth, m, at each
+    tick: what Table III's figures and Fig. 8 are both made of (the bench's sensor is a
+    linear one)."""
+    return res.column("camera.x_m") - res.column("trajectory.x")
+
+
 def errors(res) -> tuple[float, float, float]:
     """Static (at rest), dynamic (moving) and largest |error| along X, um, of one run
     (the first 20 ms of rest after t = 0 left out: the first frames)."""
     t = res.time
-    err = res.column("camera.x_m") - res.column("trajectory.x")
+    err = along_move(res)
     moving = res.column("trajectory.vx") != 0.0
     rest = ~moving & (t > 0.02)
     return (float(np.mean(np.abs(err[rest])) * 1e6), float(np.std(err[moving]) * 1e6),
@@ -180,7 +187,8 @@ def write(bench: Bench, out: Path) -> list[Path]:
 
 def fig8(bench: Bench, path: Path) -> Path:
     """Fig. 8: the measured position against the true one over time (left), and the
-    error (right), at each acceleration (seed 0)."""
+    error along the move (right: :func:`along_move`, the error Table III's figures are
+    made of), at each acceleration (seed 0)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -193,18 +201,17 @@ def fig8(bench: Bench, path: Path) -> Path:
         seen = res.column("camera.x_m") * 1e3
         a1.plot(t, true, color=f"C{k}", lw=1.0, label=f"{accel:g} m/s^2: sensor")
         a1.plot(t, seen, color=f"C{k}", lw=0.8, ls="--", label=f"{accel:g} m/s^2: vision")
-        err = np.linalg.norm(np.column_stack(
-            [res.column(f"camera.{a}_m") - res.column(f"trajectory.{a}") for a in "xyz"]),
-            axis=1)
-        a2.plot(t, err * 1e6, color=f"C{k}", lw=0.8, label=f"{accel:g} m/s^2")
+        a2.plot(t, along_move(res) * 1e6, color=f"C{k}", lw=0.8, label=f"{accel:g} m/s^2")
     a1.set_xlabel("time [s]")
     a1.set_ylabel("x [mm]")
     a1.set_title("measured (dashed) against the 1 um sensor (the truth)", fontsize=9)
     a1.legend(fontsize=7)
     a1.grid(alpha=0.3)
     a2.set_xlabel("time [s]")
-    a2.set_ylabel("|error| [um]")
-    a2.set_title(f"{bench.name}: error of the visual measure", fontsize=9)
+    a2.set_ylabel("error along the move, measure - truth [um]")
+    a2.set_title(f"{bench.name}: error of the visual measure along the move\n(Table III: "
+                 "static = its mean |value| at rest, dynamic = its std while moving)",
+                 fontsize=9)
     a2.legend(fontsize=7)
     a2.grid(alpha=0.3)
     fig.tight_layout()
@@ -213,5 +220,5 @@ def fig8(bench: Bench, path: Path) -> Path:
     return path
 
 
-__all__ = ["run", "write", "fig8", "power_exponent", "Bench", "Row", "ACCELS",
+__all__ = ["run", "write", "fig8", "along_move", "power_exponent", "Bench", "Row", "ACCELS",
            "PAPER_DYNAMIC_UM", "PAPER_STATIC_UM"]
