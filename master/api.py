@@ -100,11 +100,20 @@ def _overrides(overrides) -> dict:
     return overrides
 
 
+def _scenario_file(value, name: str, what: str) -> Path:
+    """A scenario (or sweep) file's argument: a path, or the name of a shipped scenario
+    (``"square"``) where no such file exists (:func:`master.library.shipped.find_scenario`);
+    ScenarioError naming the argument if it is neither a str nor a path."""
+    from master.library.shipped import find_scenario
+
+    return find_scenario(_path(value, name, what, ScenarioError))
+
+
 def read(path: str | Path) -> dict:
     """A scenario file's content as a dict, its ``base`` files merged in (to edit, then
-    pass to :func:`load` or :func:`run` with ``where=path``)."""
-    return _scenario.read_raw(_path(path, "path", "the path of a scenario file",
-                                    ScenarioError))
+    pass to :func:`load` or :func:`run` with ``where=path``). ``path`` may be a shipped
+    scenario's name (``"square"``)."""
+    return _scenario.read_raw(_scenario_file(path, "path", "the path of a scenario file"))
 
 
 def _overlay(raw: dict, overrides: dict, where) -> dict:
@@ -117,14 +126,15 @@ def load(source: str | Path | dict, overrides: dict | None = None,
          where: str | Path | None = None) -> _scenario.Scenario:
     """A checked scenario from a YAML file or a dict, with ``overrides`` (dotted keys such
     as ``"components.camera.parameters.sigma"``) laid over it. ``where`` names a dict's
-    scenario in messages and locates its relative FMU paths (default: the working folder)."""
+    scenario in messages and locates its relative FMU paths (default: the working folder).
+    A file may be given by a shipped scenario's name (``"square"``)."""
     overrides = _overrides(overrides)
     if isinstance(source, dict):
         path = (_path(where, "where", error=ScenarioError) if where is not None
                 else Path.cwd() / "scenario.yaml")
         _scenario.check_tree(source, str(path))
         return _scenario.from_dict(_overlay(source, overrides, path), path)
-    path = _path(source, "source", "the path of a scenario file or a dict", ScenarioError)
+    path = _scenario_file(source, "source", "the path of a scenario file or a dict")
     return _scenario.from_dict(_overlay(_scenario.read_raw(path), overrides, path), path)
 
 
@@ -183,7 +193,7 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
     ``mode``: ``fmu`` or ``in-process``; ``out``: also write ``results.csv`` and
     ``summary.json`` there, as ``python -m master run --out`` does (the folder held for the
     run, :func:`master.cosim.outlock.hold`)."""
-    from master.cosim.pipeline import check_environment, simulate
+    from master.cosim.pipeline import check_environment, run_to_files
 
     mode = _choice(mode, "mode", MODES)
     out = _path(out, "out") if out is not None else None
@@ -192,17 +202,8 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
         raise InputError("overrides: they apply to a file or a dict, not to a loaded "
                          "Scenario")
     sc = source if isinstance(source, _scenario.Scenario) else load(source, overrides, where)
-    from master.study import metrics
-
     check_environment()
-    with contextlib.ExitStack() as held:     # an error that ends it: the summary says why
-        files = None
-        if out is not None:                  # held, checked, the old files gone
-            held.enter_context(outlock.hold(out, "api.run", where="out"))
-            files = held.enter_context(_results.RunFiles(out, sc, where="out",
-                                                         measure=metrics.accuracy))
-        res = simulate(sc, mode, fmu_dir, sink=files.rows if files else None)
-        summary = files.finish(res) if files else metrics.summary(res)
+    res, summary = run_to_files(sc, out, mode, fmu_dir, hold="api.run", where="out")
     return Run(res, summary)
 
 
@@ -211,20 +212,14 @@ def sweep(path: str | Path, seeds: int | None = None, *, workers: int | None = N
           dataframe: bool = False):
     """Run a sweep file's cells and return its table (one dict per cell, the rows of
     ``table.csv``), or a pandas DataFrame with ``dataframe=True``."""
-    from master.library import build
     from master.study import sweep as _sweep
-    from master.cosim.pipeline import prebuild
 
-    path = _path(path, "path", "the path of a sweep file", ScenarioError)
+    path = _scenario_file(path, "path", "the path of a sweep file")
     seeds = _whole(seeds, "seeds", 1, MAX_SEEDS) if seeds is not None else None
     workers = _whole(workers, "workers", 1, MAX_WORKERS) if workers is not None else None
     mode = _choice(mode, "mode", MODES) if mode is not None else None
-    fmu = _folder(fmu_dir, "fmu_dir") if fmu_dir is not None else build.DEFAULT_OUT
-    sw = _sweep.load(path, seeds)
-    if (mode or sw.mode) == "fmu":
-        prebuild(sw.kinds, fmu)
-    rows = _sweep.execute(sw, fmu, None, workers, None, mode or sw.mode)
-    table = _sweep.table(sw, rows)
+    fmu = _folder(fmu_dir, "fmu_dir") if fmu_dir is not None else None
+    table = _sweep.run_table(path, seeds, workers, mode, fmu)
     if dataframe:
         import pandas as pd
 

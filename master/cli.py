@@ -20,6 +20,7 @@ from rich.table import Table
 from rich.text import Text
 
 from master.library import build as fmu_build
+from master.library.shipped import SCENARIOS
 from master.cosim import outlock, results
 from master.cosim.errors import InputError, MasterError, ScenarioError
 from master.cosim.scenario import ALGORITHMS
@@ -36,6 +37,33 @@ fmu_dir_option = click.option("--fmu-dir", type=click.Path(file_okay=False),
                               default=str(fmu_build.DEFAULT_OUT), show_default=True,
                               help="Where our FMUs are built and cached.")
 err = Console(stderr=True, highlight=False, markup=False, soft_wrap=not sys.stderr.isatty())
+
+
+class ScenarioFile(click.Path):
+    """A scenario (or sweep, or study) file: a path, or the name of a shipped one
+    (``square``, ``paper_tables.yaml``), found where no such file exists here."""
+
+    name = "scenario"
+
+    def __init__(self) -> None:
+        super().__init__(dir_okay=False)
+
+    def convert(self, value, param, ctx):
+        from master.cosim.messages import close
+        from master.library.shipped import find_scenario, scenario_names
+
+        path = find_scenario(super().convert(value, param, ctx))
+        if not path.exists() and path.parent == Path(".") and path.suffix in ("", ".yaml"):
+            names = scenario_names()
+            _fail(InputError(f"{value}: no such scenario file here, nor a shipped scenario "
+                             f"of that name{close(path.stem, names)}; the shipped ones: "
+                             + ", ".join(names)))
+        return str(path)
+
+
+#: what the commands that read a scenario say of it in --help
+SCENARIO_HELP = ("SCENARIO is a YAML file, or the name of one of the shipped scenarios "
+                 "(`python -m master run square`, `... sweep paper_tables`).")
 
 
 #: what str.splitlines() splits on besides \n: escaped in a message, which stays one line
@@ -153,7 +181,7 @@ def main() -> None:
 
 
 @main.command()
-@click.argument("scenario", type=click.Path(dir_okay=False))
+@click.argument("scenario", type=ScenarioFile())
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for results.csv and summary.json [default: results/<scenario name>].")
 @click.option("--mode", type=click.Choice(["fmu", "in-process"]), default="fmu",
@@ -206,8 +234,6 @@ def _build_of(c) -> str:
 
 def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -> None:
     """Run a checked scenario, write its results, print the table; exit 1 if it failed."""
-    from master.study import metrics
-
     ctrl = ""
     if sc.controller:
         comp = sc.component(sc.controller)
@@ -221,10 +247,12 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
                f"{n} FMUs ({', '.join(f'{k} {b}' for b, k in sorted(builds.items()))})")
     out.print(Text.assemble((sc.name, "bold"), f": {ctrl}{sc.stop_time:g} s at "
                             f"{sc.rate_hz:g} Hz, {how}, {sc.algorithm}"), soft_wrap=True)
-    files = results.RunFiles(target, sc, measure=metrics.accuracy)  # checked; old files gone
-    with files, _Signals() as signals:        # an error that ends it: the summary says why
-        res = execute(sc, mode, fmu_dir, sink=files.rows, stop=signals.stop)
-    s = files.finish(res)
+    from master.cosim.pipeline import run_to_files
+
+    with _Signals() as signals:     # the folder checked and its old files gone first; an
+        res, s = run_to_files(      # error that ends the run: the summary says why
+            sc, target, mode, fmu_dir, stop=signals.stop,
+            report=lambda text: out.print(text, markup=False))
     table = Table(show_header=True, header_style="bold")
     rtf = s["real_time_factor"]
     if sc.reference:
@@ -287,7 +315,7 @@ def plot(results_dir, out_file) -> None:
 
 
 @main.command("sweep")
-@click.argument("sweep_file", type=click.Path(dir_okay=False))
+@click.argument("sweep_file", type=ScenarioFile())
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for table.csv, tables.md, runs.csv and the figures "
                    "[default: results/<sweep name>].")
@@ -317,7 +345,7 @@ def sweep_cmd(sweep_file, out_dir, seeds, scheduler, workers, mode, fmu_dir) -> 
 
 
 @main.command()
-@click.argument("scenario", type=click.Path(dir_okay=False))
+@click.argument("scenario", type=ScenarioFile())
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for analysis.json and the plots [default: results/<name>/analysis].")
 @click.option("--studies", is_flag=True, help="Also margins and co-simulated square accuracy "
@@ -425,7 +453,7 @@ def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
 
 
 @main.command()
-@click.argument("scenario", type=click.Path(dir_okay=False))
+@click.argument("scenario", type=ScenarioFile())
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), required=True,
               help="Folder for <name>.ssp.")
 @click.option("--ssv", is_flag=True, help="Parameter values in resources/<component>.ssv files "
@@ -556,7 +584,7 @@ def build_cmd(out_dir, flavour, force) -> None:
 
 
 @main.command()
-@click.argument("scenario", type=click.Path(dir_okay=False), default="scenarios/square.yaml")
+@click.argument("scenario", type=ScenarioFile(), default="square")
 @click.option("--repeat", type=click.IntRange(1, 50), default=3, show_default=True,
               help="Runs per mode; the fastest is reported.")
 @click.option("--runs", type=click.IntRange(0, 100_000), default=200, show_default=True,
@@ -672,7 +700,7 @@ def bench(scenario, repeat, runs, workers, overhead_fmu, startup, fmu_dir) -> No
 
 
 @main.command("camera-bench")
-@click.argument("scenario", type=click.Path(dir_okay=False), default="scenarios/camera_bench.yaml")
+@click.argument("scenario", type=ScenarioFile(), default="camera_bench")
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for table3.md, table3.csv and fig8.png [default: results/<name>].")
 @click.option("--seeds", type=click.IntRange(1, 100), default=3, show_default=True,
@@ -776,7 +804,7 @@ def camera_bench(scenario, out_dir, seeds, mode, fit_it, fit_models, fmu_dir) ->
 
 
 @main.command()
-@click.argument("scenarios", nargs=-1, type=click.Path(dir_okay=False))
+@click.argument("scenarios", nargs=-1, type=ScenarioFile())
 @click.option("--out", "out_dir", type=click.Path(file_okay=False),
               default="results/experiment", show_default=True,
               help="Folder for table4.md, table4.csv, fig9.png and fig10.png.")
@@ -796,7 +824,7 @@ def experiment(scenarios, out_dir, seeds, mode, scan, fmu_dir) -> None:
     from master.study import experiment as study
     from master.study.camera_bench import pm
 
-    paths = [Path(s) for s in scenarios] or [Path("scenarios") / s for s in study.SCENARIOS]
+    paths = [Path(s) for s in scenarios] or [SCENARIOS / s for s in study.SCENARIOS]
     try:
         checked = [_load(str(p)) for p in paths]        # every file, before anything runs
         if mode == "fmu":
@@ -864,7 +892,7 @@ def experiment(scenarios, out_dir, seeds, mode, scan, fmu_dir) -> None:
 
 
 @main.command()
-@click.argument("spec", type=click.Path(dir_okay=False))
+@click.argument("spec", type=ScenarioFile())
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
               help="Folder for runs.jsonl, sensitivity.json, .csv, .md and the figures "
                    "[default: results/<name>].")

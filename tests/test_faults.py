@@ -350,7 +350,7 @@ class _Passing:
 
     def kinds(self):
         from master.cosim.kinds import Kind
-        from master.cosim.scenario import Variable
+        from master.cosim.variables import Variable
 
         def var(name, causality, start):
             return Variable(name, causality, "Real", "", "fixed" if causality == "parameter"

@@ -14,6 +14,7 @@ import pytest
 from master.cosim import kinds, scenario
 from master.cosim.errors import ScenarioError
 from master.cosim.kinds import Kind
+from master.cosim.variables import Variable
 from master.cosim.pipeline import simulate
 
 REPO = Path(__file__).resolve().parents[1]
@@ -116,7 +117,7 @@ class _Gain:
 
 
 def _var(name, causality, start):
-    return scenario.Variable(name, causality, "Real", "", "fixed" if causality == "parameter"
+    return Variable(name, causality, "Real", "", "fixed" if causality == "parameter"
                              else "continuous", start)
 
 

@@ -24,11 +24,10 @@ UNITS: dict[str, dict[str, int]] = {
 VERSION = "0.1.0"
 
 
-def causality_name(v: Var) -> str:
-    return v.causality
-
-
 def variability_name(v: Var) -> str:
+    """The FMI variability of a component's variable, the one rule (the FMUs' model
+    descriptions and the master's library both use it): a parameter is fixed, a Real
+    is continuous, any other is discrete."""
     if v.causality == "parameter":
         return "fixed"
     return "continuous" if v.type == "Real" else "discrete"

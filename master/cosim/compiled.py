@@ -1,7 +1,7 @@
 """The tick loop compiled, for systems of FMI 2.0 and 3.0 FMUs: the FMUs' own functions
 called from numba through their addresses.
 
-:func:`plan` prepares, from the engine's slots and schedule, flat arrays: each FMU's
+:class:`Plan` prepares, from the engine's slots and schedule, flat arrays: each FMU's
 instance handle and the addresses of its ``fmi2SetReal``, ``fmi2SetInteger``,
 ``fmi2SetBoolean``, ``fmi2DoStep``, ``fmi2GetReal``, ``fmi2GetInteger`` and
 ``fmi2GetBoolean`` (for an FMI 3.0 FMU, whose exchanged values must all be Float64:

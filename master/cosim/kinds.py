@@ -20,10 +20,9 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import Any, Protocol
 
-if TYPE_CHECKING:
-    from .scenario import Variable
+from .variables import Variable
 
 LIBRARIES = "master.cosim.libraries"
 TRANSFORMS = "master.cosim.transforms"
@@ -80,6 +79,10 @@ class Library(Protocol):
         skip what that run does not need). Says what it loaded."""
 
 
+    # optional: ``measure(result) -> dict``, the figures a run's summary gives after its
+    # status (a robot's accuracy); see :func:`measure`
+
+
 _libraries: list | None = None
 _transforms: list | None = None
 
@@ -104,6 +107,21 @@ def transforms() -> list:
     if _transforms is None:
         _transforms = _load(TRANSFORMS)
     return _transforms
+
+
+def measure():
+    """The figures a run's summary gives (``measure(result) -> dict``): those of the
+    installed library that offers them (a ``measure`` attribute), or None if none does.
+    Two libraries that offer different measures are an error, not a guess."""
+    offered = {id(m): m for m in (getattr(lib, "measure", None) for lib in libraries())
+               if m is not None}
+    if len(offered) > 1:
+        from .errors import MasterError
+
+        names = [lib.name for lib in libraries() if getattr(lib, "measure", None)]
+        raise MasterError(f"the component libraries {', '.join(names)} each measure runs; "
+                          "a run's summary can give one library's figures")
+    return next(iter(offered.values()), None)
 
 
 def register(library=None, transform=None) -> None:

@@ -5,6 +5,11 @@ libraries prepare (compile their kernels) before the clock starts, instantiates 
 component (FMI 2.0, FMI 3.0, isolated or in-process), initialises and steps them
 (:func:`master.cosim.engine.run`), and ends every instance whatever happens. What the FMUs
 print on standard output is kept in the result (``fmu_output``), out of the master's own.
+
+``run_to_files`` is the one way a scenario runs into its files (``results.csv`` as the
+rows come, ``summary.json`` with the installed library's figures, :func:`kinds.measure`),
+or into its summary alone: the command line's ``run``, :func:`master.api.run`, ``bench``
+and the sweep's workers all call it.
 """
 from __future__ import annotations
 
@@ -21,7 +26,7 @@ def kinds_of(scenarios) -> set[str]:
     return {c.kind for sc in scenarios for c in sc.components if c.kind}
 
 
-def _prepare(lib, many: bool, report, sc, mode: str):
+def prepare(lib, many: bool, report, sc, mode: str):
     """``lib.prepare`` for this run (told the scenario and the mode where it takes them:
     a library written before they were passed takes ``many`` and ``report`` only)."""
     import inspect
@@ -101,9 +106,39 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
     # master's main thread (first loaded inside an FMU call, numba's state can corrupt
     # the heap at exit: measured on `import` of our SSP export)
     for lib in kinds.libraries():
-        _prepare(lib, many, report, sc, mode)   # load kernels before the clock starts
+        prepare(lib, many, report, sc, mode)   # load kernels before the clock starts
     with FmuStdout() as cap:             # what the FMUs print goes to fmu_output.log
         instances = engine.make_instances(sc, mode, fmu_dir, report=report, stop=stop)
         res = engine.run(sc, instances, time.perf_counter() - t0, profile=profile,
                          sink=sink, stop=stop, progress=progress, mode=mode, loop=loop)
     return replace(res, fmu_output=cap.text)
+
+
+def run_to_files(sc: Scenario, out: Path | None = None, mode: str = "fmu",
+                 fmu_dir: Path | None = None, *, hold: str | None = None,
+                 where: str = "--out", stop=None, report=None, many: bool = False,
+                 loop: str = "auto", profile: bool = False):
+    """Run a checked scenario (:func:`simulate`) into ``out``'s ``results.csv`` and
+    ``summary.json`` (:class:`master.cosim.results.RunFiles`: the folder checked and its
+    previous run's files removed before anything loads, the rows written as they come, a
+    summary that says why whatever ends the run), or, ``out`` None, into its summary
+    alone; returns (result, summary). The summary's figures are the installed library's
+    (:func:`kinds.measure`). ``hold``: the command that holds ``out`` for the run
+    (:func:`master.cosim.outlock.hold`; None: the caller holds it); ``where`` names
+    ``out`` in messages; the rest as :func:`simulate`'s."""
+    from contextlib import ExitStack
+
+    from . import outlock, results
+
+    measure = kinds.measure()
+    if out is None:
+        res = simulate(sc, mode, fmu_dir, profile=profile, stop=stop, report=report,
+                       loop=loop, many=many)
+        return res, results.summary(res, measure)
+    with ExitStack() as held:
+        if hold is not None:
+            held.enter_context(outlock.hold(out, hold, where=where))
+        files = held.enter_context(results.RunFiles(out, sc, where=where, measure=measure))
+        res = simulate(sc, mode, fmu_dir, profile=profile, sink=files.rows, stop=stop,
+                       report=report, loop=loop, many=many)
+        return res, files.finish(res)

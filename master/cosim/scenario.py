@@ -24,6 +24,7 @@ from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationEr
 from pydantic_core import PydanticCustomError
 
 from . import kinds
+from .variables import Variable
 from .errors import ScenarioError
 from .messages import close
 from .fmu_info import model_description
@@ -106,20 +107,6 @@ class ScenarioSpec(_Strict):
 
 
 # ------------------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class Variable:
-    """A variable as the master needs it, from a component class or a model description."""
-
-    name: str
-    causality: str
-    type: str
-    unit: str
-    variability: str
-    start: Any = None
-    min: float | None = None        # the range the FMU declares (inclusive)
-    max: float | None = None
-
-
 @dataclass(frozen=True)
 class Component:
     name: str

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from master.cosim.errors import InputError
 from master.cosim.kinds import Kind
-from master.cosim.scenario import Variable
+from master.cosim.variables import Variable
 
 from . import build
 
@@ -30,13 +30,10 @@ FLAVOURS = ("native", "native-fmi3", "pythonfmu")
 
 
 def _variables(cls) -> dict[str, Variable]:
-    out = {}
-    for v in cls.VARIABLES:
-        variability = ("fixed" if v.causality == "parameter"
-                       else "continuous" if v.type == "Real" else "discrete")
-        out[v.name] = Variable(v.name, v.causality, v.type, v.unit, variability, v.start,
-                               v.min, v.max)
-    return out
+    from orthoglide.fmi_common import variability_name   # the FMUs' own rule
+
+    return {v.name: Variable(v.name, v.causality, v.type, v.unit, variability_name(v),
+                             v.start, v.min, v.max) for v in cls.VARIABLES}
 
 
 class Orthoglide:
@@ -116,6 +113,14 @@ class Orthoglide:
             if not fresh and kind not in out:
                 out.append(kind)
         return out
+
+    @staticmethod
+    def measure(res) -> dict:
+        """A run's accuracy, the study's figures (:func:`master.study.metrics.accuracy`),
+        which every summary of a run gives after its status."""
+        from master.study.metrics import accuracy
+
+        return accuracy(res)
 
     @staticmethod
     def check_environment() -> None:

@@ -1,4 +1,5 @@
-"""Build the component FMUs from ``fmus/``, rebuilding only those whose sources changed.
+"""Build the component FMUs from their sources (``fmus/``, :mod:`master.library.shipped`),
+rebuilding only those whose sources changed.
 
 Each FMU embeds its slave script, the whole model package ``fmus/orthoglide`` (under
 ``resources/orthoglide``) and the loader of its machine code ``fmus/native_code``. Its
@@ -18,14 +19,33 @@ import native_code
 import orthoglide
 
 from master.cosim.errors import MasterError
+from master.library.shipped import CHECKOUT, FMUS_DIR
 
 MODEL_DIR = Path(orthoglide.__file__).resolve().parent
 NATIVE_DIR = Path(native_code.__file__).resolve().parent
 #: the packages every FMU embeds beside its slave script
 PACKAGES = (MODEL_DIR, NATIVE_DIR)
-FMUS_DIR = MODEL_DIR.parent
-REPO_DIR = FMUS_DIR.parent
-DEFAULT_OUT = REPO_DIR / "build" / "fmus"
+#: where our FMUs are built and cached unless a command is told otherwise: the checkout's
+#: build/fmus, or, for an installed copy (whose folder need not be the user's to write),
+#: the user's cache (~/.cache/orthoglide-cosim/fmus, $ORTHOGLIDE_CACHE_DIR/fmus), a folder
+#: kept private to the user as the model's machine code is (FMUs are code that runs)
+DEFAULT_OUT = (CHECKOUT / "build" / "fmus" if CHECKOUT
+               else native_code.cache_root() / "fmus")
+
+
+def prepare(out: Path) -> Path:
+    """The folder ``out`` made for FMUs to be written in; the default folder in the user's
+    cache is made and checked private (:func:`native_code.make_private`), as any folder
+    of the cache is."""
+    out = Path(out)
+    if CHECKOUT is None and os.path.abspath(out).startswith(
+            os.path.abspath(native_code.cache_root()) + os.sep):
+        try:
+            return native_code.make_private(out)
+        except native_code.NativeError as exc:
+            raise FmuBuildError(f"{out}: {exc}") from None
+    out.mkdir(parents=True, exist_ok=True)
+    return out
 
 
 @dataclass(frozen=True)
@@ -87,9 +107,9 @@ def build(kind: str, out: Path = DEFAULT_OUT, force: bool = False) -> tuple[Path
 
     out = Path(out)
     path = fmu_path(kind, out)
+    prepare(out)
     if not force and is_fresh(kind, out):
         return path, False
-    out.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(path.name + f".tmp{os.getpid()}.fmu")
     added = str(src.script.parent)
     try:

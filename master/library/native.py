@@ -39,10 +39,9 @@ import orthoglide
 from orthoglide import interface, layout
 from orthoglide.fmi_common import UNITS, VERSION, description as _description
 
+from master.library.shipped import C_DIR
+
 MODEL_DIR = Path(orthoglide.__file__).resolve().parent
-#: the C FMI layer (fmus/native of the repository, found from this file: not from the
-#: model package, of which a pythonfmu FMU holds a copy)
-C_DIR = Path(__file__).resolve().parents[2] / "fmus" / "native"
 #: flavour -> FMI version of our standalone FMUs
 FLAVOURS = {"native": "2.0", "native-fmi3": "3.0"}
 #: the kinds with a compiled step, hence a standalone FMU
@@ -476,6 +475,9 @@ def build(kind: str, out: Path, flavour: str = "native", force: bool = False) ->
     fmi = FLAVOURS[flavour]
     path = fmu_path(kind, out, flavour)
     stamp_value = source_hash(kind, flavour)
+    from master.library.build import prepare
+
+    prepare(out)
     if not force and is_fresh(kind, out, flavour):
         return path, False
     tgt = target()

@@ -215,28 +215,23 @@ import master.cli
 from pathlib import Path
 t1 = time.perf_counter()
 from master.cosim import kinds, scenario
-from master.cosim.pipeline import _prepare, flavoured, prebuild, simulate
-from master.cosim.results import RunFiles
-from master.study import metrics
+from master.cosim.pipeline import prepare, flavoured, prebuild, run_to_files
 sc = scenario.load(Path(sys.argv[1]))
 t2 = time.perf_counter()
 prebuild(flavoured([sc]), Path(sys.argv[2]))
 t3 = time.perf_counter()
-loaded = [_prepare(lib, False, None, sc, "fmu") for lib in kinds.libraries()]
+loaded = [prepare(lib, False, None, sc, "fmu") for lib in kinds.libraries()]
 t4 = time.perf_counter()
-files = RunFiles(Path(sys.argv[3]), sc, measure=metrics.accuracy)
-res = simulate(sc, "fmu", Path(sys.argv[2]), sink=files.rows)
+res, _ = run_to_files(sc, Path(sys.argv[3]), "fmu", Path(sys.argv[2]), hold="bench")
 t5 = time.perf_counter()
-files.finish(res)
-t6 = time.perf_counter()
 print(json.dumps({"import the command line": t1 - t0, "read and check the scenario": t2 - t1,
                   "check the FMUs are built": t3 - t2,
                   "load the model's compiled kernels": t4 - t3,
                   "load, instantiate and initialise the FMUs": res.setup_time_s,
                   "step (the tick loop)": res.wall_time_s,
-                  "rest of the run (results arrays, ending the FMUs)":
-                      t5 - t4 - res.setup_time_s - res.wall_time_s,
-                  "write the results": t6 - t5, "loop": res.loop,
+                  "rest of the run (results arrays, ending the FMUs, writing the "
+                  "results)": t5 - t4 - res.setup_time_s - res.wall_time_s,
+                  "loop": res.loop,
                   "kernels": "; ".join(str(k) for k in loaded)}))
 sys.stdout.flush()
 master.cli.end_process(SystemExit(0))     # as python -m master ends

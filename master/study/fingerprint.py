@@ -23,8 +23,8 @@ import numpy as np
 
 from master.cosim import scenario
 from master.cosim.pipeline import simulate
+from master.library.shipped import SCENARIOS
 
-SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 #: the flavours of our FMUs each scenario runs in (master.library.FLAVOURS)
 FLAVOURS = ("native", "native-fmi3", "pythonfmu")
 
@@ -47,9 +47,9 @@ def fingerprints(sweep_seeds: int = 0) -> dict[str, str]:
             label = f"{path.stem} {mode}" + (f" {flavour}" if flavour else "")
             out[label] = _digest(res.columns, res.data) + ("" if res.completed else " (failed)")
     if sweep_seeds:
-        from master import api
+        from master.study.sweep import run_table
 
-        table = api.sweep(SCENARIOS / "paper_tables.yaml", seeds=sweep_seeds)
+        table = run_table(SCENARIOS / "paper_tables.yaml", seeds=sweep_seeds)
         keys = [k for k in table[0] if k.endswith("_um") or k.endswith("_ci95")]
         rows = [[r.get(k) if r.get(k) is not None else np.nan for k in keys] for r in table]
         out[f"paper_tables x{sweep_seeds}"] = _digest(keys, np.array(rows, dtype=float))

@@ -50,9 +50,10 @@ from orthoglide.model import ModelError
 from orthoglide.params import DISTRIBUTIONS, FIELDS, IDENTIFICATION_LEVELS, Params, perturbed
 from orthoglide.status import OK, STATUS_TEXT
 
+from master.library.shipped import SCENARIOS
+
 from . import paper
 
-SCENARIOS = Path(__file__).resolve().parents[2] / "scenarios"
 SQUARE = SCENARIOS / "square_joint_ctc.yaml"
 CIRCLE = SCENARIOS / "circle_joint_ctc.yaml"
 #: the paths, in the table's order: label -> what it is

@@ -136,10 +136,6 @@ class Study:
     sweep: sweep.Sweep | None = None      # the sweep the cells come from
 
     @property
-    def base_scenario(self) -> scenario.Scenario:
-        return self.cells[0].scenario
-
-    @property
     def scenarios(self) -> list[scenario.Scenario]:
         return [c.scenario for c in self.cells]
 

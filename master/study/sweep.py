@@ -19,6 +19,7 @@ import itertools
 import math
 import os
 import string
+import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -244,18 +245,16 @@ def sensor_accuracy_um(sc: scenario.Scenario) -> float | None:
 # ------------------------------------------------------------------------------------------
 def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
     """One run, as a Dask task: the scenario's summary, or the reason it failed."""
-    from master.cosim.pipeline import simulate
-    from master.study import metrics
+    from master.cosim.pipeline import run_to_files
 
     sc = scenario.from_dict(raw, Path(path))
     t0 = time.perf_counter()
     try:
         # a worker runs many: the compiled loop's and numba's loading are paid once
-        res = simulate(sc, mode, Path(fmu_dir), many=True)
+        out = run_to_files(sc, None, mode, Path(fmu_dir), many=True)[1]
     except Exception as exc:  # a run that fails is recorded, the sweep goes on
         return {"completed": False, "reason": f"{type(exc).__name__}: {exc}",
                 "run_wall_s": time.perf_counter() - t0}
-    out = metrics.summary(res)
     out["run_wall_s"] = time.perf_counter() - t0
     return out
 
@@ -412,14 +411,16 @@ def connect(address: str, report=None):
 
 def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
             workers: int | None = None, progress=None, mode: str | None = None,
-            done=None, clock: dict | None = None, report=None) -> list[dict]:
+            done=None, clock: dict | None = None, report=None,
+            dashboard: bool = False) -> list[dict]:
     """Run every run of the sweep on Dask; returns one row per run, in the sweep's order.
     ``progress(result)`` and ``done(index, result)`` hear of each run as it ends;
     ``clock`` gets ``cluster_s`` (starting or reaching the cluster), ``runs_s`` (from
     the first submission to the last result) and ``ends`` (when each result came).
     ``scheduler``: the address of a running scheduler (:func:`connect`: a bad or silent
     one is an error within seconds), else a local cluster of ``workers``; ``report(text)``
-    is told of a wait for the scheduler's workers."""
+    is told of a wait for the scheduler's workers, and of the dashboard's address when
+    ``dashboard`` asks for Dask's dashboard (a local cluster has none otherwise)."""
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
 
@@ -444,10 +445,18 @@ def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
             raise
     else:
         n = workers or os.cpu_count() or 1
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
-                               dashboard_address=None, silence_logs=50,
-                               local_directory=scratch.name)
-        client = Client(cluster)
+        hidden = _main_hidden()
+        try:
+            cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                                   silence_logs=50, local_directory=scratch.name,
+                                   **_dashboard(dashboard))
+            client = Client(cluster)
+        except BaseException:
+            hidden.close()
+            scratch.cleanup()
+            raise
+        if dashboard and report:
+            report(f"Dask's dashboard: {client.dashboard_link}")
     t_ready = time.perf_counter()
     try:
         # runs go in batches, so that the scheduler's cost per task (about a millisecond,
@@ -482,9 +491,69 @@ def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
     finally:
         client.close()
         if cluster is not None:
-            cluster.close()
+            try:
+                cluster.close()
+            finally:
+                hidden.close()
         scratch.cleanup()
     return [row(sw, run, res) for run, res in zip(sw.runs, out)]
+
+
+def _dashboard(wanted: bool) -> dict:
+    """LocalCluster's arguments for its scheduler's web server: Dask's dashboard on a
+    free port if ``wanted``, else none (the server that remains, for Dask's health
+    checks, takes a free port too: never 8787, which another cluster may hold, with
+    Dask's warning that it does)."""
+    if wanted:
+        return {"dashboard_address": "127.0.0.1:0"}
+    return {"dashboard_address": None,
+            "scheduler_kwargs": {"dashboard": False, "dashboard_address": "127.0.0.1:0"}}
+
+
+class _main_hidden:
+    """While the local cluster lives, the caller's main module is not named to the
+    processes it starts.
+
+    Dask starts its workers with multiprocessing's ``spawn``, which runs the parent's main
+    script again in every child (as ``__mp_main__``) to find what it defines: a script that
+    calls :func:`master.api.sweep` at its top level, without an ``if __name__ ==
+    "__main__":`` guard, would start a sweep in every worker, and the workers fail to
+    start. Our workers need nothing of the caller's script (they run
+    :func:`run_batch` on plain data), so multiprocessing is not told of it: the main
+    module's ``__file__`` and ``__spec__`` are set aside until the cluster is closed (a
+    worker the nanny restarts meanwhile starts the same way). ``close()`` puts them back.
+    """
+
+    _KEYS = ("__file__", "__spec__")
+
+    def __init__(self) -> None:
+        self._main = sys.modules.get("__main__")
+        self._saved = {k: getattr(self._main, k) for k in self._KEYS
+                       if self._main is not None and hasattr(self._main, k)}
+        for k in self._saved:
+            if k == "__spec__":
+                self._main.__spec__ = None
+            else:
+                delattr(self._main, k)
+
+    def close(self) -> None:
+        for k, v in self._saved.items():
+            setattr(self._main, k, v)
+        self._saved = {}
+
+
+def run_table(path: Path, seeds: int | None = None, workers: int | None = None,
+              mode: str | None = None, fmu_dir: Path | None = None) -> list[dict]:
+    """A sweep file's cells run on a local cluster (our FMUs built first, in FMU mode) and
+    its table (:func:`table`): what :func:`master.api.sweep` returns."""
+    from master.cosim.pipeline import prebuild
+    from master.library import build
+
+    fmu_dir = fmu_dir if fmu_dir is not None else build.DEFAULT_OUT
+    sw = load(path, seeds)
+    if (mode or sw.mode) == "fmu":
+        prebuild(sw.kinds, fmu_dir)
+    return table(sw, execute(sw, fmu_dir, None, workers, None, mode or sw.mode))
 
 
 def row(sw: Sweep, run: Run, result: dict) -> dict:
