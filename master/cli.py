@@ -164,9 +164,21 @@ def main() -> None:
               default=None, help="Override the scenario's FMU flavour: standalone FMI 2.0 "
               "or 3.0 FMUs, or pythonfmu's [default: the scenario's, else native].")
 @fmu_dir_option
-@click.option("--plot", "plot_it", is_flag=True, help="Also draw path_error.png.")
-def run(scenario, out_dir, mode, algorithm, flavour, fmu_dir, plot_it) -> None:
+@click.option("--plot", "plot_it", is_flag=True, help="Also draw the run figure, "
+              "DIR/path_error.png (as the plot command does).")
+@click.option("--forces", is_flag=True, help="With --plot (implies it): add the actuator "
+              "forces' panel.")
+@click.option("--format", "fig_format", type=click.Choice(["png", "pdf", "svg"]), default=None,
+              help="With --plot (implies it): the figure's format, DIR/path_error.FORMAT "
+              "[default: png].")
+@click.option("--dpi", type=click.IntRange(50, 1200), default=None,
+              help="With --plot (implies it): the PNG's resolution [default: 200].")
+def run(scenario, out_dir, mode, algorithm, flavour, fmu_dir, plot_it, forces, fig_format,
+        dpi) -> None:
     """Run one SCENARIO (a YAML file) and report its accuracy."""
+    figure = None
+    if plot_it or forces or fig_format or dpi:       # what the figure is, if one is drawn
+        figure = {"forces": forces, "fmt": fig_format, "dpi": dpi}
 
     try:
         sc = _load(scenario)
@@ -184,7 +196,7 @@ def run(scenario, out_dir, mode, algorithm, flavour, fmu_dir, plot_it) -> None:
         check_environment()
         target = Path(out_dir) if out_dir else results.default_folder(sc.name)
         with outlock.hold(target, "run"):
-            _run_and_report(sc, target, mode, Path(fmu_dir), plot_it)
+            _run_and_report(sc, target, mode, Path(fmu_dir), figure)
     except MasterError as exc:
         _fail(exc)
 
@@ -204,8 +216,9 @@ def _build_of(c) -> str:
     return (build_of(c.kind, c.flavour) if build_of else None) or c.flavour
 
 
-def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -> None:
-    """Run a checked scenario, write its results, print the table; exit 1 if it failed."""
+def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, figure: dict | None) -> None:
+    """Run a checked scenario, write its results, print the table (and draw the run figure
+    if ``figure`` says how: path_and_error's arguments); exit 1 if it failed."""
     from master.study import metrics
 
     ctrl = ""
@@ -261,10 +274,10 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
         lines = len(res.fmu_output.splitlines())
         out.print(f"the FMUs printed {lines} line(s) on standard output: "
                   f"{target / 'fmu_output.log'}")
-    if plot_it and s["completed"] and s["static_error_um"] is not None:
+    if figure is not None and s["completed"] and s["static_error_um"] is not None:
         from master.study.plot import path_and_error
 
-        out.print(f"figure: {path_and_error(target)}")
+        out.print(f"figure: {path_and_error(target, **figure)}")
     if not s["completed"]:
         err.print(f"error: run stopped: {s['reason']}", markup=False, soft_wrap=True)
         sys.exit(128 + res.interrupted if res.interrupted else 1)
@@ -272,14 +285,27 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, plot_it: bool) -
 
 @main.command()
 @click.argument("results_dir", type=click.Path(file_okay=False))
-@click.option("--out", "out_file", type=click.Path(dir_okay=False), default=None,
-              help="PNG file [default: RESULTS_DIR/path_error.png].")
-def plot(results_dir, out_file) -> None:
-    """Plot a run's XY path against the reference, and its error over time."""
+@click.option("-o", "--out", "out_file", type=click.Path(dir_okay=False), default=None,
+              help="The figure's file; its suffix (.png, .pdf or .svg) is the format, as "
+              "for matplotlib's savefig [default: RESULTS_DIR/path_error.png].")
+@click.option("--format", "fig_format", type=click.Choice(["png", "pdf", "svg"]), default=None,
+              help="The format: RESULTS_DIR/path_error.FORMAT, pdf and svg being vector "
+              "(with --out, its suffix says it; the two must agree) [default: png].")
+@click.option("--forces", is_flag=True, help="Add a panel of the actuator forces (the "
+              "controller's f1, f2, f3 in results.csv).")
+@click.option("--dpi", type=click.IntRange(50, 1200), default=None,
+              help="Resolution of a PNG (and of any raster part of a PDF or SVG) "
+              "[default: 200].")
+def plot(results_dir, out_file, fig_format, forces, dpi) -> None:
+    """Draw a run's figure from RESULTS_DIR (its results.csv and summary.json): the XY
+    path against the reference with a zoom on a corner, the norm of the position error
+    and its X, Y and Z components over time (the time outside the metrics window
+    shaded) and, with --forces, the actuator forces."""
     from master.study.plot import path_and_error
 
     try:
-        path = path_and_error(Path(results_dir), Path(out_file) if out_file else None)
+        path = path_and_error(Path(results_dir), Path(out_file) if out_file else None,
+                              forces=forces, fmt=fig_format, dpi=dpi)
     except MasterError as exc:
         _fail(exc)
         return
