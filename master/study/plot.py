@@ -167,7 +167,8 @@ def run_figure(results_dir: Path, reference: str = "trajectory", actual: str = "
     ax_zoom.set_xlim(corner[0] - half, corner[0] + half)
     ax_zoom.set_ylim(corner[1] - half, corner[1] + half)
     ax_zoom.set_aspect("equal")
-    ax_zoom.set_title(f"zoom on the corner ({corner[0]:.0f}, {corner[1]:.0f}) mm "
+    where = "the end" if np.array_equal(corner, r[-1]) else "the corner"   # no corner
+    ax_zoom.set_title(f"zoom on {where} ({corner[0]:.0f}, {corner[1]:.0f}) mm "
                       "(circled above)", fontsize=9)
     ax1.plot(*corner[:2], "o", ms=9, mfc="none", mec="C3", mew=1.0)   # where the zoom is
 
