@@ -175,7 +175,9 @@ class RunFiles:
     (:func:`master.cosim.outlock.hold`).
     """
 
-    FILES = ("results.csv", "summary.json", "fmu_output.log", "path_error.png")
+    #: a run's files in its folder (the run figure in each of its formats)
+    FILES = ("results.csv", "summary.json", "fmu_output.log", "path_error.png",
+             "path_error.pdf", "path_error.svg")
     #: the file that keeps the final summary's space (written over, then renamed)
     SPARE = ".summary.json.spare"
 
