@@ -15,10 +15,11 @@ from collections import Counter
 from pathlib import Path
 
 import click
-from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
+from master import console
+from master.console import err, info, out
 from master.library import build as fmu_build
 from master.library.shipped import SCENARIOS
 from master.cosim import outlock, results
@@ -26,17 +27,10 @@ from master.cosim.errors import InputError, MasterError, ScenarioError
 from master.cosim.scenario import ALGORITHMS
 from master.study import MAX_SEEDS, MAX_WORKERS
 
-#: what the commands print holds names from files (a scenario's, an FMU's model name):
-#: printed as they are, never read as console markup (styles are given as Text styles)
-#: not a terminal (a pipe, a file): lines as long as they are, nothing wrapped at 80 columns
-_PIPED = not sys.stdout.isatty()
-out = Console(highlight=False, markup=False, soft_wrap=_PIPED,
-              width=10_000 if _PIPED and "COLUMNS" not in os.environ else None)
 #: where our FMUs are built and cached (the same option on every command that runs FMUs)
 fmu_dir_option = click.option("--fmu-dir", type=click.Path(file_okay=False),
                               default=str(fmu_build.DEFAULT_OUT), show_default=True,
                               help="Where our FMUs are built and cached.")
-err = Console(stderr=True, highlight=False, markup=False, soft_wrap=not sys.stderr.isatty())
 
 
 class ScenarioFile(click.Path):
@@ -114,7 +108,7 @@ class _Signals:
 def _prebuild(sc, fmu_dir: Path) -> None:
     from master.cosim.pipeline import flavoured, prebuild
 
-    prebuild(flavoured([sc]), fmu_dir, lambda text: out.print(text, markup=False))
+    prebuild(flavoured([sc]), fmu_dir, info)
 
 
 def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop=None,
@@ -123,7 +117,7 @@ def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop
     from master.cosim.pipeline import simulate
 
     return simulate(sc, mode, fmu_dir, profile=profile, sink=sink, stop=stop,
-                    report=lambda text: out.print(text, markup=False), loop=loop, many=many)
+                    report=info, loop=loop, many=many)
 
 
 def output_failed(exc: OSError) -> SystemExit:
@@ -173,11 +167,35 @@ def end_process(exc: SystemExit) -> None:
     os._exit(code)
 
 
+def _verbosity(ctx, param, value) -> None:
+    if value:
+        console.set_level(console.QUIET if param.name == "quiet" else console.VERBOSE)
+
+
+#: -q/--quiet and -v/--verbose, before the command's name or after it
+_VERBOSITY = (
+    ("quiet", ("-q", "--quiet"), "Print results and errors only: no information on "
+     "standard error (builds, fallbacks), no progress bars."),
+    ("verbose", ("-v", "--verbose"), "Also print details on standard error (the "
+     "scenario's file, the tick loop a run took, its setup time)."))
+
+
+def _with_verbosity(command):
+    for name, flags, text in _VERBOSITY:
+        command.params.append(click.Option(flags, name, is_flag=True, expose_value=False,
+                                           is_eager=True, callback=_verbosity, help=text))
+    return command
+
+
+@_with_verbosity
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="orthoglide-cosim", prog_name="orthoglide-cosim",
                       message="%(prog)s %(version)s")
 def main() -> None:
-    """Co-simulate the Orthoglide parallel robot under vision-based computed torque control."""
+    """Co-simulate the Orthoglide parallel robot under vision-based computed torque control.
+
+    Results and tables go to standard output; information, progress and errors to
+    standard error (-q silences all but the errors)."""
 
 
 @main.command()
@@ -262,10 +280,14 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, figure: dict | N
                             f"{sc.rate_hz:g} Hz, {how}, {sc.algorithm}"), soft_wrap=True)
     from master.cosim.pipeline import run_to_files
 
-    with _Signals() as signals:     # the folder checked and its old files gone first; an
-        res, s = run_to_files(      # error that ends the run: the summary says why
-            sc, target, mode, fmu_dir, stop=signals.stop,
-            report=lambda text: out.print(text, markup=False))
+    console.detail(f"scenario file: {sc.path}")
+    # the folder checked and its old files gone first; an error that ends the run: the
+    # summary says why. A run that takes more than a second shows its progress.
+    with _Signals() as signals, console.ticking(sc.name, sc.n_ticks) as moved:
+        res, s = run_to_files(sc, target, mode, fmu_dir, stop=signals.stop, report=info,
+                              progress=moved)
+    console.detail(f"tick loop: {res.loop}; setup (builds, kernels, loading, initialising) "
+                   f"{res.setup_time_s:.3f} s, ticks {res.wall_time_s:.3f} s")
     table = Table(show_header=True, header_style="bold")
     rtf = s["real_time_factor"]
     if sc.reference:
@@ -354,13 +376,16 @@ def plot(results_dir, out_file, fig_format, forces, dpi) -> None:
 @click.option("--mode", type=click.Choice(["fmu", "in-process"]), default=None,
               help="Override the sweep file's mode.")
 @fmu_dir_option
-def sweep_cmd(sweep_file, out_dir, seeds, scheduler, workers, mode, fmu_dir) -> None:
+@click.option("--dashboard", is_flag=True, help="Serve Dask's dashboard (on a free port, "
+              "its address printed) while the local cluster runs [default: none].")
+def sweep_cmd(sweep_file, out_dir, seeds, scheduler, workers, mode, fmu_dir,
+              dashboard) -> None:
     """Run a grid of scenario variations (SWEEP_FILE) on Dask and tabulate it."""
     from master.study.sweep_run import run_sweep
 
     try:
         failed = run_sweep(Path(sweep_file), out_dir, seeds, scheduler, workers, mode,
-                           Path(fmu_dir), out, err)
+                           Path(fmu_dir), out, err, dashboard)
     except MasterError as exc:
         _fail(exc)
         return
@@ -390,8 +415,15 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
     try:
         name = _load(scenario).name
         target = Path(out_dir) if out_dir else results.default_folder(name) / "analysis"
-        done = study.analyse_scenario(Path(scenario), target, True, "fmu", Path(fmu_dir),
-                                      report=lambda text: out.print(text, markup=False))
+        with console.progress() as bar:
+            task = bar.add_task("analysis", total=len(study.STAGES))
+
+            def stage(text: str) -> None:
+                done = study.STAGES.index(text)
+                bar.update(task, completed=done, description=f"analysis: {text}")
+
+            done = study.analyse_scenario(Path(scenario), target, True, "fmu",
+                                          Path(fmu_dir), report=info, stage=stage)
     except MasterError as exc:
         _fail(exc)
         return
@@ -422,10 +454,8 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
     out.print(table)
     out.print(f"written: {target / 'analysis.json'}, " + ", ".join(str(p) for p in done.files))
     if studies:
-        from rich.progress import Progress
-
         try:
-            with Progress(console=out, transient=True) as bar:
+            with console.progress() as bar:
                 task = bar.add_task("studies", total=None)
                 res = study.studies(Path(scenario), target, seeds, "fmu", Path(fmu_dir),
                                     lambda: bar.advance(task))
@@ -501,7 +531,7 @@ def export(scenario, out_dir, ssv, flavour, fmu_dir) -> None:
         ssp_file = Path(out_dir) / f"{results.safe_name(sc.name)}.ssp"   # a name, not a path
         path = ssp.export(sc, ssp_file, ssv_files=ssv,
                           fmu_dir=Path(fmu_dir),
-                          report=lambda text: out.print(text, markup=False))
+                          report=info)
     except MasterError as exc:
         _fail(exc)
         return
@@ -744,8 +774,6 @@ def bench(scenario, repeat, runs, workers, overhead_fmu, startup, fmu_dir) -> No
 def camera_bench(scenario, out_dir, seeds, mode, fit_it, fit_models, fmu_dir) -> None:
     """The paper's camera bench: Table III (ours beside the paper's) and Fig. 8, from
     SCENARIO (a line trajectory seen by a camera) at 1, 3, 5 and 10 m/s^2."""
-    from rich.progress import Progress
-
     from master.study import camera_bench as study
     from master.study import camera_fit
     from master.study import camera_models
@@ -757,7 +785,7 @@ def camera_bench(scenario, out_dir, seeds, mode, fit_it, fit_models, fmu_dir) ->
         if mode == "fmu":
             _prebuild(sc, Path(fmu_dir))
         camera, files = None, []
-        with Progress(console=out, transient=True) as bar:
+        with console.progress() as bar:
             if fit_it:
                 task = bar.add_task("fitting the camera to Table III", total=None)
                 found = camera_fit.fit(Path(scenario), progress=lambda: bar.advance(task))
@@ -845,8 +873,6 @@ def camera_bench(scenario, out_dir, seeds, mode, fit_it, fit_models, fmu_dir) ->
 def experiment(scenarios, out_dir, seeds, mode, scan, fmu_dir) -> None:
     """The paper's experiment: Figs. 9 and 10 and Table IV from SCENARIOS [default: the
     60 mm circle with Cartesian CTC and with vision CTC and the image-level camera]."""
-    from rich.progress import Progress
-
     from master.study import experiment as study
     from master.study.camera_bench import pm
 
@@ -856,7 +882,7 @@ def experiment(scenarios, out_dir, seeds, mode, scan, fmu_dir) -> None:
         if mode == "fmu":
             for sc in checked:
                 _prebuild(sc, Path(fmu_dir))
-        with Progress(console=out, transient=True) as bar:
+        with console.progress() as bar:
             task = bar.add_task("experiment", total=seeds * len(paths))
             schemes, first = study.run(paths, mode, Path(fmu_dir), seeds,
                                        progress=lambda: bar.advance(task))
@@ -930,9 +956,6 @@ def experiment(scenarios, out_dir, seeds, mode, scan, fmu_dir) -> None:
 def sensitivity(spec, out_dir, scheduler, workers, fmu_dir) -> None:
     """Global sensitivity (SALib: Morris or Sobol') of a scenario's figures to the factors
     SPEC names; runs already in the output folder are not redone."""
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeElapsedColumn)
-
     from master.study import sensitivity as study
 
     try:
@@ -942,10 +965,8 @@ def sensitivity(spec, out_dir, scheduler, workers, fmu_dir) -> None:
         if checked.spec.mode == "fmu":
             from master.cosim.pipeline import flavoured, prebuild
 
-            prebuild(flavoured(checked.scenarios), Path(fmu_dir),
-                     lambda text: out.print(text, markup=False))
-        with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                      TimeElapsedColumn(), console=out, transient=True) as bar:
+            prebuild(flavoured(checked.scenarios), Path(fmu_dir), info)
+        with console.progress() as bar:
             task = bar.add_task("runs", total=None)
 
             def stage(method, todo):
@@ -953,7 +974,7 @@ def sensitivity(spec, out_dir, scheduler, workers, fmu_dir) -> None:
 
             result = study.run(Path(spec), target, Path(fmu_dir), scheduler, workers,
                                progress=lambda _: bar.advance(task), stage=stage,
-                               say=lambda text: out.print(text, markup=False))
+                               say=info)
     except MasterError as exc:
         _fail(exc)
         return
@@ -1023,3 +1044,7 @@ def _print_sensitivity(result: dict) -> None:
                            ", ".join(f"{lab} ({100 * flip_share(result, mu):.0f} %)"
                                      for lab, mu, _ in drv[:3]))
             out.print(ft)
+
+
+for _command in main.commands.values():     # -q and -v after the command's name too
+    _with_verbosity(_command)

@@ -117,7 +117,7 @@ def simulate(sc: Scenario, mode: str = "fmu", fmu_dir: Path | None = None, *,
 def run_to_files(sc: Scenario, out: Path | None = None, mode: str = "fmu",
                  fmu_dir: Path | None = None, *, hold: str | None = None,
                  where: str = "--out", stop=None, report=None, many: bool = False,
-                 loop: str = "auto", profile: bool = False):
+                 loop: str = "auto", profile: bool = False, progress=None):
     """Run a checked scenario (:func:`simulate`) into ``out``'s ``results.csv`` and
     ``summary.json`` (:class:`master.cosim.results.RunFiles`: the folder checked and its
     previous run's files removed before anything loads, the rows written as they come, a
@@ -133,12 +133,12 @@ def run_to_files(sc: Scenario, out: Path | None = None, mode: str = "fmu",
     measure = kinds.measure()
     if out is None:
         res = simulate(sc, mode, fmu_dir, profile=profile, stop=stop, report=report,
-                       loop=loop, many=many)
+                       loop=loop, many=many, progress=progress)
         return res, results.summary(res, measure)
     with ExitStack() as held:
         if hold is not None:
             held.enter_context(outlock.hold(out, hold, where=where))
         files = held.enter_context(results.RunFiles(out, sc, where=where, measure=measure))
         res = simulate(sc, mode, fmu_dir, profile=profile, sink=files.rows, stop=stop,
-                       report=report, loop=loop, many=many)
+                       report=report, loop=loop, many=many, progress=progress)
         return res, files.finish(res)

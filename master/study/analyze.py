@@ -128,17 +128,28 @@ def plots(out: Path, name: str, loop: analysis.Loop, res: dict, cosim: dict | No
     return files
 
 
+#: what :func:`analyse_scenario` does, in order (its ``stage`` callback hears each)
+STAGES = ("linear analysis of each axis", "co-simulated step (FMUs built if stale)",
+          "figures")
+
+
 def analyse_scenario(path: Path, out: Path, with_cosim: bool = True, mode: str = "fmu",
-                     fmu_dir: Path | None = None, report=None) -> Analysis:
+                     fmu_dir: Path | None = None, report=None, stage=None) -> Analysis:
     """The linear analysis of a scenario's loop, checked against a co-simulated step
     (``report(text)`` hears of FMU builds); writes ``analysis.json`` and the figures into
-    ``out``. A loop the analysis cannot model is refused before anything is built."""
+    ``out``. A loop the analysis cannot model is refused before anything is built.
+    ``stage(text)`` hears of each of :data:`STAGES` as it begins."""
+    stage = stage or (lambda text: None)
     raw = scenario.read_raw(path)
     sc = scenario.from_dict(raw, path)
     loops = analysis.loops(sc, str(path))
+    stage(STAGES[0])
     per_axis = {lp.axis: analysis.analyse(lp) for lp in loops}
     main = per_axis["x"]
+    if with_cosim:
+        stage(STAGES[1])
     cosim = analysis.cosim_step(raw, path, mode, fmu_dir, report) if with_cosim else None
+    stage(STAGES[2])
     lp = loops[0]
     report = {
         "scenario": sc.name,

@@ -7,7 +7,6 @@ import os
 import time
 from pathlib import Path
 
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich import box
 from rich.table import Table
 from rich.text import Text
@@ -17,6 +16,7 @@ from . import findings
 from . import plot
 from . import sweep
 from . import tables
+from master import console
 from master.cosim import outlock, results, scenario
 from master.cosim.errors import ScenarioError
 from master.cosim.pipeline import prebuild, simulate
@@ -57,11 +57,10 @@ def _figure_runs(sw: sweep.Sweep, fig, fmu_dir: Path, mode: str):
 FILES = ("runs.jsonl", "runs.csv", "table.csv", "tables.md", "sweep.json")
 
 
-def _load(path: Path, seeds, out) -> sweep.Sweep:
+def _load(path: Path, seeds) -> sweep.Sweep:
     """The sweep file read and checked, with a progress bar while a large grid's cells
     (:data:`master.study.sweep.LARGE_GRID` or more) are checked."""
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=out, transient=True) as bar:
+    with console.progress() as bar:
         task = None
 
         def checked(done: int, cells: int) -> None:
@@ -69,7 +68,7 @@ def _load(path: Path, seeds, out) -> sweep.Sweep:
             if cells < sweep.LARGE_GRID:
                 return
             if task is None:
-                out.print(f"checking {cells} cells ...")
+                console.info(f"checking {cells} cells ...")
                 task = bar.add_task(f"checking {cells} cells", total=cells)
             bar.update(task, completed=done)
 
@@ -96,14 +95,14 @@ def _clear(target: Path, sw: sweep.Sweep) -> None:
 
 
 def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Path,
-              out, err) -> int:
+              out, err, dashboard: bool = False) -> int:
     """Check the sweep file and its figures, then hold the output folder (its previous
     sweep's files removed) for the sweep: ``sweep.json`` says ``running`` from the start
     and how the sweep ended at the end (``completed``, or ``failed`` / ``interrupted``
     with the reason), ``runs.jsonl`` gets each run's line as it ends. Returns the number
     of runs that failed; an OSError that stops the sweep is raised as
     :class:`master.cosim.results.RunStopped`."""
-    sw = _load(path, seeds, out)
+    sw = _load(path, seeds)
     if scheduler is not None:
         sweep.scheduler_address(scheduler)     # its form checked before anything is written
     mode = mode or sw.mode
@@ -123,7 +122,7 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
         try:
             _clear(target, sw)
             results.write_json(target / "sweep.json", info)
-            return _run_into(target, sw, info, scheduler, mode, fmu_dir, out)
+            return _run_into(target, sw, info, scheduler, mode, fmu_dir, out, dashboard)
         except BaseException as exc:
             reason = (results.os_reason(exc) if isinstance(exc, OSError) else
                       str(exc) or type(exc).__name__)
@@ -137,7 +136,7 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
 
 
 def _run_into(target: Path, sw: sweep.Sweep, info: dict, scheduler, mode: str,
-              fmu_dir: Path, out) -> int:
+              fmu_dir: Path, out, dashboard: bool = False) -> int:
     """The sweep's runs, each written to ``runs.jsonl`` as it ends, then its tables,
     figures and final ``sweep.json`` (``info`` completed); returns the runs that failed."""
     workers = info["workers"]
@@ -146,7 +145,7 @@ def _run_into(target: Path, sw: sweep.Sweep, info: dict, scheduler, mode: str,
                             + (f"scheduler {scheduler}" if scheduler
                                else f"{workers} local worker(s)")))
     if mode == "fmu":                  # once, before the workers start
-        prebuild(sw.kinds, fmu_dir, lambda text: out.print(text, markup=False))
+        prebuild(sw.kinds, fmu_dir, console.info)
     lines = results.LineFile(target / "runs.jsonl")
 
     def done(i: int, res: dict) -> None:
@@ -154,12 +153,10 @@ def _run_into(target: Path, sw: sweep.Sweep, info: dict, scheduler, mode: str,
 
     t0 = time.perf_counter()
     try:
-        with Progress(TextColumn("runs"), BarColumn(), MofNCompleteColumn(),
-                      TimeElapsedColumn(), console=out, transient=False) as bar:
+        with console.progress() as bar:
             task = bar.add_task("runs", total=len(sw.runs))
             rows = sweep.execute(sw, fmu_dir, scheduler, workers, lambda r: bar.advance(task),
-                                 mode, done=done,
-                                 report=lambda text: out.print(text, markup=False))
+                                 mode, done=done, report=console.info, dashboard=dashboard)
     finally:
         lines.close()
     wall = time.perf_counter() - t0

@@ -1,0 +1,132 @@
+"""The command line behaves as command lines do: results on standard output, information
+and progress on standard error, -q and -v before or after the command's name, progress
+bars (with the time left) on a terminal only and only for work that takes a while, Dask
+without its dashboard or port warnings unless asked for."""
+from __future__ import annotations
+
+import io
+import socket
+
+import pytest
+from rich.console import Console
+
+from master import console
+
+from conftest import SCENARIOS, run_cli
+
+SQUARE = SCENARIOS / "square.yaml"
+
+
+@pytest.fixture(scope="module")
+def fresh_build(tmp_path_factory):
+    """A run that builds its (pythonfmu) FMUs into an empty folder: what it prints."""
+    root = tmp_path_factory.mktemp("fresh")
+    proc = run_cli("run", str(SQUARE), "--flavour", "pythonfmu", "--fmu-dir",
+                   str(root / "fmus"), "--out", str(root / "out"))
+    assert proc.returncode == 0, proc.stderr
+    return proc
+
+
+def test_results_on_stdout_information_on_stderr(fresh_build):
+    out, err = fresh_build.stdout, fresh_build.stderr
+    assert "building 4 FMU(s)" in err and "built " in err
+    assert "building" not in out and "built " not in out
+    assert "static (mean error)" in out and "results: " in out
+    assert "static" not in err
+
+
+@pytest.mark.parametrize("where", ["before", "after"])
+def test_quiet_prints_the_results_only(tmp_path, where):
+    flags = ["-q", "run"] if where == "before" else ["run", "--quiet"]
+    proc = run_cli(*flags, str(SQUARE), "--flavour", "pythonfmu", "--fmu-dir",
+                   str(tmp_path / "fmus"), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stderr == ""                         # the builds said nothing
+    assert "static (mean error)" in proc.stdout
+
+
+def test_quiet_keeps_the_errors(tmp_path):
+    proc = run_cli("run", "-q", "sqare", cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stderr.startswith("error: sqare:")
+
+
+def test_verbose_adds_details_on_stderr(tmp_path):
+    proc = run_cli("run", "-v", str(SQUARE), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    assert f"scenario file: {SQUARE}" in proc.stderr
+    assert "tick loop: " in proc.stderr and "tick loop" not in proc.stdout
+
+
+def _terminal(monkeypatch) -> io.StringIO:
+    buf = io.StringIO()
+    monkeypatch.setattr(console, "err", Console(file=buf, force_terminal=True, width=120))
+    return buf
+
+
+def test_a_progress_bar_shows_the_time_left_on_a_terminal_only(monkeypatch):
+    buf = _terminal(monkeypatch)
+    with console.progress() as bar:
+        task = bar.add_task("runs", total=4)
+        for _ in range(4):
+            bar.advance(task)
+    drawn = buf.getvalue()
+    assert "runs" in drawn and "4/4" in drawn and "left" in drawn
+    monkeypatch.setattr(console, "err", Console(file=io.StringIO(), force_terminal=False))
+    assert console.progress().disable                # a pipe: no bar
+    _terminal(monkeypatch)
+    monkeypatch.setattr(console, "_level", [console.QUIET])
+    assert console.progress().disable                # --quiet: no bar
+
+
+def test_a_run_shows_its_progress_only_once_it_takes_a_while(monkeypatch):
+    buf = _terminal(monkeypatch)
+    with console.ticking("quick", 1000, every=10, after_s=60.0) as moved:
+        for k in range(0, 1001, 10):
+            moved(k)
+    assert buf.getvalue() == ""                      # done before a bar was worth it
+    with console.ticking("long", 1000, every=10, after_s=0.0) as moved:
+        for k in range(0, 1001, 7):                  # chunks that are not multiples
+            moved(k)
+    assert "long" in buf.getvalue() and "left" in buf.getvalue()
+
+
+def test_a_sweep_has_no_dask_port_warning_and_a_dashboard_on_request(tmp_path):
+    sweep = tmp_path / "small.yaml"
+    sweep.write_text(f"""name: small
+seeds: 1
+scenario: {SQUARE}
+grid:
+  sensor:
+    fine: {{components.camera.parameters.sigma: 10.0e-6}}
+mode: in-process
+""")
+    holder = socket.socket()
+    try:
+        holder.bind(("", 8787))         # Dask's default dashboard port, taken
+        holder.listen()
+    except OSError:
+        holder.close()
+        holder = None                   # taken already: the same case
+    try:
+        proc = run_cli("sweep", str(sweep), "--workers", "1", "--out", str(tmp_path / "a"))
+        asked = run_cli("sweep", str(sweep), "--workers", "1", "--dashboard", "--out",
+                        str(tmp_path / "b"))
+    finally:
+        if holder is not None:
+            holder.close()
+    assert proc.returncode == 0, proc.stderr
+    assert "already in use" not in proc.stderr + proc.stdout
+    assert "dashboard" not in proc.stderr + proc.stdout
+    assert asked.returncode == 0, asked.stderr
+    assert "already in use" not in asked.stderr + asked.stdout
+    line = next(x for x in asked.stderr.splitlines() if x.startswith("Dask's dashboard: "))
+    assert line.startswith("Dask's dashboard: http://127.0.0.1:") and "8787" not in line
+
+
+def test_analyze_tells_its_stages_in_order(tmp_path):
+    from master.study import analyze
+
+    heard = []
+    analyze.analyse_scenario(SCENARIOS / "square_single_axis.yaml", tmp_path, True,
+                             "in-process", stage=heard.append)
+    assert heard == list(analyze.STAGES)
