@@ -396,14 +396,19 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
 @main.command("import")
 @click.argument("system", type=click.Path())
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default=None,
-              help="Folder for the results [default: results/<system name>].")
+              help="Folder for the results [default: results/<system name>-ssp]. An earlier "
+              "import's results there are replaced; a folder holding another command's "
+              "files is refused, untouched.")
 @click.option("--step", type=float, default=None, help="Base step, s [default: the package's "
-              "fixed-step annotation].")
+              "study or fixed-step annotation].")
 @click.option("--stop-time", type=float, default=None, help="s [default: the package's].")
-@click.option("--algorithm", type=click.Choice(list(ALGORITHMS)), default="jacobi",
-              show_default=True)
+@click.option("--algorithm", type=click.Choice(list(ALGORITHMS)), default=None,
+              help="[default: jacobi, as the tools that write SSP step]")
 def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
-    """Run an SSP system (SYSTEM.ssp, or its unpacked folder) made by another tool."""
+    """Run an SSP system (SYSTEM.ssp, or its unpacked folder). A package `export` wrote
+    carries the study's settings (metrics window and signals, rate, controller) in its
+    org.orthoglide-cosim.study annotation, so it reports the figures of the scenario's
+    run with the same --algorithm; one made elsewhere is measured over the whole run."""
     from master.cosim import scenario as sc_mod
     from master.interop import ssp_import
 
@@ -411,14 +416,17 @@ def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
 
     try:
         with tempfile.TemporaryDirectory(prefix="ssp-") as work:
-            raw, _ = ssp_import.read(Path(system), Path(work), step, stop_time, algorithm)
+            raw, _, study = ssp_import.read_package(Path(system), Path(work), step, stop_time,
+                                                    algorithm or "jacobi")
             # checked under the package's name: every message names the .ssp, and nothing
             # is written into an unpacked package's folder
             sc = sc_mod.from_dict(raw, Path(system))
-            target = Path(out_dir) if out_dir else results.default_folder(sc.name)
+            target = Path(out_dir) if out_dir else ssp_import.default_folder(sc.name)
             out.print(f"imported {system}: {len(sc.components)} components, "
                       f"{len(sc.connections)} connections")
-            with outlock.hold(target, "import"):
+            for line in ssp_import.notes(study, sc, system, algorithm is not None):
+                out.print(line, soft_wrap=True)
+            with outlock.hold(target, "import", own_only=True):
                 _run_and_report(sc, target, "fmu", fmu_build.DEFAULT_OUT, False)
     except MasterError as exc:
         _fail(exc)

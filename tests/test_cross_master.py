@@ -45,7 +45,10 @@ def test_ssp_package_content(exported):
             "resources/trajectory.fmu", "resources/controller.fmu"} <= names
     for needle in ('<ssd:Component name="plant"', 'startElement="controller"',
                    'ssv:ParameterSet version="1.0" name="initialValues"',
-                   'baseStepSize="0.0025"', 'stopTime="1.75"'):
+                   'baseStepSize="0.0025"', 'stopTime="1.75"',
+                   # our study annotation, which libcosim and ecos run the package with
+                   '<ssc:Annotation type="org.orthoglide-cosim.study">',
+                   '<oc:Metrics start="0.5" stop="1.75">'):
         assert needle in ssd, needle
 
 

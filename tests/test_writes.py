@@ -420,5 +420,5 @@ def test_an_ssp_system_name_never_writes_outside_results(probe, tmp_path):
     (work / "results").mkdir(parents=True)
     res = cli("import", package, "--step", "0.01", cwd=work)
     assert res.exit_code == 0, (res.stdout, res.stderr)
-    assert [p.name for p in (work / "results").iterdir()] == ["escape"]
+    assert [p.name for p in (work / "results").iterdir()] == ["escape-ssp"]
     assert not (tmp_path / "escape").exists()

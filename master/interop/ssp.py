@@ -9,14 +9,19 @@ perturbed model, each component's derived seed) is an inline ``ssv:ParameterSet`
 time-series input has no SSP form: refused). A connection's transformation is written as
 ``ssc:LinearTransformation`` or an Integer/Boolean mapping transformation. The default
 experiment carries the stop time and, as an Open Simulation Platform annotation, the fixed
-base step; a component with its own rate a step-size hint. :mod:`master.interop.ssp_import` reads
-all of this back.
+base step; a component with its own rate a step-size hint. Beside it, our own annotation
+(type ``org.orthoglide-cosim.study``, :func:`study`) carries what ``run`` reports with: the
+scenario's name, base rate, controller and stepping algorithm, and its accuracy metrics
+(the reference and actual signals and the window, in s). :mod:`master.interop.ssp_import`
+reads all of this back.
 
 Measured here (see tests/test_cross_master.py): libcosim (libcosimpy) reads the package
 with ``CosimExecution.from_ssp_file`` and applies each component's first parameter set;
 ecos (ecospy) needs the set's name at ``init(0.0, "initialValues")``, matches the XML
 prefixes ``ssd:``/``ssc:``/``ssv:`` literally and ignores the annotations (its step is
 given to its API). Both exchange values in initialisation mode, which our FMUs support.
+Both run a package with our study annotation as one without (the standard lets a tool
+ignore an annotation whose type it does not know).
 """
 from __future__ import annotations
 
@@ -27,6 +32,7 @@ from xml.sax.saxutils import quoteattr
 from master.library import build
 from master.cosim import scenario
 from master.cosim.errors import ScenarioError
+from master.interop.ssp_import import STUDY, STUDY_NS, STUDY_VERSION
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -79,6 +85,33 @@ def parameter_set(comp: scenario.Component, name: str, indent: str, standalone=F
                      f"<ssv:{vtype} value={quoteattr(_value(vtype, value))}/></ssv:Parameter>")
     lines += [f"{indent}  </ssv:Parameters>", f"{indent}</ssv:ParameterSet>"]
     return "\n".join(lines)
+
+
+def study(sc: scenario.Scenario, indent: str) -> list[str]:
+    """Our annotation of the study's settings (read by :mod:`master.interop.ssp_import`):
+    the scenario's name, base rate (as the scenario gives it: 1 / (1 / rate) may not be
+    the rate), controller and algorithm, and its metrics window (s, resolved: a bound the
+    scenario gives as a component's parameter is written as its value) with each
+    reference signal and the actual signal it is measured against. A scenario without
+    metrics has no ``oc:Metrics``: none are measured on import either."""
+    attrs = (f'version="{STUDY_VERSION}" scenario={quoteattr(sc.name)} '
+             f'rateHz="{float(sc.rate_hz)!r}" algorithm={quoteattr(sc.algorithm)}')
+    if sc.controller:
+        attrs += f" controller={quoteattr(sc.controller)}"
+    head = f'{indent}  <oc:Study xmlns:oc="{STUDY_NS}" {attrs}'
+    lines = [f'{indent}<ssc:Annotation type="{STUDY}">']
+    if not sc.reference:
+        lines.append(head + "/>")
+    else:
+        lo, hi = sc.window
+        lines += [head + ">",
+                  f'{indent}    <oc:Metrics start="{float(lo)!r}" stop="{float(hi)!r}">']
+        for (rc, rv), (ac, av) in zip(sc.reference, sc.actual):
+            lines.append(f"{indent}      <oc:Signal reference={quoteattr(f'{rc}.{rv}')} "
+                         f"actual={quoteattr(f'{ac}.{av}')}/>")
+        lines += [f"{indent}    </oc:Metrics>", f"{indent}  </oc:Study>"]
+    lines.append(f"{indent}</ssc:Annotation>")
+    return lines
 
 
 def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = True) -> str:
@@ -151,6 +184,7 @@ def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = T
     out.append(f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{sc.step!r}"/>'
                "</osp:Algorithm>")
     out.append("      </ssc:Annotation>")
+    out += study(sc, " " * 6)
     out.append("    </ssd:Annotations>")
     out.append("  </ssd:DefaultExperiment>")
     out.append("</ssd:SystemStructureDescription>")

@@ -17,6 +17,12 @@ is either honoured or refused with an error naming it; none is dropped. Honoured
   ``suppressUnitConversion``;
 - ``ssd:DefaultExperiment`` (start time 0, the stop time) and its OSP
   ``FixedStepAlgorithm`` annotation (the base step);
+- our own study annotation (type :data:`STUDY`, which :mod:`master.interop.ssp` writes
+  under ``ssd:DefaultExperiment``): the scenario's name, base rate, controller and
+  stepping algorithm, and its accuracy metrics (the reference and actual signals and the
+  window), so that a package we exported reports the figures of the scenario's run;
+  checked whole (anything wrong in it is refused, naming it). A package without it (made
+  elsewhere) is measured over the whole run, and :func:`notes` says so;
 - geometry and graphical elements (layout only), and annotations of other types (the
   standard lets a tool ignore those).
 
@@ -36,6 +42,7 @@ import xml.etree.ElementTree as ET
 import zipfile
 
 import defusedxml.ElementTree as SafeET
+from dataclasses import dataclass
 from pathlib import Path
 
 from master.cosim.errors import ScenarioError
@@ -45,8 +52,18 @@ NS = {"ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
       "ssv": "http://ssp-standard.org/SSP1/SystemStructureParameterValues",
       "ssm": "http://ssp-standard.org/SSP1/SystemStructureParameterMapping",
       "osp": "http://opensimulationplatform.com/SSP/OSPAnnotations"}
-_PREFIX = {v: k for k, v in NS.items()}
 _OSP = "com.opensimulationplatform"
+#: the type of our own annotation (SSP 1.0: a reverse domain name of the annotation's
+#: owner; other tools ignore an annotation whose type they do not know) and the namespace
+#: of its element
+STUDY = "org.orthoglide-cosim.study"
+STUDY_NS = "urn:orthoglide-cosim:study"
+NS["oc"] = STUDY_NS
+_PREFIX = {v: k for k, v in NS.items()}
+STUDY_VERSION = "1"
+#: characters a signal's name may not hold in the annotation (they are the scenario's
+#: brace expansion)
+_EXPANSION = set("{},")
 #: elements that only place things on a drawing
 _LAYOUT = {"ssd:ElementGeometry", "ssd:ConnectorGeometry", "ssd:ConnectionGeometry",
            "ssd:SystemGeometry", "ssd:GraphicalElements"}
@@ -252,10 +269,137 @@ def _osp(e, name: str):
     return None
 
 
+@dataclass(frozen=True)
+class Study:
+    """What our study annotation said (see :data:`STUDY`)."""
+
+    scenario: str
+    algorithm: str                      # the scenario's own stepping algorithm
+    rate_hz: float
+    controller: str | None
+    #: the metrics window (s) the import measures over; None: the scenario had no metrics
+    window: tuple[float, float] | None
+    #: the annotation's window where --stop-time cut it (else None)
+    cut_from: tuple[float, float] | None = None
+
+
+def _study(r: _Reader, root, comps: dict, variables: dict, package_stop: float | None,
+           stop_time: float) -> tuple[Study, list[list[str]]] | None:
+    """Our study annotation, checked whole, and its (reference, actual) signal pairs; None
+    if the package has none."""
+    parents = {c: p for p in root.iter() for c in p}
+    found = [a for a in root.iter(f"{{{NS['ssc']}}}Annotation") if a.get("type") == STUDY]
+    if not found:
+        return None
+    at = f"ssc:Annotation type={STUDY!r}"
+    if len(found) > 1:
+        r.refuse(at, f"{len(found)} of them; expected one, under ssd:DefaultExperiment")
+    ann = found[0]
+    block = parents.get(ann)
+    if block is None or _tag(block) != "ssd:Annotations" \
+            or _tag(parents.get(block, block)) != "ssd:DefaultExperiment" \
+            or parents.get(parents[block]) is not root:
+        r.refuse(at, "expected under ssd:DefaultExperiment's ssd:Annotations")
+    body = list(ann)
+    if len(body) != 1 or _tag(body[0]) != "oc:Study":
+        r.refuse(at, f"expected one element Study in namespace {STUDY_NS!r}, found "
+                     + (", ".join(_tag(e) for e in body) or "none"))
+    study = body[0]
+    _attributes(r, study, at, "oc:Study", {"version", "scenario", "rateHz", "algorithm"},
+                {"controller"})
+    if study.get("version") != STUDY_VERSION:
+        r.refuse(at, f"oc:Study version={study.get('version')!r}: expected "
+                     f"{STUDY_VERSION!r} (a later version of this master wrote it?)")
+    name = study.get("scenario").strip()
+    if not name:
+        r.refuse(at, "oc:Study scenario='': expected the scenario's name")
+    rate = r.number(study.get("rateHz"), at, "oc:Study rateHz", positive=True)
+    from master.cosim.scenario import ALGORITHMS
+
+    algorithm = study.get("algorithm")
+    if algorithm not in ALGORITHMS:
+        r.refuse(at, f"oc:Study algorithm={algorithm!r}: expected "
+                     + " or ".join(map(repr, ALGORITHMS)))
+    controller = study.get("controller")
+    if controller is not None and controller not in comps:
+        r.refuse(at, f"oc:Study controller={controller!r}: expected one of the system's "
+                     f"components ({', '.join(comps)})")
+    parts = list(study)
+    if any(_tag(p) != "oc:Metrics" for p in parts) or len(parts) > 1:
+        r.refuse(at, "oc:Study: expected at most one element oc:Metrics in it, found "
+                     + ", ".join(_tag(p) for p in parts))
+    if not parts:                        # the scenario had no accuracy metrics
+        return Study(name, algorithm, rate, controller, None), []
+    m = parts[0]
+    _attributes(r, m, at, "oc:Metrics", {"start", "stop"})
+    lo = r.number(m.get("start"), at, "oc:Metrics start")
+    hi = r.number(m.get("stop"), at, "oc:Metrics stop")
+    end = package_stop if package_stop is not None else stop_time
+    if not 0.0 <= lo < hi <= end + 1e-12:
+        r.refuse(at, f"oc:Metrics start={m.get('start')!r} stop={m.get('stop')!r}: expected "
+                     f"0 <= start < stop <= the stop time ({end:g} s)")
+    pairs = []
+    for p in m:
+        if _tag(p) != "oc:Signal":
+            r.refuse(at, f"oc:Metrics: expected oc:Signal elements in it, found {_tag(p)}")
+        _attributes(r, p, at, "oc:Signal", {"reference", "actual"})
+        pair = []
+        for role in ("reference", "actual"):
+            text = p.get(role)
+            comp, _, var = text.partition(".")
+            what = f"oc:Signal {role}={text!r}"
+            if comp not in comps or not var:
+                r.refuse(at, f"{what}: expected component.output of one of the system's "
+                             f"components ({', '.join(comps)})")
+            if _EXPANSION & set(text):
+                r.refuse(at, f"{what}: a name with ',', '{{' or '}}' cannot be measured by "
+                             "this master")
+            v = variables.get(comp, {}).get(var)
+            if variables.get(comp) and (v is None or v.causality != "output"):
+                r.refuse(at, f"{what}: {comp} has no output {var!r}")
+            pair.append(text)
+        pairs.append(pair)
+    if not pairs:
+        r.refuse(at, "oc:Metrics: expected at least one oc:Signal in it")
+    cut = None
+    if stop_time < hi - 1e-12:
+        if lo >= stop_time:
+            r.refuse(at, f"the metrics window starts at {lo:g} s, not before --stop-time "
+                         f"{stop_time:g} s: give a later --stop-time")
+        cut, hi = (lo, hi), stop_time
+    return Study(name, algorithm, rate, controller, (lo, hi), cut), pairs
+
+
+def _attributes(r: _Reader, e, at: str, what: str, required: set, optional: set = set()):
+    """Refuses an element of our annotation without a required attribute or with another."""
+    for a in sorted(required):
+        if e.get(a) is None:
+            r.refuse(at, f"{what} has no {a} attribute")
+    extra = sorted(set(e.attrib) - required - optional)
+    if extra:
+        r.refuse(at, f"{what} attribute {extra[0]!r}: expected only "
+                     + ", ".join(sorted(required | optional)))
+
+
+def _expansion(names: list[str]) -> str:
+    """One scenario reference string for the signals ``names`` (``{a.x,b.y}``)."""
+    return names[0] if len(names) == 1 else "{" + ",".join(names) + "}"
+
+
 def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
          stop_time: float | None = None, algorithm: str = "jacobi") -> tuple[dict, Path]:
     """The scenario dict of an SSP package (unpacked into ``workdir``) and the folder its
-    files are in (the package's folder, or ``workdir``)."""
+    files are in (the package's folder, or ``workdir``); see :func:`read_package`."""
+    raw, base, _ = read_package(ssp, workdir, step, stop_time, algorithm)
+    return raw, base
+
+
+def read_package(ssp: Path, workdir: Path | None = None, step: float | None = None,
+                 stop_time: float | None = None,
+                 algorithm: str = "jacobi") -> tuple[dict, Path, Study | None]:
+    """The scenario dict of an SSP package (unpacked into ``workdir``), the folder its
+    files are in (the package's folder, or ``workdir``) and what our study annotation
+    says (None: the package has none)."""
     from master.cosim.scenario import fmu_variables
 
     ssp = Path(ssp)
@@ -428,18 +572,71 @@ def read(ssp: Path, workdir: Path | None = None, step: float | None = None,
                                     default="0") != 0.0:
         r.refuse("ssd:DefaultExperiment", f"startTime {exp.get('startTime')}: this master "
                                           "starts every run at 0")
+    stop = exp.get("stopTime") if exp is not None else None
+    package_stop = (r.number(stop, "ssd:DefaultExperiment", "stopTime", positive=True)
+                    if stop is not None else None)
     if stop_time is None:
-        stop = exp.get("stopTime") if exp is not None else None
-        if stop is None:
+        if package_stop is None:
             raise ScenarioError(f"{where}: no DefaultExperiment stopTime; give --stop-time")
-        stop_time = r.number(stop, "ssd:DefaultExperiment", "stopTime", positive=True)
-    if step is None:
-        fixed = root.find(".//osp:FixedStepAlgorithm", NS)
-        if fixed is None or fixed.get("baseStepSize") is None:
-            raise ScenarioError(f"{where}: no fixed step in the package; give --step")
-        step = r.number(fixed.get("baseStepSize"), "osp:FixedStepAlgorithm", "baseStepSize",
-                        positive=True)
+        stop_time = package_stop
+    found = _study(r, root, comps, variables, package_stop, stop_time)
+    study, pairs = found if found is not None else (None, None)
+    fixed = root.find(".//osp:FixedStepAlgorithm", NS)
+    base_step = (r.number(fixed.get("baseStepSize"), "osp:FixedStepAlgorithm",
+                          "baseStepSize", positive=True)
+                 if fixed is not None and fixed.get("baseStepSize") is not None else None)
+    if study is not None and base_step is not None \
+            and abs(base_step * study.rate_hz - 1.0) > 1e-12:
+        r.refuse(f"ssc:Annotation type={STUDY!r}", f"oc:Study rateHz={study.rate_hz!r} "
+                 f"disagrees with osp:FixedStepAlgorithm baseStepSize={base_step!r}")
+    if step is not None:
+        rate_hz = 1.0 / step
+    elif study is not None:
+        rate_hz = study.rate_hz          # the scenario's rate itself, not 1 / (1 / rate)
+    elif base_step is not None:
+        rate_hz = 1.0 / base_step
+    else:
+        raise ScenarioError(f"{where}: no fixed step in the package; give --step")
     raw = {"name": root.get("name") or ssp.stem, "stop_time": stop_time,
-           "rate_hz": 1.0 / step, "algorithm": algorithm, "components": comps,
+           "rate_hz": rate_hz, "algorithm": algorithm, "components": comps,
            "connections": conns}
-    return raw, base
+    if study is not None:
+        raw["name"] = study.scenario
+        if study.controller is not None:
+            raw["controller"] = study.controller
+        raw["metrics"] = None if study.window is None else {
+            "reference": _expansion([ref for ref, _ in pairs]),
+            "actual": _expansion([act for _, act in pairs]),
+            "window": list(study.window)}
+    return raw, base, study
+
+
+def default_folder(name: str) -> Path:
+    """Where ``import`` writes without ``--out``: ``results/<name>-ssp``, beside the
+    scenario's own ``results/<name>``."""
+    from master.cosim import results
+
+    return results.default_folder(f"{name}-ssp")
+
+
+def notes(study: Study | None, sc, package, algorithm_given: bool) -> list[str]:
+    """What the import says of the study's settings before it runs, one line each: where
+    the metrics window comes from when the package has no study annotation, a window that
+    --stop-time cut, a scenario that stepped otherwise than the import does."""
+    lines = []
+    if study is None:
+        if sc.reference:
+            lo, hi = sc.window
+            lines.append(f"{package}: no {STUDY} annotation (a package made elsewhere): "
+                         f"accuracy over the whole run, {lo:g} to {hi:g} s")
+        return lines
+    if study.cut_from is not None:
+        lo, hi = study.cut_from
+        lines.append(f"{package}: the study's metrics window {lo:g} to {hi:g} s ends after "
+                     f"--stop-time {sc.stop_time:g} s: accuracy over {lo:g} to "
+                     f"{sc.stop_time:g} s")
+    if not algorithm_given and study.algorithm != sc.algorithm:
+        lines.append(f"{package}: the scenario {study.scenario} steps {study.algorithm}; this "
+                     f"import steps {sc.algorithm}, as the tools that read SSP do (--algorithm "
+                     f"{study.algorithm} for the scenario's own)")
+    return lines
