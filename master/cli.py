@@ -506,11 +506,12 @@ def import_cmd(system, out_dir, step, stop_time, algorithm) -> None:
             # is written into an unpacked package's folder
             sc = sc_mod.from_dict(raw, Path(system))
             target = Path(out_dir) if out_dir else ssp_import.default_folder(sc.name)
-            info(f"imported {system}: {len(sc.components)} components, "
-                 f"{len(sc.connections)} connections")
-            for line in ssp_import.notes(study, sc, system, algorithm is not None):
-                info(line)
-            with outlock.hold(target, "import", own_only=True):
+            notes = ssp_import.notes(study, sc, system, algorithm is not None)
+            with outlock.hold(target, "import", own_only=True):   # refused: nothing said
+                info(f"imported {system}: {len(sc.components)} components, "
+                     f"{len(sc.connections)} connections")
+                for line in notes:
+                    info(line)
                 _run_and_report(sc, target, "fmu", fmu_build.DEFAULT_OUT, None)
     except MasterError as exc:
         _fail(exc)

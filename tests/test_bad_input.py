@@ -32,7 +32,7 @@ def check(tmp_path: Path, raw_or_text, *needles: str) -> str:
     for n in needles:
         assert n in lines[0], (n, lines[0])
     assert not out.exists(), "nothing may be written for a bad scenario"
-    assert "built" not in proc.stdout
+    assert "built" not in proc.stdout + proc.stderr
     return lines[0]
 
 

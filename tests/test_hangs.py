@@ -211,7 +211,8 @@ def sweep_on(sweep_path: str, address: str, tmp: Path, timeout: float = 60.0):
 def assert_one_line(proc, code: int, *needles: str) -> str:
     assert proc.returncode == code, (proc.returncode, proc.stdout, proc.stderr)
     assert "Traceback" not in proc.stderr
-    lines = [ln for ln in proc.stderr.strip().splitlines() if ln.strip()]
+    # one error line (information before it, such as a wait, is on stderr too)
+    lines = [ln for ln in proc.stderr.strip().splitlines() if ln.startswith("error:")]
     assert len(lines) == 1, proc.stderr
     for n in ("error: --scheduler", *needles):
         assert n in lines[0], (n, lines[0])
@@ -310,7 +311,7 @@ def test_a_scheduler_without_workers_is_one_line_after_a_bounded_wait(sweep_path
             time.sleep(0.2)
         proc = sweep_on(sweep_path, f"tcp://127.0.0.1:{port}", tmp_path)
         assert_one_line(proc, 1, "has no workers")
-        assert "waiting" in proc.stdout, proc.stdout
+        assert "waiting" in proc.stderr and "waiting" not in proc.stdout, proc.stderr
     finally:
         scheduler.terminate()
         scheduler.wait(timeout=20)

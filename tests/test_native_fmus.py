@@ -476,7 +476,7 @@ def test_where_no_standalone_fmu_exists_the_run_says_so(tmp_path):
     path.write_text(yaml.safe_dump(raw))
     proc = run_cli("run", str(path), "--out", str(tmp_path / "out"), "--flavour", "native")
     assert proc.returncode == 0, proc.stderr
-    assert proc.stdout.count("encoders_fmi3 has no standalone FMU") == 1
+    assert proc.stderr.count("encoders_fmi3 has no standalone FMU") == 1
     assert "4 FMUs (3 native, 1 pythonfmu)" in proc.stdout.splitlines()[0]
 
 

@@ -159,12 +159,12 @@ def test_any_oserror_that_ends_a_run_leaves_a_failed_summary(probe, tmp_path, mo
                                                              error):
     """An OSError from anywhere in the run (a kernel cache that cannot be written, a
     file-size limit): exit 1, one line with the reason, the summary says failed."""
-    import master.cli
+    import master.cosim.pipeline
 
     def fails(*args, **kwargs):
         raise error
 
-    monkeypatch.setattr(master.cli, "execute", fails)
+    monkeypatch.setattr(master.cosim.pipeline, "simulate", fails)
     out = tmp_path / "out"
     res = cli("run", probe_system(probe, tmp_path), "--out", out)
     assert res.exit_code == 1, (res.stdout, res.stderr, res.exception)
@@ -180,13 +180,13 @@ def test_a_signal_while_the_fmus_load_leaves_an_interrupted_summary(probe, tmp_p
                                                                    monkeypatch):
     """A signal that ends a run before its first tick (an isolated FMU still loading
     raises Interrupted): exit 128 + the signal, the summary says interrupted, not failed."""
-    import master.cli
+    import master.cosim.pipeline
     from master.cosim.errors import Interrupted
 
     def interrupted(*args, **kwargs):
         raise Interrupted(signal.SIGTERM, 0.0)
 
-    monkeypatch.setattr(master.cli, "execute", interrupted)
+    monkeypatch.setattr(master.cosim.pipeline, "simulate", interrupted)
     out = tmp_path / "out"
     res = cli("run", probe_system(probe, tmp_path), "--out", out)
     assert res.exit_code == 143, (res.stdout, res.stderr, res.exception)
@@ -382,7 +382,7 @@ def test_the_cli_shows_progress_while_it_checks_a_large_grid(probe, tmp_path):
     (tmp_path / "a_file").write_text("")
     res = cli("sweep", path, "--out", tmp_path / "a_file" / "x")   # stops at the folder
     assert res.exit_code == 2, (res.stdout, res.stderr)
-    assert "checking 600 cells" in res.stdout, res.stdout
+    assert "checking 600 cells" in res.stderr, res.stderr
 
 
 # -- 5. templates: one line naming the file and the key -----------------------------------
