@@ -122,19 +122,9 @@ def load(path: str | Path, seeds: int | None = None, progress=None) -> Sweep:
     raw = scenario.read_yaml(path, "sweep")
     try:
         spec = SweepSpec.model_validate(raw)
-    except ValidationError as exc:
-        problems = []
-        for err in exc.errors():
-            loc = ".".join(str(p) for p in err["loc"])
-            if err["type"] == "extra_forbidden":
-                key = str(err["loc"][-1])
-                problems.append(f"{where}: {loc}: unknown key"
-                                f"{close(key, SweepSpec.model_fields)}")
-            elif err["type"] == "missing":
-                problems.append(f"{where}: {loc}: required key is missing")
-            else:
-                problems.append(f"{where}: {loc}: {err['msg']}")
-        raise ScenarioError(problems) from None
+    except ValidationError as exc:       # worded as a scenario's problems are
+        raise ScenarioError(scenario.validation_problems(exc, where, (), SweepSpec)) \
+            from None
     problems: list[str] = []
     if not spec.grid or any(len(v) == 0 for v in spec.grid.values()):
         raise ScenarioError(f"{where}: grid: expected at least one axis with at least one value")
