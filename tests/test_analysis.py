@@ -116,6 +116,7 @@ def test_small_sample_period_tends_to_the_continuous_design():
     assert np.all(np.abs(s_poles + w0) < 0.3 * w0)
 
 
+@pytest.mark.slow
 def test_latency_and_noise_change_the_margins_as_expected():
     """A frame of latency costs phase (360 f_c T per frame at the crossover), not gain at low
     frequency; the velocity filter costs phase too."""
@@ -128,6 +129,7 @@ def test_latency_and_noise_change_the_margins_as_expected():
     assert filt["phase_margin_deg"] < A.analyse(lp)["phase_margin_deg"]
 
 
+@pytest.mark.slow
 def test_analyze_cli_writes_json_and_plots(tmp_path, fmu_dir):
     out = tmp_path / "analysis"
     proc = run_cli("analyze", str(SQUARE), "--out", str(out))

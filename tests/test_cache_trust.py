@@ -105,6 +105,7 @@ def test_a_cache_root_that_is_a_file_loads_numbas_kernels_in_memory(tmp_path, mo
                                                                                0.03, p)
 
 
+@pytest.mark.slow
 def test_cache_folders_and_files_are_private(tmp_path, monkeypatch):
     monkeypatch.setenv("ORTHOGLIDE_CACHE_DIR", str(tmp_path / "new" / "cache"))
     old = os.umask(0o002)                # a umask that lets the group write
@@ -145,6 +146,7 @@ def test_a_damaged_manifest_is_refused(cache, edit):
         native.load()
 
 
+@pytest.mark.slow
 def test_a_damaged_manifest_is_built_again_and_gives_the_same_results(cache):
     """An argument kind edited (it changed results by 5e-10, silently): built again."""
     target = native.folder()
@@ -213,6 +215,7 @@ def _fkm_indexes(root: Path) -> list[Path]:
     return found
 
 
+@pytest.mark.slow
 def test_a_damaged_numba_index_is_cleared_and_compiled_again(cache):
     good = _numba_in_child(cache)
     assert good.returncode == 0, good.stderr
@@ -293,7 +296,7 @@ def test_an_untrusted_cache_runs_on_numba_with_one_line(tmp_path, cache, short):
     done = _run(short, tmp_path / "out", cache)
     assert done.returncode == 0, done.stderr[-3000:]
     assert _told(done) == ["the cache is not trusted"], done.stdout + done.stderr
-    assert "writable by others" in done.stdout
+    assert "writable by others" in done.stderr and "writable by others" not in done.stdout
     assert (tmp_path / "out" / "results.csv").read_bytes() == \
         (tmp_path / "good" / "results.csv").read_bytes()
     assert stat.S_IMODE(target.stat().st_mode) == 0o777     # left as it was found
@@ -334,6 +337,7 @@ class _Planted:
         return (os.system, (f"touch {self.marker}",))
 
 
+@pytest.mark.slow
 def test_numbas_cache_others_can_write_is_not_loaded(tmp_path, cache):
     """numba's cache index is a pickle: one in a folder others can write is not loaded
     (its code would run), the kernel is compiled in memory, one line says why."""

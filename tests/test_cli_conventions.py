@@ -90,6 +90,7 @@ def test_a_run_shows_its_progress_only_once_it_takes_a_while(monkeypatch):
     assert "long" in buf.getvalue() and "left" in buf.getvalue()
 
 
+@pytest.mark.slow
 def test_a_sweep_has_no_dask_port_warning_and_a_dashboard_on_request(tmp_path):
     sweep = tmp_path / "small.yaml"
     sweep.write_text(f"""name: small
@@ -123,6 +124,7 @@ mode: in-process
     assert line.startswith("Dask's dashboard: http://127.0.0.1:") and "8787" not in line
 
 
+@pytest.mark.slow
 def test_analyze_tells_its_stages_in_order(tmp_path):
     from master.study import analyze
 

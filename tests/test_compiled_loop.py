@@ -194,6 +194,7 @@ def _auto(cache: Path, *paths: Path) -> list[str]:
     return done.stdout.strip().splitlines()[-len(paths):]
 
 
+@pytest.mark.slow
 def test_auto_takes_the_compiled_loop_where_it_repays_its_loading(fmu_dir, dahlquist, tmp_path):
     """loop="auto" in fresh processes. With nothing built and numba not imported, a ring
     of 24,000 FMU steps runs in Python (loading numba would cost more than it saves), one

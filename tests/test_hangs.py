@@ -288,6 +288,7 @@ def http_server():
     server.server_close()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("peer", ["silent_peer", "http_server"])
 def test_a_peer_that_is_not_a_scheduler_is_one_line_within_seconds(sweep_path, tmp_path, peer,
                                                                    request):
@@ -296,6 +297,7 @@ def test_a_peer_that_is_not_a_scheduler_is_one_line_within_seconds(sweep_path, t
     assert_one_line(proc, 1, "no Dask scheduler answered within 5 s")
 
 
+@pytest.mark.slow
 def test_a_scheduler_without_workers_is_one_line_after_a_bounded_wait(sweep_path, tmp_path):
     port = _free_port()
     scheduler = subprocess.Popen([sys.executable, "-m", "distributed.cli.dask_scheduler",

@@ -15,6 +15,8 @@ import pytest
 
 from conftest import REPO
 
+pytestmark = pytest.mark.slow      # builds and installs a wheel
+
 #: the checkout's files a plain install must carry, as the wheel names them
 SHIPPED = {"fmus": "orthoglide_fmus", "scenarios": "orthoglide_scenarios"}
 

@@ -179,6 +179,7 @@ def test_a_c_host_runs_each_fmu_fifty_times(native_fmus, kind, tmp_path):
             assert got[name] == float(value), name
 
 
+@pytest.mark.slow
 def test_fmpy_processes_end_without_an_abort(native_fmus, fmu_dir):
     """`fmpy simulate`, the command, on every standalone FMU, in 5 processes each, one
     after the other: each ends with exit code 0 (`python -m master.library.native
@@ -188,6 +189,7 @@ def test_fmpy_processes_end_without_an_abort(native_fmus, fmu_dir):
     assert all(codes == {0: 5} for codes in found.values()), found
 
 
+@pytest.mark.slow
 def test_each_fmu_runs_in_a_venv_with_only_fmpy(native_fmus, tmp_path):
     """A fresh virtual environment with fmpy and its dependencies only (no numba, no
     llvmlite, not this project) validates and runs every standalone FMU."""
@@ -480,6 +482,7 @@ def test_where_no_standalone_fmu_exists_the_run_says_so(tmp_path):
     assert "4 FMUs (3 native, 1 pythonfmu)" in proc.stdout.splitlines()[0]
 
 
+@pytest.mark.slow
 def test_a_pythonfmu_fmu_never_loads_numba_in_its_host(fmu_dir, tmp_path):
     """numba first loaded inside a pythonfmu FMU's call corrupts the heap of the host,
     which aborts at its exit (fmpy simulate on the camera FMU with numba's kernels: 20 of

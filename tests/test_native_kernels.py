@@ -185,6 +185,7 @@ def _run_all(out: Path, fmu_dir: Path, kernels_env: str) -> list[str]:
     return done.stdout.strip().splitlines()[-2:]
 
 
+@pytest.mark.slow
 def test_every_shipped_scenario_gives_numbas_results_bit_for_bit_and_loads_no_numba(
         tmp_path, fmu_dir):
     """In-process, and the square in FMU mode too (our pythonfmu FMUs' Python on the
@@ -201,6 +202,7 @@ def test_every_shipped_scenario_gives_numbas_results_bit_for_bit_and_loads_no_nu
         assert np.array_equal(a[name], b[name], equal_nan=True), name
 
 
+@pytest.mark.slow
 def test_damaged_machine_code_is_refused_and_built_again(tmp_path, monkeypatch):
     """An object file whose bytes changed (a disk error, a partial copy) is not linked
     (linking it would crash the process): load says so, and build writes it again."""

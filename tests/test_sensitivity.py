@@ -32,6 +32,7 @@ def study(tmp_path_factory):
     return root, spec
 
 
+@pytest.mark.slow
 def test_sobol_indices_of_the_ishigami_function_through_an_fmu(study):
     root, spec = study
     out = sensitivity.run(spec, root / "out", root, workers=2)
@@ -160,6 +161,7 @@ def test_each_finding_is_evaluated_at_every_point_and_reported(cells_study):
         assert (root / "local" / name).stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_a_study_on_an_existing_dask_scheduler_gives_the_local_numbers(cells_study,
                                                                        dask_scheduler):
     from conftest import run_cli

@@ -64,6 +64,7 @@ def _other_build(root: Path) -> Path:
     return fmu
 
 
+@pytest.mark.slow
 def test_a_resume_over_another_model_s_runs_redoes_them_and_says_so(tmp_path, ishigami_fmu):
     """The FMU file swapped for another build (a = 3), then the original FMU back with the
     scenario setting x3 = 1: each time every run is redone (one line says how many and

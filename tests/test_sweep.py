@@ -184,6 +184,7 @@ def test_paired_verdicts():
     assert findings.combined(["holds"]) == "holds"
 
 
+@pytest.mark.slow
 def test_rerun_gives_identical_numbers(tmp_path, fmu_dir):
     grid = {"trajectory": ["square"], "controller": ["vision_ctc", "joint_ctc"],
             "identification": GRID["identification"], "law": LAWS}
@@ -246,6 +247,7 @@ def test_bad_sweep_file(tmp_path, change, needle):
     assert "runs" not in proc.stdout     # nothing started
 
 
+@pytest.mark.slow
 def test_sweep_on_an_existing_dask_cluster(tmp_path, fmu_dir, dask_scheduler):
     """--scheduler ADDRESS sends the runs to a Dask cluster started elsewhere; the numbers
     are those of the local cluster."""
@@ -283,6 +285,7 @@ def test_the_tables_state_the_identification_the_cells_resolve():
         "size)" in uniform
 
 
+@pytest.mark.slow
 def test_readings_get_their_own_tables_closeness_and_verdicts(tmp_path, fmu_dir):
     """A sweep with a ``reading`` axis (what the identification's size means) writes, per
     reading, the paper's tables beside ours, the geometric means over the distinct cells
