@@ -13,7 +13,7 @@
 
 A scenario is a file or a dict (the YAML's content); ``overrides`` lay dotted keys over
 it as a sweep's grid does. Every run goes through the same pipeline as the CLI
-(:func:`master.cosim.pipeline.simulate`), so a run here gives the numbers ``python -m master
+(:func:`master.cosim.pipeline.run_to_files`), so a run here gives the numbers ``python -m master
 run`` gives. A scenario that is wrong (a file, a dict, ``overrides``, ``where``) raises
 :class:`master.cosim.errors.ScenarioError` (its ``problems`` name the file and the key, or
 the argument); another argument that is wrong (``mode``, ``out``, ``seeds``, ...) raises its

@@ -182,8 +182,9 @@ _VERBOSITY = (
 
 def _with_verbosity(command):
     for name, flags, text in _VERBOSITY:
-        command.params.append(click.Option(flags, name, is_flag=True, expose_value=False,
-                                           is_eager=True, callback=_verbosity, help=text))
+        command.params.append(click.Option([*flags, name], is_flag=True, default=False,
+                                           expose_value=False, is_eager=True,
+                                           callback=_verbosity, help=text))
     return command
 
 
@@ -600,9 +601,8 @@ def inspect(fmu, as_json) -> None:
 @click.option("--force", is_flag=True, help="Rebuild even if the sources did not change.")
 def build_cmd(out_dir, flavour, force) -> None:
     """Build every component FMU (only those whose sources changed) and write VARIABLES.md,
-    the table of their variables. A standalone FMU exists for every kind but the image
-    camera's and the FMI 3.0 pythonfmu encoders; one that cannot be built here says why
-    (exit 1)."""
+    the table of their variables. A standalone FMU exists for every kind but the FMI 3.0
+    pythonfmu encoders (encoders_fmi3); one that cannot be built here says why (exit 1)."""
     from master.library import native
 
     out_dir = Path(out_dir)
