@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import yaml
 
-from master.study import analysis as A
+from master.study import linear as A
 from master.study import metrics
 from master.cosim import engine
 from master.cosim import scenario as S

@@ -15,7 +15,7 @@ from master.cosim import scenario
 from master.cosim.errors import ScenarioError
 from master.cosim.results import strict_json
 
-from . import analysis, metrics
+from . import linear, metrics
 from master.cosim.pipeline import simulate
 
 
@@ -50,7 +50,7 @@ def _lcm_rate(a: float, b: float) -> float:
     return float(ia * ib // math.gcd(ia, ib))
 
 
-def plots(out: Path, name: str, loop: analysis.Loop, res: dict, cosim: dict | None) -> list[Path]:
+def plots(out: Path, name: str, loop: linear.Loop, res: dict, cosim: dict | None) -> list[Path]:
     import control as ct
     import matplotlib
 
@@ -59,7 +59,7 @@ def plots(out: Path, name: str, loop: analysis.Loop, res: dict, cosim: dict | No
 
     files = []
     # Bode of the open loop, margins marked
-    L = analysis.open_loop(loop)
+    L = linear.open_loop(loop)
     w = np.logspace(-1, math.log10(0.999 * math.pi / loop.T), 3000)
     fr = ct.frequency_response(L, w)
     g = np.asarray(fr.complex).ravel()
@@ -110,7 +110,7 @@ def plots(out: Path, name: str, loop: analysis.Loop, res: dict, cosim: dict | No
     th = np.linspace(0, 2 * math.pi, 400)
     ax.plot(np.cos(th), np.sin(th), "k", lw=0.6)
     poles = np.array([complex(*p) for p in res["closed_loop_poles"]])
-    sys, _ = analysis.closed_loop(loop)
+    sys, _ = linear.closed_loop(loop)
     zeros = ct.zeros(ct.minreal(ct.ss2tf(sys), verbose=False))
     zeros = zeros[np.abs(zeros) < 3]
     ax.plot(poles.real, poles.imag, "x", color="C3", ms=8, label="closed-loop poles")
@@ -142,13 +142,13 @@ def analyse_scenario(path: Path, out: Path, with_cosim: bool = True, mode: str =
     stage = stage or (lambda text: None)
     raw = scenario.read_raw(path)
     sc = scenario.from_dict(raw, path)
-    loops = analysis.loops(sc, str(path))
+    loops = linear.loops(sc, str(path))
     stage(STAGES[0])
-    per_axis = {lp.axis: analysis.analyse(lp) for lp in loops}
+    per_axis = {lp.axis: linear.analyse(lp) for lp in loops}
     main = per_axis["x"]
     if with_cosim:
         stage(STAGES[1])
-    cosim = analysis.cosim_step(raw, path, mode, fmu_dir, report) if with_cosim else None
+    cosim = linear.cosim_step(raw, path, mode, fmu_dir, report) if with_cosim else None
     stage(STAGES[2])
     lp = loops[0]
     report = {
@@ -185,7 +185,7 @@ def _camera(raw):
 
 def _variant_margins(raw, path):
     sc = scenario.from_dict(raw, path)
-    return analysis.analyse(analysis.loops(sc, str(path))[0])
+    return linear.analyse(linear.loops(sc, str(path))[0])
 
 
 def _accuracy(raw, path, seeds, mode, fmu_dir) -> tuple[float, float, bool]:
@@ -215,7 +215,7 @@ def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=No
     tables: dict[str, list[dict]] = {}
 
     # the camera's measured noise, once: what the linear model's noise gains multiply
-    noise = (analysis.measurement_noise(base, path, mode, fmu_dir)
+    noise = (linear.measurement_noise(base, path, mode, fmu_dir)
              if sc.component(ctrl).kind == "vision_ctc" else None)
 
     def predicted_noise_um(raw) -> float | None:
@@ -223,9 +223,9 @@ def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=No
         the measured measurement noise."""
         if noise is None:
             return None
-        loops = analysis.loops(scenario.from_dict(raw, path), str(path))
+        loops = linear.loops(scenario.from_dict(raw, path), str(path))
         try:
-            gains = {lp.axis: analysis.noise_gain(lp) for lp in loops}
+            gains = {lp.axis: linear.noise_gain(lp) for lp in loops}
         except ValueError:
             return None                    # a camera at another rate than the controller
         return float(math.sqrt(sum((gains[a] * noise[a]) ** 2 for a in gains)) * 1e6)
