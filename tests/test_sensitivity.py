@@ -47,6 +47,7 @@ def test_sobol_indices_of_the_ishigami_function_through_an_fmu(study):
     assert idx["x3"]["ST"] > 0.15 > abs(idx["x3"]["S1"])
 
 
+@pytest.mark.slow      # after the study above, whose runs it resumes
 def test_a_repeated_study_reuses_its_runs_and_redoes_the_lost_ones(study):
     """After an interruption (here: the last 100 lines of runs.jsonl lost and one cut in
     half), the repeated command runs those and only those, and gives the same indices."""

@@ -235,7 +235,7 @@ def _llvm():
     return llvm
 
 
-def _version(dist: str) -> str:
+def version(dist: str) -> str:
     """A hash of a distribution's ``_version.py`` (found without importing the package)."""
     import importlib.util
     spec = importlib.util.find_spec(dist)
@@ -254,7 +254,7 @@ def folder(name: str, sources, root: Path | None = None) -> Path:
     h = hashlib.sha256()
     for path in (*sources, Path(__file__)):
         h.update(Path(path).read_bytes())
-    for part in (_version("numba"), _version("llvmlite"), llvm.get_host_cpu_name(),
+    for part in (version("numba"), version("llvmlite"), llvm.get_host_cpu_name(),
                  llvm.get_host_cpu_features().flatten(), sys.platform):
         h.update(part.encode())
     return Path(root or cache_root()) / "native" / f"{name}-{h.hexdigest()[:24]}"

@@ -1,4 +1,5 @@
-"""The wording the core's messages share: a close match for a misspelt name."""
+"""The wording the core's messages share: a close match for a misspelt name, a value as
+the file spelled it."""
 from __future__ import annotations
 
 import difflib
@@ -11,4 +12,14 @@ def close(word: str, choices) -> str:
     return f" (did you mean {match[0]!r}?)" if match else ""
 
 
-__all__ = ["close"]
+def shown(value) -> str:
+    """A value as the YAML file spelled it (true, not True); an integer too long to read
+    by its number of digits."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, int) and abs(value) >= 10 ** 20:
+        return f"an integer of {len(str(abs(value)))} digits"
+    return repr(value)
+
+
+__all__ = ["close", "shown"]

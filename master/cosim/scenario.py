@@ -26,7 +26,7 @@ from pydantic_core import PydanticCustomError
 from . import kinds
 from .variables import Variable
 from .errors import ScenarioError
-from .messages import close
+from .messages import close, shown
 from .fmu_info import model_description
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -472,7 +472,7 @@ def validation_problems(exc: ValidationError, where: str, at: tuple = (),
         elif err["type"] == "missing":
             problems.append(f"{where}: {loc}: required key is missing")
         else:
-            problems.append(f"{where}: {loc}: {err['msg']} (got {_shown(err.get('input'))})")
+            problems.append(f"{where}: {loc}: {err['msg']} (got {shown(err.get('input'))})")
     return problems
 
 
@@ -588,18 +588,18 @@ def _value_problem(var: Variable, value) -> str:
     """'' if a value fits a variable's type and declared range, else what was expected
     (the same check for a parameter and for an input's constant)."""
     if var.type == "Real" and not finite_number(value):
-        return f"expected a finite number instead of {_shown(value)}"
+        return f"expected a finite number instead of {shown(value)}"
     if var.type == "Integer":
         whole = isinstance(value, int) or finite_number(value) and float(value).is_integer()
         if isinstance(value, bool) or not whole:
-            return f"expected an integer instead of {_shown(value)}"
+            return f"expected an integer instead of {shown(value)}"
         if not INT_MIN <= int(value) <= INT_MAX:
-            return f"{_shown(int(value))} is outside the FMI Integer range [{INT_MIN}, " \
+            return f"{shown(int(value))} is outside the FMI Integer range [{INT_MIN}, " \
                    f"{INT_MAX}]"
     if var.type == "Boolean" and not isinstance(value, bool):
-        return f"expected true or false instead of {_shown(value)}"
+        return f"expected true or false instead of {shown(value)}"
     if var.type == "String" and not isinstance(value, str):
-        return f"expected a string (quote it) instead of {_shown(value)}"
+        return f"expected a string (quote it) instead of {shown(value)}"
     return _out_of_range(var, value)
 
 
@@ -920,14 +920,6 @@ def _out_of_range(var: Variable, value) -> str:
     return ""
 
 
-def _shown(value) -> str:
-    """A value as the YAML file spelled it (true, not True); an integer too long to read
-    by its number of digits."""
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, int) and abs(value) >= 10 ** 20:
-        return f"an integer of {len(str(abs(value)))} digits"
-    return repr(value)
 
 
 def _transformation(item, vtype: str, key: str, problems: list[str]) -> dict | None:
@@ -977,7 +969,7 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
             problems.append(f"{key}: {trouble}{hint}")
             return None
         constant = {"Real": float, "Integer": int, "Boolean": bool}[var.type](value)
-        return InputValue(comp, vname, constant, source=_shown(constant))
+        return InputValue(comp, vname, constant, source=shown(constant))
     if var.type != "Real" and value.interpolation != "hold":
         problems.append(f"{key}.interpolation: {var.type} input: expected 'hold' (values "
                         "between samples cannot be interpolated)")

@@ -423,13 +423,13 @@ def _made_from() -> str:
     """The hash of what every standalone FMU is made from, once per process: the model
     package, the C layer, this builder, the FMI headers, numba, llvmlite and the
     compiler."""
-    from native_code import _version
+    from native_code import version
 
     h = hashlib.sha256()
     for f in [*_inputs(), *sorted(fmi_headers().glob("fmi*.h"))]:
         h.update(f.name.encode() + b"\0" + f.read_bytes() + b"\0")
     try:
-        h.update((_version("numba") + _version("llvmlite")).encode())
+        h.update((version("numba") + version("llvmlite")).encode())
     except Exception as exc:  # noqa: BLE001 - numba or llvmlite missing
         raise NativeBuildError(f"numba and llvmlite compile the steps: {exc}") from None
     h.update(_identity(tuple(compiler())).encode())

@@ -53,7 +53,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from master.cosim import kinds, outlock, scenario
 from master.cosim.errors import InputError, MasterError, ScenarioError
-from master.cosim.messages import close
+from master.cosim.messages import close, shown
 from master.cosim.overrides import set_path
 from master.cosim.results import strict_json
 
@@ -315,7 +315,7 @@ def _range_problem(given, rng: tuple[float, float]) -> str:
     [low, high]: two finite numbers (not booleans), low < high, and high - low finite
     (SALib scales by it); else what was expected."""
     if any(isinstance(v, bool) for v in given):
-        shown = ", ".join(scenario._shown(v) for v in given)
+        shown = ", ".join(shown(v) for v in given)
         return f"expected [low, high], two numbers, instead of [{shown}]"
     lo, hi = rng
     shown = f"[{lo!r}, {hi!r}]"
