@@ -898,7 +898,7 @@ def experiment(scenarios, out_dir, seeds, mode, scan, fmu_dir) -> None:
             from master.cosim import scenario as sc_mod
 
             vision = [p for p in paths
-                      if study._image_camera(sc_mod.read_raw(p)) is not None]
+                      if study.image_camera(sc_mod.read_raw(p)) is not None]
             scanned = {}
             if scan and vision:
                 for parameter, (values, _) in study.SCANS.items():

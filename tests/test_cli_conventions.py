@@ -5,6 +5,7 @@ without its dashboard or port warnings unless asked for."""
 from __future__ import annotations
 
 import io
+import json
 import socket
 
 import pytest
@@ -132,3 +133,32 @@ def test_analyze_tells_its_stages_in_order(tmp_path):
     analyze.analyse_scenario(SCENARIOS / "square_single_axis.yaml", tmp_path, True,
                              "in-process", stage=heard.append)
     assert heard == list(analyze.STAGES)
+
+
+def test_a_scenario_is_found_by_its_shipped_name(tmp_path):
+    proc = run_cli("run", "square_joint_ctc", "--mode", "in-process", "--out",
+                   str(tmp_path / "o"), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "o" / "summary.json").is_file()
+    bad = run_cli("run", "sqare", cwd=tmp_path)
+    assert bad.returncode == 2 and "Traceback" not in bad.stderr
+    assert bad.stderr.count("\n") == 1
+    assert "no such scenario file here, nor a shipped scenario" in bad.stderr
+    assert "(did you mean 'square'?)" in bad.stderr
+    # a file of that name here is what is run, not the shipped one
+    (tmp_path / "square.yaml").write_text("name: mine\nstop_time: 0.1\ncomponents:\n"
+                                          "  plant: {fmu: plant}\n")
+    mine = run_cli("run", "square.yaml", "--mode", "in-process", "--out",
+                   str(tmp_path / "m"), cwd=tmp_path)
+    assert mine.returncode == 0, mine.stderr
+    assert json.loads((tmp_path / "m" / "summary.json").read_text())["scenario"] == "mine"
+
+
+def test_the_api_finds_shipped_scenarios_by_name_too(tmp_path, monkeypatch):
+    from master import api
+
+    monkeypatch.chdir(tmp_path)                      # an empty folder
+    assert api.load("square").path == SCENARIOS / "square.yaml"
+    assert api.read("square_joint_ctc.yaml")["components"]["controller"]["fmu"] == "joint_ctc"
+    with pytest.raises(api.ScenarioError, match="sqare"):
+        api.load("sqare")

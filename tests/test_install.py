@@ -97,24 +97,3 @@ def test_an_installed_copy_runs_the_square_from_an_empty_folder(wheel, tmp_path)
     assert f"into {cache_root() / 'fmus'}" in proc.stdout + proc.stderr or \
         (cache_root() / "fmus" / "native" / "plant.fmu").is_file()
     assert not (site / "build").exists()
-
-
-def test_a_scenario_is_found_by_its_shipped_name(tmp_path):
-    from conftest import run_cli
-
-    proc = run_cli("run", "square_joint_ctc", "--mode", "in-process", "--out",
-                   str(tmp_path / "o"), cwd=tmp_path)
-    assert proc.returncode == 0, proc.stderr
-    assert (tmp_path / "o" / "summary.json").is_file()
-    bad = run_cli("run", "sqare", cwd=tmp_path)
-    assert bad.returncode == 2 and "Traceback" not in bad.stderr
-    assert bad.stderr.count("\n") == 1
-    assert "no such scenario file here, nor a shipped scenario" in bad.stderr
-    assert "(did you mean 'square'?)" in bad.stderr
-    # a file of that name here is what is run, not the shipped one
-    (tmp_path / "square.yaml").write_text("name: mine\nstop_time: 0.1\ncomponents:\n"
-                                          "  plant: {fmu: plant}\n")
-    mine = run_cli("run", "square.yaml", "--mode", "in-process", "--out",
-                   str(tmp_path / "m"), cwd=tmp_path)
-    assert mine.returncode == 0, mine.stderr
-    assert json.loads((tmp_path / "m" / "summary.json").read_text())["scenario"] == "mine"

@@ -83,6 +83,74 @@ def test_the_pipeline_is_the_only_way_runs_are_made():
     assert offenders == [], offenders
 
 
+def test_one_way_runs_are_written_into_files():
+    """A run's files (results.csv, summary.json) are made in one place,
+    master.cosim.pipeline.run_to_files, which the CLI's run, the API, bench and the
+    sweep's workers call; no module but the core's results and pipeline makes RunFiles,
+    and the study's accuracy reaches a summary only through the library's measure."""
+    makers, measures = [], []
+    for path in (REPO / "master").rglob("*.py"):
+        rel = path.relative_to(REPO).as_posix()
+        text = path.read_text()
+        if "RunFiles(" in text and rel not in ("master/cosim/results.py",
+                                               "master/cosim/pipeline.py"):
+            makers.append(rel)
+        if "measure=metrics.accuracy" in text:
+            measures.append(rel)
+    assert makers == [] and measures == [], (makers, measures)
+    callers = {rel: (REPO / rel).read_text().count("run_to_files(") for rel in (
+        "master/cli.py", "master/api.py", "master/study/bench.py", "master/study/sweep.py")}
+    assert all(callers.values()), callers
+
+
+def test_no_private_name_is_used_across_modules():
+    """A name with a leading underscore stays in its module: no module of master/ imports
+    one from another of our modules, or reads one off it. (The model package's compiled
+    kernels share their numba helpers between its modules: fmus/ is not held to this.)"""
+    ours = ("master", "orthoglide", "native_code")
+    offenders = []
+    for path in (REPO / "master").rglob("*.py"):
+        tree = ast.parse(path.read_text())
+        modules = set()                # names bound to our modules in this file
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.level or (node.module or "")
+                                                     .split(".")[0] in ours):
+                for a in node.names:
+                    if a.name.startswith("_") and not a.name.startswith("__"):
+                        offenders.append(f"{path.name}: from {node.module} import {a.name}")
+                    modules.add(a.asname or a.name)
+            elif isinstance(node, ast.Import):
+                for a in node.names:
+                    if a.name.split(".")[0] in ours:
+                        modules.add(a.asname or a.name.split(".")[0])
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Attribute) and isinstance(node.value, ast.Name) and \
+                    node.value.id in modules and node.attr.startswith("_") and \
+                    not node.attr.startswith("__"):
+                offenders.append(f"{path.name}: {node.value.id}.{node.attr}")
+    assert offenders == [], offenders
+
+
+def test_a_summary_gives_the_installed_librarys_measure(monkeypatch):
+    """kinds.measure is the one library's measure (ours: the accuracy); two libraries
+    that measure differently are an error, not a guess."""
+    from master.cosim.errors import MasterError
+    from master.library import LIBRARY
+
+    assert kinds.measure() is LIBRARY.measure
+
+    class Other:
+        name = "other"
+
+        @staticmethod
+        def measure(res):
+            return {}
+
+    monkeypatch.setattr(kinds, "_libraries", [*kinds.libraries(), Other()])
+    with pytest.raises(MasterError, match="orthoglide, other each measure runs"):
+        kinds.measure()
+
+
 def test_the_kinds_come_from_the_installed_library():
     """The Orthoglide's kinds reach the core through the entry point, with their roles."""
     assert {"plant", "camera", "vision_ctc"} <= set(kinds.names())

@@ -32,7 +32,10 @@ from .fmu_info import model_description
 ALGORITHMS = ("gauss-seidel", "jacobi")
 
 
-class _Strict(BaseModel):
+class Strict(BaseModel):
+    """The base of every file's schema (a scenario's, a sweep's, a study's): an unknown
+    key is an error, and the parsed file is immutable."""
+
     model_config = ConfigDict(extra="forbid", frozen=True)
 
 
@@ -50,7 +53,7 @@ Finite = Annotated[Number, Field(allow_inf_nan=False)]
 Seed = Annotated[int, BeforeValidator(_not_a_boolean), Field(ge=0, le=2 ** 31 - 1)]
 
 
-class SeriesSpec(_Strict):
+class SeriesSpec(Strict):
     """An input's values over time, from a CSV file with a header row."""
 
     file: str
@@ -59,7 +62,7 @@ class SeriesSpec(_Strict):
     interpolation: Literal["linear", "hold"] = "linear"
 
 
-class ConnectionSpec(_Strict):
+class ConnectionSpec(Strict):
     """A connection with a transformation of the value on its way (SSP's connection
     transformations): ``factor * value + offset`` (Real, Integer), or a value ``map``
     (Integer, Boolean; a value the map does not name passes unchanged)."""
@@ -72,7 +75,7 @@ class ConnectionSpec(_Strict):
     map: dict[int | bool, int | bool] | None = None
 
 
-class ComponentSpec(_Strict):
+class ComponentSpec(Strict):
     fmu: str
     flavour: str | None = None
     rate_hz: Number | None = Field(default=None, gt=0, allow_inf_nan=False)
@@ -82,7 +85,7 @@ class ComponentSpec(_Strict):
     timeout_s: Number | None = Field(default=None, gt=0, allow_inf_nan=False)
 
 
-class MetricsSpec(_Strict):
+class MetricsSpec(Strict):
     """The error between two groups of signals over a window (a library may supply a
     default for its systems: :func:`master.library.default_metrics`)."""
 
@@ -91,7 +94,7 @@ class MetricsSpec(_Strict):
     window: tuple[Finite | str, Finite | str | None] = (0.0, None)
 
 
-class ScenarioSpec(_Strict):
+class ScenarioSpec(Strict):
     name: str | None = None
     description: str | None = None
     stop_time: Number = Field(gt=0, allow_inf_nan=False)

@@ -71,7 +71,7 @@ def _label(sc) -> str:
     return f"{ctrl} ({cams[0]})" if cams and ctrl == "vision_ctc" else ctrl
 
 
-def _image_camera(raw: dict) -> dict | None:
+def image_camera(raw: dict) -> dict | None:
     """The parameters of a scenario's image camera named ``camera`` (None: it has none)."""
     cam = (raw.get("components") or {}).get("camera")
     if isinstance(cam, dict) and cam.get("fmu") == "camera_image":
@@ -84,7 +84,7 @@ def with_camera(raw: dict, camera: dict) -> dict:
     import copy
 
     r = copy.deepcopy(raw)
-    _image_camera(r).update(camera)
+    image_camera(r).update(camera)
     return r
 
 
@@ -100,7 +100,7 @@ def run(paths, mode: str = "in-process", fmu_dir: Path | None = None, seeds: int
         path = Path(path)
         raw = scenario.read_raw(path)
         schemes.append(_scheme(path, raw, mode, fmu_dir, seeds, progress, first))
-        if _image_camera(raw) is None:
+        if image_camera(raw) is None:
             continue
         for name in models:
             schemes.append(_scheme(path, with_camera(raw, camera_models.STORED[name]), mode,
@@ -114,7 +114,7 @@ def scan(path: Path, parameter: str, mode: str = "in-process", fmu_dir: Path | N
     the rest of its camera the scenario's."""
     path = Path(path)
     raw = scenario.read_raw(path)
-    if _image_camera(raw) is None:
+    if image_camera(raw) is None:
         raise RunError(path.name, "the scan needs an image camera named camera", 0.0)
     values, base = SCANS[parameter]
     rows = []
@@ -250,4 +250,4 @@ def write(schemes: list[Scheme], first: list, out: Path, scanned=None) -> list[P
     return [md, table, fig9, fig10, *extra]
 
 
-__all__ = ["run", "scan", "scan_md", "with_camera", "SCANS", "write", "table4_md", "axis_errors", "Scheme", "SCENARIOS"]
+__all__ = ["run", "scan", "scan_md", "with_camera", "image_camera", "SCANS", "write", "table4_md", "axis_errors", "Scheme", "SCENARIOS"]

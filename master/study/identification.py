@@ -22,11 +22,11 @@ import numpy as np
 from pydantic import ValidationError
 
 from master.cosim.messages import close
-from master.cosim.scenario import Seed, _Strict, component_seed, component_variables, \
+from master.cosim.scenario import Seed, Strict, component_seed, component_variables, \
     validation_problems
 
 
-class IdentificationSpec(_Strict):
+class IdentificationSpec(Strict):
     level: Literal["exact", "accurate", "classical"] = "accurate"
     of: str = "plant"
     #: how the level's size is read: orthoglide.params.DISTRIBUTIONS

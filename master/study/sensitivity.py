@@ -49,7 +49,7 @@ from pathlib import Path
 from typing import IO, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, ValidationError, model_validator
 
 from master.cosim import kinds, outlock, scenario
 from master.cosim.errors import InputError, MasterError, ScenarioError
@@ -62,11 +62,7 @@ from . import sweep
 from .metrics import METRICS
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class FactorSpec(_Strict):
+class FactorSpec(scenario.Strict):
     range: tuple[float, float] | None = None
     values: list[float | str] | None = Field(default=None, min_length=2)
     label: str | None = None          # a short name for tables and figures
@@ -79,13 +75,13 @@ class FactorSpec(_Strict):
         return self
 
 
-class SobolStage(_Strict):
+class SobolStage(scenario.Strict):
     factors: int | list[str]
     samples: int = Field(ge=2, le=100_000)
     seeds: int | None = Field(default=None, ge=1, le=100)    # default: the study's
 
 
-class SensitivitySpec(_Strict):
+class SensitivitySpec(scenario.Strict):
     name: str | None = None
     description: str | None = None
     scenario: str | None = None

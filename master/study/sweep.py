@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from master.cosim import kinds, scenario
 from master.cosim.messages import close
@@ -36,11 +36,7 @@ from master.study import MAX_SEEDS
 from master.study.metrics import METRICS, ci95
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class FigureSpec(_Strict):
+class FigureSpec(scenario.Strict):
     name: str
     kind: str = Field(pattern="^(paths|z_error)$")
     title: str | None = None
@@ -54,7 +50,7 @@ MAX_RUNS = 100_000
 LARGE_GRID = 500
 
 
-class SweepSpec(_Strict):
+class SweepSpec(scenario.Strict):
     name: str | None = None
     description: str | None = None
     seeds: int = Field(default=3, ge=1, le=MAX_SEEDS, strict=True)
