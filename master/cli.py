@@ -457,7 +457,7 @@ def analyze(scenario, out_dir, studies, seeds, fmu_dir) -> None:
     if studies:
         try:
             with console.progress() as bar:
-                task = bar.add_task("studies", total=None)
+                task = bar.add_task("studies", total=study.study_points(Path(scenario)))
                 res = study.studies(Path(scenario), target, seeds, "fmu", Path(fmu_dir),
                                     lambda: bar.advance(task))
         except MasterError as exc:

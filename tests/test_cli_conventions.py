@@ -162,3 +162,15 @@ def test_the_api_finds_shipped_scenarios_by_name_too(tmp_path, monkeypatch):
     assert api.read("square_joint_ctc.yaml")["components"]["controller"]["fmu"] == "joint_ctc"
     with pytest.raises(api.ScenarioError, match="sqare"):
         api.load("sqare")
+
+
+@pytest.mark.slow
+def test_analyze_studies_tell_each_point_of_a_known_total(tmp_path):
+    """The studies' progress bar has a total (so a time left): study_points, one call of
+    ``progress`` per point."""
+    from master.study import analyze
+
+    calls = []
+    res = analyze.studies(SQUARE, tmp_path, 1, "in-process", progress=lambda: calls.append(1))
+    assert len(calls) == analyze.study_points(SQUARE) == 7 + 6 + 9
+    assert {len(rows) for rows in res.tables.values()} == {7, 6, 9}

@@ -204,6 +204,20 @@ def _accuracy(raw, path, seeds, mode, fmu_dir) -> tuple[float, float, bool]:
             float("nan"), ok)
 
 
+#: the studies' points: camera latency in frames, camera rates, tuning bandwidths
+LATENCY_FRAMES = tuple(range(0, 7))
+CAMERA_RATES_HZ = (100.0, 200.0, 400.0, 500.0, 800.0, 1000.0)
+BANDWIDTHS_HZ = (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0)
+
+
+def study_points(path: Path) -> int:
+    """How many points :func:`studies` runs for the scenario (its ``progress`` calls):
+    the latency and camera-rate points where the scenario has a camera, the tunings."""
+    has_camera = _camera(scenario.read_raw(path)) is not None
+    return len(BANDWIDTHS_HZ) + (len(LATENCY_FRAMES) + len(CAMERA_RATES_HZ)
+                                 if has_camera else 0)
+
+
 def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=None,
             progress=None) -> Studies:
     """Margins and co-simulated accuracy against latency, camera rate and bandwidth."""
@@ -245,13 +259,13 @@ def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=No
         cp = base["components"][cam].setdefault("parameters", {})
         fr = float(cp.get("frame_rate", 400.0))
         rows = []
-        for frames in range(0, 7):
+        for frames in LATENCY_FRAMES:
             r = copy.deepcopy(base)
             r["components"][cam]["parameters"]["latency"] = frames / fr
             rows.append(point(r, latency_frames=frames, latency_s=frames / fr))
         tables["latency"] = rows
         rows = []
-        for rate in (100.0, 200.0, 400.0, 500.0, 800.0, 1000.0):
+        for rate in CAMERA_RATES_HZ:
             r = copy.deepcopy(base)
             lcm = _lcm_rate(f_ctrl, rate)
             # the base tick serves both rates; the plant and the trajectory run at it (so
@@ -263,7 +277,7 @@ def studies(path: Path, out: Path, seeds: int = 3, mode: str = "fmu", fmu_dir=No
             rows.append(point(r, camera_rate_hz=rate, latency_s=1.0 / rate))
         tables["camera_rate"] = rows
     rows = []
-    for bw in (2.0, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0, 12.0, 15.0):
+    for bw in BANDWIDTHS_HZ:
         r = copy.deepcopy(base)
         r["components"][ctrl].setdefault("parameters", {})["bandwidth_hz"] = bw
         rows.append(point(r, tuning_hz=bw))
