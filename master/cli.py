@@ -111,15 +111,6 @@ def _prebuild(sc, fmu_dir: Path) -> None:
     prebuild(flavoured([sc]), fmu_dir, info)
 
 
-def execute(sc, mode: str, fmu_dir: Path, profile: bool = False, sink=None, stop=None,
-            loop: str = "auto", many: bool = False):
-    """Run through the one pipeline (master.cosim.pipeline.simulate), telling the user of builds."""
-    from master.cosim.pipeline import simulate
-
-    return simulate(sc, mode, fmu_dir, profile=profile, sink=sink, stop=stop,
-                    report=info, loop=loop, many=many)
-
-
 def output_failed(exc: OSError) -> SystemExit:
     """A write that failed outside a command's own checks (stdout on a full disk, a device
     error): one line on stderr with the system's reason, exit status 1, no traceback."""
@@ -709,7 +700,7 @@ def bench(scenario, repeat, runs, workers, overhead_fmu, startup, fmu_dir) -> No
         sc = _load(scenario)
         for flavour in ("native", "native-fmi3", "pythonfmu"):
             _prebuild(sc.with_flavour(flavour), Path(fmu_dir))
-        report = b.bench(sc, repeat, Path(fmu_dir), execute)
+        report = b.bench(sc, repeat, Path(fmu_dir), report=info)
         per_run = [n for n in ("native FMU (FMI 2.0)", "pythonfmu FMU", "in-process")
                    if n in report["modes"]]
         setup = {n: b.setup_costs(b.configured(sc, n), b.CONFIGURATIONS[n][1], Path(fmu_dir))

@@ -38,7 +38,12 @@ def configured(sc, name: str):
     return s
 
 
-def bench(sc, repeat: int, fmu_dir: Path, execute) -> dict:
+def bench(sc, repeat: int, fmu_dir: Path, report=None) -> dict:
+    """The real-time factor of ``sc`` in every configuration (best of ``repeat``), each
+    component's step cost in each, run as a sweep's worker runs (``report(text)`` hears of
+    FMU builds)."""
+    from master.cosim.pipeline import simulate
+
     runs = {}
     foreign = any(c.kind is None for c in sc.components)
     for name, (flavour, mode, isolated) in CONFIGURATIONS.items():
@@ -51,7 +56,7 @@ def bench(sc, repeat: int, fmu_dir: Path, execute) -> dict:
             # as a sweep's workers run it: the compiled loop and numba's kernels (a lone
             # short run takes the Python loop and the kernels' machine code rather than
             # load them: see master.cosim.compiled and orthoglide.kernel_api)
-            res = execute(scenario, mode, fmu_dir, many=True)
+            res = simulate(scenario, mode, fmu_dir, many=True, report=report)
             if not res.completed:
                 from master.cosim.errors import RunError
                 raise RunError(name, res.reason or "run failed", res.steps * sc.step)
@@ -60,7 +65,7 @@ def bench(sc, repeat: int, fmu_dir: Path, execute) -> dict:
     modes = {m: {"wall_time_s": w, "real_time_factor": sim / w} for m, w in best.items()}
     costs, loops = {}, {}
     for name, (scenario, mode) in runs.items():
-        res = execute(scenario, mode, fmu_dir, profile=True, many=True)
+        res = simulate(scenario, mode, fmu_dir, profile=True, many=True, report=report)
         costs[name], loops[name] = res.step_cost_us, res.loop
     first = next(iter(best))
     return {"modes": modes, "reference": first, "loops": loops,
@@ -135,7 +140,7 @@ def throughput(sc, configurations, runs: int, workers: int, fmu_dir: Path) -> di
             items.append(sweep.Run((("seed", str(seed)),), seed, raw, str(sc.path)))
         sw = sweep.Sweep(Path(sc.path), sc.name, {}, items, [], {}, mode, [], 1)
         clock: dict = {}
-        rows = sweep.execute(sw, fmu_dir, None, workers, None, mode, clock=clock)
+        rows = sweep.run_on_dask(sw, fmu_dir, None, workers, None, mode, clock=clock)
         failed = [r for r in rows if not r.get("completed")]
         if failed:
             from master.cosim.errors import RunError

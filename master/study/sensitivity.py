@@ -23,7 +23,7 @@ A sensitivity file names what is run, the factors, the outputs and the method:
 
 Each sample point is run in every cell ``seeds`` times (scenario seeds 0, 1, ...: the
 same seeds at every point, so that an effect is not a different noise draw) and its
-outputs are averaged over them. The runs go to Dask (:func:`master.study.sweep.execute`:
+outputs are averaged over them. The runs go to Dask (:func:`master.study.sweep.run_on_dask`:
 a local cluster, or an existing scheduler); the output folder is held for the whole study
 (:func:`master.cosim.outlock.hold`). Each run's result is appended to ``runs.jsonl`` as
 it ends, with what made it: its cell, point and seed, the scenario they are set in (a
@@ -654,7 +654,7 @@ def _kept(result: dict, outputs) -> dict:
     return keep
 
 
-def _execute(study: Study, todo, store: _Store, fmu_dir, scheduler, workers,
+def _run_points(study: Study, todo, store: _Store, fmu_dir, scheduler, workers,
              progress) -> None:
     """Run ``todo`` (:class:`_Plan` rows) on Dask, storing each as it ends."""
     if not todo:
@@ -669,7 +669,7 @@ def _execute(study: Study, todo, store: _Store, fmu_dir, scheduler, workers,
         key, run, made_by, _, _ = todo[i]
         store.append(key, run, made_by, _kept(result, spec.outputs))
 
-    sweep.execute(sw, fmu_dir, scheduler, workers, progress, spec.mode, done=keep)
+    sweep.run_on_dask(sw, fmu_dir, scheduler, workers, progress, spec.mode, done=keep)
 
 
 def _outputs(study: Study, plan: _Plan, results: dict):
@@ -824,17 +824,17 @@ def _run_stages(study: Study, store: _Store, runs: tuple, stage, note):
     spec = study.spec
     queued: set = set()
 
-    def execute(method, todo):
+    def run_stage(method, todo):
         store.told(note)
         if stage:
             stage(method, len(todo))
-        _execute(study, todo, store, *runs)
+        _run_points(study, todo, store, *runs)
 
     names = list(spec.factors)
     base_plan = _plan(study, [{}], spec.seeds, store, queued)
     X, points = _points(study, spec.method, names, spec.samples)
     plan = _plan(study, points, spec.seeds, store, queued)
-    execute(spec.method, base_plan.todo + plan.todo)
+    run_stage(spec.method, base_plan.todo + plan.todo)
     base = _base(study, base_plan, store.results)
     stages = [_stage(study, spec.method, names, spec.samples, X, plan, store.results)]
     if spec.sobol is not None:
@@ -842,7 +842,7 @@ def _run_stages(study: Study, store: _Store, runs: tuple, stage, note):
             else top_factors(stages[0], spec.sobol.factors)
         X, points = _points(study, "sobol", chosen, spec.sobol.samples)
         plan = _plan(study, points, spec.sobol.seeds or spec.seeds, store, queued)
-        execute("sobol", plan.todo)
+        run_stage("sobol", plan.todo)
         stages.append(_stage(study, "sobol", chosen, spec.sobol.samples, X, plan,
                              store.results))
     return base, stages

@@ -245,7 +245,7 @@ def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
     return out
 
 
-#: the most runs a Dask task carries (see :func:`execute`)
+#: the most runs a Dask task carries (see :func:`run_on_dask`)
 BATCH = 16
 
 
@@ -395,7 +395,7 @@ def connect(address: str, report=None):
     return client
 
 
-def execute(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
+def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
             workers: int | None = None, progress=None, mode: str | None = None,
             done=None, clock: dict | None = None, report=None,
             dashboard: bool = False) -> list[dict]:
@@ -539,7 +539,7 @@ def run_table(path: Path, seeds: int | None = None, workers: int | None = None,
     sw = load(path, seeds)
     if (mode or sw.mode) == "fmu":
         prebuild(sw.kinds, fmu_dir)
-    return table(sw, execute(sw, fmu_dir, None, workers, None, mode or sw.mode))
+    return table(sw, run_on_dask(sw, fmu_dir, None, workers, None, mode or sw.mode))
 
 
 def row(sw: Sweep, run: Run, result: dict) -> dict:
@@ -613,4 +613,4 @@ def read_csv(path: Path) -> list[dict]:
         return [{k: conv(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
-__all__ = ["load", "execute", "row", "table", "write_csv", "read_csv", "Sweep", "Run"]
+__all__ = ["load", "run_on_dask", "run_table", "row", "table", "write_csv", "read_csv", "Sweep", "Run"]

@@ -155,7 +155,7 @@ def _run_into(target: Path, sw: sweep.Sweep, info: dict, scheduler, mode: str,
     try:
         with console.progress() as bar:
             task = bar.add_task("runs", total=len(sw.runs))
-            rows = sweep.execute(sw, fmu_dir, scheduler, workers, lambda r: bar.advance(task),
+            rows = sweep.run_on_dask(sw, fmu_dir, scheduler, workers, lambda r: bar.advance(task),
                                  mode, done=done, report=console.info, dashboard=dashboard)
     finally:
         lines.close()
