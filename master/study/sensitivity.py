@@ -311,16 +311,16 @@ def _range_problem(given, rng: tuple[float, float]) -> str:
     [low, high]: two finite numbers (not booleans), low < high, and high - low finite
     (SALib scales by it); else what was expected."""
     if any(isinstance(v, bool) for v in given):
-        shown = ", ".join(shown(v) for v in given)
-        return f"expected [low, high], two numbers, instead of [{shown}]"
+        return (f"expected [low, high], two numbers, instead of "
+                f"[{', '.join(shown(v) for v in given)}]")
     lo, hi = rng
-    shown = f"[{lo!r}, {hi!r}]"
+    text = f"[{lo!r}, {hi!r}]"
     if not (math.isfinite(lo) and math.isfinite(hi)):
-        return f"expected finite numbers instead of {shown}"
+        return f"expected finite numbers instead of {text}"
     if not lo < hi:
-        return f"expected low < high instead of {shown}"
+        return f"expected low < high instead of {text}"
     if not math.isfinite(hi - lo):
-        return f"high - low overflows for {shown}: expected a narrower range"
+        return f"high - low overflows for {text}: expected a narrower range"
     return ""
 
 
