@@ -131,6 +131,7 @@ def finish(proc: subprocess.Popen, seconds: float) -> tuple[str, str]:
 
 
 # -- a signal ends the run, whatever the isolated FMU does ------------------------------------
+@pytest.mark.slow
 @pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_ends_a_run_whose_isolated_fmu_hangs_keeping_every_row(fmus, tmp_path, mark,
                                                                         launch, sig, code):

@@ -436,6 +436,7 @@ JUNK = st.one_of(st.none(), st.booleans(), st.integers(-2 ** 63, 2 ** 63),
                                                                       st.integers(), max_size=2))
 
 
+@pytest.mark.slow
 @settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(where=st.sampled_from(LEAVES), value=JUNK, delete=st.booleans())
 def test_mutated_scenarios_are_run_or_refused_in_one_line(tmp_path_factory, where, value,

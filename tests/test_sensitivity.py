@@ -70,6 +70,7 @@ def _spec(root: Path, scenario: str, factors: dict, name: str) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_the_robot_s_ranking_is_the_one_physics_gives(tmp_path):
     """Morris screening on two robot cases whose ranking physics knows: the vision scheme's
     static error moves with the camera's noise (the paper's finding d); an encoder scheme's

@@ -102,6 +102,7 @@ def test_a_resume_over_another_model_s_runs_redoes_them_and_says_so(tmp_path, is
     assert not first["notes"]
 
 
+@pytest.mark.slow
 def test_malformed_and_cut_lines_are_reported_and_their_runs_redone(tmp_path, ishigami_fmu):
     """A result that is a string, a null result, a line that is not JSON and a last line
     cut without its newline: one line names the file, the lines and what is wrong with

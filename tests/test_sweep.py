@@ -209,6 +209,7 @@ def test_rerun_gives_identical_numbers(tmp_path, fmu_dir):
     assert "Where we differ from the paper, and why" in md
 
 
+@pytest.mark.slow
 def test_failed_run_is_recorded_and_the_rest_completes(tmp_path, fmu_dir):
     """A cell whose plant is pushed out of the workspace fails; the table marks it, the
     other cells complete, the exit code is 1."""

@@ -288,6 +288,7 @@ def test_a_sweep_refuses_a_folder_another_command_holds(probe, tmp_path):
     assert "runs" not in res.stdout
 
 
+@pytest.mark.slow
 def test_a_killed_sweep_keeps_its_finished_runs_and_no_other_sweeps_files(probe, tmp_path):
     """Each run's line is in runs.jsonl as it ends; the files of the sweep before (3 seeds,
     a figure) are gone at the start, so what is there is this sweep's."""
