@@ -85,6 +85,7 @@ def test_latency_limit_matches_the_cosimulation():
     assert square_error(frames + 1) > 1000.0
 
 
+@pytest.mark.slow
 def test_small_sample_period_tends_to_the_continuous_design():
     """With a 0.1 ms loop and no delay, the discrete model's margins and bandwidth are the
     continuous PID + double integrator's, (Kd s^2 + Kp s + Ki) / s^3 with a triple pole,

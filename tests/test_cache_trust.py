@@ -72,6 +72,7 @@ def _told(done: subprocess.CompletedProcess) -> list[str]:
 
 # -- a cache that cannot be written ---------------------------------------------------------
 
+@pytest.mark.slow
 def test_a_cache_that_cannot_be_written_runs_on_numba_with_one_line(tmp_path, cache, short):
     """A file where the machine code's folder goes: the run completes on numba (its own
     cache is readable), its results those of a run on the machine code, one line why."""
@@ -286,6 +287,7 @@ def test_machine_code_another_user_owns_is_not_loaded(cache, two_functions, monk
         native_code.load(target, ["f"])
 
 
+@pytest.mark.slow
 def test_an_untrusted_cache_runs_on_numba_with_one_line(tmp_path, cache, short):
     """The kernels' folder writable by others: the run does not load it, runs on numba,
     with the results of the machine code and one line saying why."""

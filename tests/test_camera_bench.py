@@ -12,6 +12,7 @@ from orthoglide import trajectory as traj
 BENCH = REPO / "scenarios" / "camera_bench.yaml"
 
 
+@pytest.mark.slow
 def test_the_command_writes_table_iii_beside_the_paper_s_and_fig_8(tmp_path):
     proc = run_cli("camera-bench", str(BENCH), "--seeds", "1", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr
@@ -53,6 +54,7 @@ def test_a_bench_without_a_line_is_refused_in_one_line(tmp_path):
     assert "Traceback" not in proc.stderr
 
 
+@pytest.mark.slow
 def test_the_fit_recovers_a_camera_from_its_own_figures():
     """Figures made by the bench with a known camera (exposure 1.6 ms, calibration error
     0.8 mm, 11 px windows) as the target: the fit finds that window size and those values

@@ -118,6 +118,7 @@ def test_a_lost_blob_is_re_acquired_after_its_cost_in_frames():
         assert frame[-1] > frame[np.flatnonzero(inc)[-1]]    # measured again after the last
 
 
+@pytest.mark.slow
 def test_camera_bench_reports_both_models_beside_the_paper(tmp_path):
     proc = run_cli("camera-bench", str(BENCH), "--seeds", "1", "--out", str(tmp_path))
     assert proc.returncode == 0, proc.stderr

@@ -257,6 +257,7 @@ def test_improved_law_runs_from_the_command_line(tmp_path):
     assert "improved law" in proc.stdout and "bias" in proc.stdout
 
 
+@pytest.mark.slow
 def test_summary_and_figure_say_which_window_the_figures_cover(tmp_path):
     """summary.json names the metrics window; the figure greys the settle time out."""
     import json

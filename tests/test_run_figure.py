@@ -80,6 +80,7 @@ def test_the_default_png_is_200_dpi(short_run, tmp_path):
     assert size[0] >= 10 * 200 and size[1] >= 6 * 200, size   # a 10.5 x 6.1 in figure
 
 
+@pytest.mark.slow
 def test_a_pdf_by_suffix_or_by_format(short_run, tmp_path):
     out = tmp_path / "fig.pdf"
     assert cli("plot", short_run[1], "-o", out).exit_code == 0
