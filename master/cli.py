@@ -544,7 +544,9 @@ def export(scenario, out_dir, ssv, flavour, fmu_dir) -> None:
 @click.argument("fmu", type=click.Path(dir_okay=False))
 @click.option("--json", "as_json", is_flag=True, help="Print the description as JSON.")
 def inspect(fmu, as_json) -> None:
-    """Print an FMU's identity, capabilities and variables."""
+    """Print an FMU's identity, capabilities, default experiment and variables, and
+    whether this master can run it (and why not); --json gives the same as JSON
+    (runs_here, why_not, default_experiment)."""
     from master.cosim.fmu_info import describe, problem
 
     path = Path(fmu)
@@ -569,8 +571,15 @@ def inspect(fmu, as_json) -> None:
     out.print("co-simulation: " + (", ".join(f"{k}={v}" for k, v in caps.items())
                                    if caps else "no") +
               f"; model exchange: {'yes' if info['model_exchange'] else 'no'}", markup=False)
-    if trouble:
-        out.print(f"this master cannot run it: {trouble}", markup=False)
+    de = info["default_experiment"]
+    if de:
+        given = [f"{k} {de[k]:g} s" if isinstance(de[k], float) else f"{k} {de[k]!r}"
+                 for k in ("start", "stop", "step") if de[k] is not None]
+        out.print("default experiment: " + (", ".join(given) or "empty"), markup=False)
+    else:
+        out.print("default experiment: none", markup=False)
+    out.print(f"this master cannot run it: {trouble}" if trouble else
+              "this master can run it", markup=False)
     table = Table(header_style="bold")
     for c in ("name", "causality", "variability", "type", "unit", "start", "range",
               "description"):

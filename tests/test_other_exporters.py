@@ -485,3 +485,35 @@ def test_a_system_without_plant_and_trajectory_reports_its_run(probes, tmp_path)
         (out / "fmu_output.log").read_text()
     summary = json.loads((out / "summary.json").read_text())
     assert summary["static_error_um"] is None and summary["final_values"]["c.y"] == -4.0
+
+
+def test_inspect_says_whether_the_master_runs_it_and_shows_the_default_experiment(tmp_path):
+    """Text and --json: whether this master can run the FMU (and why not), and its default
+    experiment (start, stop, step) or that it has none."""
+    import json
+
+    good = fmi3(tmp_path, "probe3", "")
+    md = FMI3_MD.format(extra="").replace(
+        '<CoSimulation modelIdentifier="probe3"/>',
+        '<CoSimulation modelIdentifier="probe3"/>\n  '
+        '<DefaultExperiment startTime="0.5" stopTime="2" stepSize="0.3"/>')
+    with_de = rewrite_zip(good, tmp_path / "with_de.fmu", "modelDescription.xml",
+                          lambda _: md)
+    proc = run_cli("inspect", str(with_de))
+    assert proc.returncode == 0, proc.stderr
+    assert "default experiment: start 0.5 s, stop 2 s, step 0.3 s" in proc.stdout
+    assert "this master can run it" in proc.stdout
+    info = json.loads(run_cli("inspect", "--json", str(with_de)).stdout)
+    assert info["runs_here"] is True and info["why_not"] is None
+    assert info["default_experiment"] == {"start": 0.5, "stop": 2.0, "step": 0.3,
+                                          "tolerance": None}
+    # without one, and one this master cannot run: said in both outputs
+    bad = fmi3(tmp_path, "probe3b", '<Binary name="blob" valueReference="4" '
+               'causality="output" variability="discrete" initial="exact">'
+               '<Start value="00"/></Binary>')
+    proc = run_cli("inspect", str(bad))
+    assert "default experiment: none" in proc.stdout
+    assert "this master cannot run it" in proc.stdout
+    info = json.loads(run_cli("inspect", "--json", str(bad)).stdout)
+    assert info["runs_here"] is False and "blob" in info["why_not"]
+    assert info["default_experiment"] is None

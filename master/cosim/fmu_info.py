@@ -228,8 +228,11 @@ def _fmi3_problem(md) -> str | None:
 
 
 def describe(path: Path) -> dict:
-    """The FMU's identity, capabilities and variables (for ``inspect`` and the tables)."""
+    """The FMU's identity, capabilities, default experiment and variables (for ``inspect``
+    and the tables), and whether this master can run it: ``runs_here``, and ``why_not``
+    (:func:`problem`'s sentence, None where it can)."""
     md = model_description(path)
+    why_not = problem(Path(path))
     cs = md.coSimulation
     caps = {}
     if cs is not None:
@@ -249,8 +252,11 @@ def describe(path: Path) -> dict:
         "guid": getattr(md, "guid", None) or getattr(md, "instantiationToken", None),
         "co_simulation": caps if cs is not None else None,
         "model_exchange": md.modelExchange is not None,
-        "default_experiment": ({"start": de.startTime, "stop": de.stopTime,
-                                "step": de.stepSize} if de else None),
+        "runs_here": why_not is None,
+        "why_not": why_not,
+        "default_experiment": ({k: _number(v) for k, v in (
+            ("start", de.startTime), ("stop", de.stopTime), ("step", de.stepSize),
+            ("tolerance", de.tolerance))} if de else None),
         "variables": [{"name": v.name, "causality": v.causality, "variability": v.variability,
                        "type": v.type, "unit": v.unit or (v.declaredType.unit if v.declaredType
                                                          is not None else None) or "",
@@ -258,6 +264,17 @@ def describe(path: Path) -> dict:
                        "range": _range(v),
                        "description": v.description or ""} for v in md.modelVariables],
     }
+
+
+def _number(text):
+    """A default experiment's attribute as a number (None if absent; as written if it is
+    not a number, for the reader to see)."""
+    if text is None:
+        return None
+    try:
+        return float(text)
+    except (TypeError, ValueError):
+        return text
 
 
 def _range(v) -> str:
