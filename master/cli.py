@@ -44,20 +44,15 @@ class ScenarioFile(click.Path):
 
     def convert(self, value, param, ctx):
         from master.cosim.messages import close
-        from master.library.shipped import find_scenario, scenario_names
+        from master.library.shipped import bare_name, find_scenario, scenario_names
 
         path = find_scenario(super().convert(value, param, ctx))
-        if not path.exists() and path.parent == Path(".") and path.suffix in ("", ".yaml"):
+        if not path.exists() and bare_name(path):
             names = scenario_names()
             _fail(InputError(f"{value}: no such scenario file here, nor a shipped scenario "
                              f"of that name{close(path.stem, names)}; the shipped ones: "
                              + ", ".join(names)))
         return str(path)
-
-
-#: what the commands that read a scenario say of it in --help
-SCENARIO_HELP = ("SCENARIO is a YAML file, or the name of one of the shipped scenarios "
-                 "(`python -m master run square`, `... sweep paper_tables`).")
 
 
 #: what str.splitlines() splits on besides \n: escaped in a message, which stays one line
@@ -377,7 +372,7 @@ def sweep_cmd(sweep_file, out_dir, seeds, scheduler, workers, mode, fmu_dir,
 
     try:
         failed = run_sweep(Path(sweep_file), out_dir, seeds, scheduler, workers, mode,
-                           Path(fmu_dir), out, err, dashboard)
+                           Path(fmu_dir), out, dashboard)
     except MasterError as exc:
         _fail(exc)
         return
@@ -553,12 +548,12 @@ def inspect(fmu, as_json) -> None:
     if not path.is_file():
         _fail(InputError(f"{fmu}: no such FMU file"))
         return
-    trouble = problem(path)
     try:
         info = describe(path)
     except Exception as exc:      # no description to show: say why this master refuses it
-        _fail(InputError(f"{fmu}: {trouble or str(exc).splitlines()[0]}"))
+        _fail(InputError(f"{fmu}: {problem(path) or str(exc).splitlines()[0]}"))
         return
+    trouble = info["why_not"]
     if as_json:
         # plain: rich's highlighter took 2 min and 3.6 GB on 100,000 variables
         click.echo(results.strict_json(info, default=str, indent=2))

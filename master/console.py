@@ -44,10 +44,6 @@ def set_level(level: int) -> None:
     _level[0] = level
 
 
-def level() -> int:
-    return _level[0]
-
-
 def info(text: str) -> None:
     """A line of information on standard error (not with --quiet)."""
     if _level[0] >= NORMAL:
@@ -104,5 +100,5 @@ def ticking(description: str, total: int, every: int = 100, after_s: float = 1.0
             bar.stop()
 
 
-__all__ = ["out", "err", "info", "detail", "progress", "ticking", "set_level", "level",
+__all__ = ["out", "err", "info", "detail", "progress", "ticking", "set_level",
            "QUIET", "NORMAL", "VERBOSE"]

@@ -65,6 +65,17 @@ def dask_scheduler():
             p.wait(timeout=20)
 
 
+def sensor_sweep(folder: Path, sigmas: dict[str, float]) -> Path:
+    """A small sweep file in ``folder``: the square, in-process, one seed, over the camera
+    noise ``sigmas`` (sensor label -> sigma, m)."""
+    path = folder / "small.yaml"
+    cells = "".join(f"    {label}: {{components.camera.parameters.sigma: {sigma:.6e}}}\n"
+                    for label, sigma in sigmas.items())
+    path.write_text(f"name: small\nseeds: 1\nscenario: {SCENARIOS / 'square.yaml'}\n"
+                    f"grid:\n  sensor:\n{cells}mode: in-process\n")
+    return path
+
+
 def run_cli(*args: str, cwd: Path | None = None, timeout: float = 300,
             env: dict | None = None) -> subprocess.CompletedProcess:
     """Run ``python -m master ARGS`` as a user would (with ``env`` added to the

@@ -13,7 +13,7 @@ from master import api
 from master.study import metrics
 from master.cosim import results
 
-from conftest import REPO, SCENARIOS, run_cli
+from conftest import REPO, SCENARIOS, run_cli, sensor_sweep
 
 SQUARE = SCENARIOS / "square.yaml"
 
@@ -106,16 +106,7 @@ def test_errors_are_the_clis(tmp_path):
 
 
 def test_a_sweep_returns_its_table(tmp_path):
-    sweep = tmp_path / "small.yaml"
-    sweep.write_text(f"""name: small
-seeds: 1
-scenario: {SQUARE}
-grid:
-  sensor:
-    fine: {{components.camera.parameters.sigma: 10.0e-6}}
-    coarse: {{components.camera.parameters.sigma: 100.0e-6}}
-mode: in-process
-""")
+    sweep = sensor_sweep(tmp_path, {"fine": 10.0e-6, "coarse": 100.0e-6})
     table = api.sweep(sweep, workers=1)
     assert [r["sensor_accuracy_um"] for r in table] == [10.0, 100.0]
     # sweep seed 0 (the square file's own seed is 1): the run of that seed, exactly

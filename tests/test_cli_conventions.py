@@ -13,7 +13,7 @@ from rich.console import Console
 
 from master import console
 
-from conftest import SCENARIOS, run_cli
+from conftest import SCENARIOS, run_cli, sensor_sweep
 
 SQUARE = SCENARIOS / "square.yaml"
 
@@ -93,15 +93,7 @@ def test_a_run_shows_its_progress_only_once_it_takes_a_while(monkeypatch):
 
 @pytest.mark.slow
 def test_a_sweep_has_no_dask_port_warning_and_a_dashboard_on_request(tmp_path):
-    sweep = tmp_path / "small.yaml"
-    sweep.write_text(f"""name: small
-seeds: 1
-scenario: {SQUARE}
-grid:
-  sensor:
-    fine: {{components.camera.parameters.sigma: 10.0e-6}}
-mode: in-process
-""")
+    sweep = sensor_sweep(tmp_path, {"fine": 10.0e-6})
     holder = socket.socket()
     try:
         holder.bind(("", 8787))         # Dask's default dashboard port, taken

@@ -131,14 +131,14 @@ def run_to_files(sc: Scenario, out: Path | None = None, mode: str = "fmu",
     from . import outlock, results
 
     measure = kinds.measure()
-    if out is None:
-        res = simulate(sc, mode, fmu_dir, profile=profile, stop=stop, report=report,
-                       loop=loop, many=many, progress=progress)
-        return res, results.summary(res, measure)
     with ExitStack() as held:
-        if hold is not None:
-            held.enter_context(outlock.hold(out, hold, where=where))
-        files = held.enter_context(results.RunFiles(out, sc, where=where, measure=measure))
-        res = simulate(sc, mode, fmu_dir, profile=profile, sink=files.rows, stop=stop,
-                       report=report, loop=loop, many=many, progress=progress)
-        return res, files.finish(res)
+        files = None
+        if out is not None:
+            if hold is not None:
+                held.enter_context(outlock.hold(out, hold, where=where))
+            files = held.enter_context(results.RunFiles(out, sc, where=where,
+                                                        measure=measure))
+        res = simulate(sc, mode, fmu_dir, profile=profile,
+                       sink=files.rows if files else None, stop=stop, report=report,
+                       loop=loop, many=many, progress=progress)
+        return res, files.finish(res) if files else results.summary(res, measure)

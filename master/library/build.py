@@ -16,12 +16,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import native_code
-import orthoglide
 
 from master.cosim.errors import MasterError
-from master.library.shipped import CHECKOUT, FMUS_DIR
+from master.library.shipped import CHECKOUT, FMUS_DIR, MODEL_DIR
 
-MODEL_DIR = Path(orthoglide.__file__).resolve().parent
 NATIVE_DIR = Path(native_code.__file__).resolve().parent
 #: the packages every FMU embeds beside its slave script
 PACKAGES = (MODEL_DIR, NATIVE_DIR)

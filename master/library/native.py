@@ -35,13 +35,10 @@ from dataclasses import dataclass
 from pathlib import Path
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
-import orthoglide
 from orthoglide import interface, layout
 from orthoglide.fmi_common import UNITS, VERSION, description as _description
 
-from master.library.shipped import C_DIR
-
-MODEL_DIR = Path(orthoglide.__file__).resolve().parent
+from master.library.shipped import C_DIR, MODEL_DIR
 #: flavour -> FMI version of our standalone FMUs
 FLAVOURS = {"native": "2.0", "native-fmi3": "3.0"}
 #: the kinds with a compiled step, hence a standalone FMU

@@ -55,17 +55,23 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in SCENARIOS.glob("*.yaml"))
 
 
+def bare_name(path: Path) -> bool:
+    """Whether ``path`` could name a shipped scenario: no folder, and no suffix or a YAML
+    one."""
+    return path.parent == Path(".") and path.suffix in ("", ".yaml", ".yml")
+
+
 def find_scenario(given: str | Path) -> Path:
-    """A scenario file as given, or, if no such file exists and ``given`` is a bare name
-    (no folder, no suffix, or ``.yaml``), the shipped scenario of that name; else ``given``
-    unchanged, so that the reader names the missing file."""
+    """A scenario file as given, or, if no such file exists and ``given`` is a
+    :func:`bare_name`, the shipped scenario of that name; else ``given`` unchanged, so
+    that the reader names the missing file."""
     path = Path(given)
-    if path.exists() or path.parent != Path("."):
+    if path.exists() or not bare_name(path):
         return path
-    stem = path.stem if path.suffix in (".yaml", ".yml") else path.name
+    stem = path.stem if path.suffix else path.name
     shipped = SCENARIOS / f"{stem}.yaml"
     return shipped if shipped.is_file() else path
 
 
 __all__ = ["CHECKOUT", "FMUS_DIR", "C_DIR", "SCENARIOS", "MODEL_DIR", "scenario_names",
-           "find_scenario"]
+           "bare_name", "find_scenario"]

@@ -95,7 +95,7 @@ def _clear(target: Path, sw: sweep.Sweep) -> None:
 
 
 def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Path,
-              out, err, dashboard: bool = False) -> int:
+              out, dashboard: bool = False) -> int:
     """Check the sweep file and its figures, then hold the output folder (its previous
     sweep's files removed) for the sweep: ``sweep.json`` says ``running`` from the start
     and how the sweep ended at the end (``completed``, or ``failed`` / ``interrupted``
