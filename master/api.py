@@ -185,23 +185,75 @@ class Run:
                             index=pd.Index(self.time, name="time"))
 
 
+def _time(value, name: str) -> float | None:
+    if value is None:
+        return None
+    if isinstance(value, bool) or not isinstance(value, (int, float)) \
+            or not np.isfinite(value):
+        raise InputError(f"{name}: expected a finite number of seconds instead of "
+                         f"{quoted(value)}")
+    return float(value)
+
+
 def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None = None, *,
         mode: str = "fmu", out: str | Path | None = None, fmu_dir: str | Path | None = None,
-        where: str | Path | None = None) -> Run:
-    """Run a scenario (a file, a dict or a loaded Scenario) and return its :class:`Run`.
+        where: str | Path | None = None, start_time: float | None = None,
+        stop_time: float | None = None, step: float | None = None,
+        values: dict | None = None, input: str | Path | None = None,
+        output: list[str] | None = None) -> Run:
+    """Run a scenario (a file, a dict or a loaded Scenario), or an FMU on its own (a path
+    ending in ``.fmu``, as ``python -m master run MODEL.fmu`` does), and return its
+    :class:`Run`.
 
     ``mode``: ``fmu`` or ``in-process``; ``out``: also write ``results.csv`` and
     ``summary.json`` there, as ``python -m master run --out`` does (the folder held for the
-    run, :func:`master.cosim.outlock.hold`)."""
+    run, :func:`master.cosim.outlock.hold`). ``start_time``, ``stop_time``, ``step`` (s):
+    the run's, in place of the scenario's (an FMU's default: its default experiment).
+    An FMU only: ``values`` (name -> value of a parameter or an input), ``input`` (a CSV
+    file in FMPy's convention) and ``output`` (the outputs to record): see
+    :mod:`master.cosim.bare`."""
+    from master.cosim import bare
     from master.cosim.pipeline import check_environment, run_to_files
 
     mode = _choice(mode, "mode", MODES)
     out = _path(out, "out") if out is not None else None
     fmu_dir = _folder(fmu_dir, "fmu_dir") if fmu_dir is not None else None
-    if isinstance(source, _scenario.Scenario) and overrides:
-        raise InputError("overrides: they apply to a file or a dict, not to a loaded "
-                         "Scenario")
-    sc = source if isinstance(source, _scenario.Scenario) else load(source, overrides, where)
+    times = {k: _time(v, k) for k, v in (("start_time", start_time), ("stop_time", stop_time),
+                                         ("step", step))}
+    if isinstance(source, _scenario.Scenario) and (overrides or any(
+            v is not None for v in times.values())):
+        raise InputError("overrides, start_time, stop_time, step: they apply to a file or a "
+                         "dict, not to a loaded Scenario")
+    is_fmu = isinstance(source, (str, Path)) and str(source).lower().endswith(".fmu")
+    if not is_fmu:
+        given = [k for k, v in (("values", values), ("input", input), ("output", output))
+                 if v is not None]
+        if given:
+            raise InputError(f"{', '.join(given)}: for a run of an FMU on its own (a path "
+                             "ending in .fmu); a scenario gives values under its components' "
+                             "parameters and inputs, and lists its record")
+    if is_fmu:
+        if overrides:
+            raise InputError("overrides: they apply to a scenario; an FMU's values are "
+                             "given with values={name: value}")
+        if values is not None and not isinstance(values, dict):
+            raise InputError(f"values: expected a dict of variable names and values instead "
+                             f"of {quoted(values)}")
+        if output is not None and (isinstance(output, str) or not all(
+                isinstance(o, str) for o in output)):
+            raise InputError(f"output: expected a list of output names instead of "
+                             f"{quoted(output)}")
+        sc = bare.load(source, **times, values=values, input=input,
+                       output=list(output) if output is not None else None)
+    elif isinstance(source, _scenario.Scenario):
+        sc = source
+    elif any(v is not None for v in times.values()):
+        raw = source if isinstance(source, dict) else read(source)
+        sc = load(bare.with_times(raw, **times), overrides,
+                  where if isinstance(source, dict) else
+                  _scenario_file(source, "source", "the path of a scenario file"))
+    else:
+        sc = load(source, overrides, where)
     check_environment()
     res, summary = run_to_files(sc, out, mode, fmu_dir, hold="api.run", where="out")
     return Run(res, summary)

@@ -71,10 +71,28 @@ def _um(v) -> str:
     return "-" if v is None else f"{v:.1f} um"
 
 
-def _load(scenario: str):
+def _load(scenario: str, **times):
+    """A checked scenario file; ``times``: the run's start_time, stop_time or step in its
+    place (:func:`master.cosim.bare.with_times`)."""
     from master.cosim import scenario as sc_mod
 
-    return sc_mod.load(scenario)
+    if not any(v is not None for v in times.values()):
+        return sc_mod.load(scenario)
+    from master.cosim.bare import with_times
+
+    path = Path(scenario)
+    return sc_mod.from_dict(with_times(sc_mod.read_raw(path), **times), path)
+
+
+def _name_values(pairs) -> dict[str, str]:
+    """``--set NAME=VALUE`` options as a dict (InputError for one without ``=``)."""
+    out = {}
+    for pair in pairs:
+        name, eq, value = pair.partition("=")
+        if not eq or not name.strip():
+            raise InputError(f"--set {pair}: expected NAME=VALUE")
+        out[name.strip()] = value
+    return out
 
 
 class _Signals:
@@ -206,15 +224,44 @@ def main() -> None:
               "[default: png].")
 @click.option("--dpi", type=click.IntRange(50, 1200), default=None,
               help="With --plot (implies it): the PNG's resolution [default: 200].")
+@click.option("--start-time", type=float, default=None,
+              help="s [default: the scenario's, or the FMU's default experiment, else 0].")
+@click.option("--stop-time", type=float, default=None,
+              help="s [default: the scenario's, or the FMU's default experiment, else "
+              "start + 1 s].")
+@click.option("--step", type=float, default=None,
+              help="Base step, s [default: the scenario's, or the FMU's default experiment, "
+              "else fmpy's 500 to 1000 steps].")
+@click.option("--set", "set_values", multiple=True, metavar="NAME=VALUE",
+              help="An FMU run: a parameter's or an input's value (repeatable).")
+@click.option("--input", "input_file", type=click.Path(dir_okay=False), default=None,
+              help="An FMU run: inputs from a CSV file, FMPy's convention (the time first, "
+              "one column per input).")
+@click.option("--output", "outputs", multiple=True, metavar="NAME",
+              help="An FMU run: an output to record (repeatable) [default: every output].")
 def run(scenario, out_dir, mode, algorithm, flavour, fmu_dir, plot_it, forces, fig_format,
-        dpi) -> None:
-    """Run one SCENARIO (a YAML file) and report its accuracy."""
+        dpi, start_time, stop_time, step, set_values, input_file, outputs) -> None:
+    """Run one SCENARIO (a YAML file, or a shipped scenario's name) and report its
+    accuracy; or run an FMU on its own (SCENARIO: MODEL.fmu), as fmpy simulate does."""
     figure = None
     if plot_it or forces or fig_format or dpi:       # what the figure is, if one is drawn
         figure = {"forces": forces, "fmt": fig_format, "dpi": dpi}
 
     try:
-        sc = _load(scenario)
+        times = {"start_time": start_time, "stop_time": stop_time, "step": step}
+        if scenario.lower().endswith(".fmu"):
+            from master.cosim import bare
+
+            sc = bare.load(scenario, **times, values=_name_values(set_values),
+                           input=input_file, output=list(outputs) or None)
+        else:
+            given = [o for o, v in (("--set", set_values), ("--input", input_file),
+                                    ("--output", outputs)) if v]
+            if given:
+                raise InputError(f"{scenario}: {', '.join(given)}: for a run of an FMU on "
+                                 "its own (run MODEL.fmu); a scenario sets values under its "
+                                 "components' parameters and inputs, and lists its record")
+            sc = _load(scenario, **times)
         if algorithm:
             from dataclasses import replace
             sc = replace(sc, algorithm=algorithm)
@@ -261,10 +308,15 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, figure: dict | N
     how = f"{n} components {mode}"
     if mode == "fmu":               # which build each runs in, or an FMU file
         builds = Counter(_build_of(c) for c in sc.components)
-        how = (f"{n} {next(iter(builds))} FMUs" if len(builds) == 1 else
+        how = (("1 FMU file" if n == 1 else f"{n} FMU files") if set(builds) == {"file"}
+               else f"{n} {next(iter(builds))} FMUs" if len(builds) == 1 else
                f"{n} FMUs ({', '.join(f'{k} {b}' for b, k in sorted(builds.items()))})")
-    out.print(Text.assemble((sc.name, "bold"), f": {ctrl}{sc.stop_time:g} s at "
-                            f"{sc.rate_hz:g} Hz, {how}, {sc.algorithm}"), soft_wrap=True)
+    span = (f"{sc.stop_time:g} s" if not sc.start_time else
+            f"{sc.start_time:g} to {sc.stop_time:g} s")
+    tick = (f"{sc.rate_hz:g} Hz" if float(sc.rate_hz).is_integer() else
+            f"steps of {sc.step:g} s")
+    out.print(Text.assemble((sc.name, "bold"), f": {ctrl}{span} at {tick}, {how}, "
+                            f"{sc.algorithm}"), soft_wrap=True)
     from master.cosim.pipeline import run_to_files
 
     console.detail(f"scenario file: {sc.path}")

@@ -200,7 +200,7 @@ def test_window_from_a_parameter_and_its_errors(tmp_path):
     check(tmp_path, raw, "metrics.window[0]", "not a Real parameter of trajectory",
           "did you mean 't_start'")
     raw["metrics"]["window"] = ["trajectory.t_start", 0.2]
-    check(tmp_path, raw, "metrics.window", "expected 0 <= start < end")
+    check(tmp_path, raw, "metrics.window", "expected start_time <= start < end")
 
 
 # --- exact multi-rate timing --------------------------------------------------------------

@@ -117,7 +117,7 @@ def call_direct(typingctx, fn, s, n, a, out):
 
 #: the types of ``ticks``'s arguments (those :class:`master.cosim.compiled.Plan` passes),
 #: which its machine code is built for (:mod:`native_code`)
-ARGTYPES = (types.int64, types.int64, types.float64, types.int64,
+ARGTYPES = (types.int64, types.int64, types.float64[::1], types.int64,
             types.uintp[::1], types.uintp[:, ::1], types.int64[::1], types.int64[::1],
             types.int64[:, :, ::1], types.uint32[::1], types.int64[::1],
             types.int64[::1], types.int64[:, ::1], types.uint32[::1], types.int64[::1],
@@ -128,7 +128,7 @@ ARGTYPES = (types.int64, types.int64, types.float64, types.int64,
 
 
 @njit(cache=True)
-def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_pos, in_ptr,
+def ticks(n0, n1, clock, period, comp, fns, kind, every, ops, in_vr, in_src, in_pos, in_ptr,
           out_vr, out_dst, out_ptr, cache, latched, real_buf, int_buf, flags, last_ok, rec,
           rows, last_t, direct, prof):
     # prof: empty, or one counter per slot and a last one for the whole chunk, to which
@@ -143,9 +143,10 @@ def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_p
     fp = flags.ctypes.data
     lp = last_ok.ctypes.data
     n_ops = ops.shape[1]
+    ca, cb, cc, cs = clock[0], clock[1], clock[2], clock[3]   # tick n at (a + b n) / c + s0
     for n in range(n0, n1):
         p = n % period
-        t_next = (n + 1) / rate
+        t_next = (ca + cb * (n + 1)) / cc + cs
         # the rows of ``ops`` are packed from the left (code -1 after the last)
         for j in range(n_ops):
             code = ops[p, j, 0]
@@ -158,7 +159,7 @@ def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_p
                         latched[in_pos[e]] = cache[in_src[e]]
                 continue
             c = comp[s]
-            t_begin = (n + 1 - every[s]) / rate
+            t_begin = (ca + cb * (n + 1 - every[s])) / cc + cs
             last_t[s] = t_begin
             if timed:
                 prof[s] -= cycles()

@@ -183,7 +183,7 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
 class Plan:
     """The arrays the compiled loop runs on (see the module docstring)."""
 
-    def __init__(self, slots, schedule, rec_idx, cache, rate: float, profile: bool = False):
+    def __init__(self, slots, schedule, rec_idx, cache, clock: tuple, profile: bool = False):
         from ._abi import DIRECT, FMI2, FMI3
         from .instances import FmuInstance3
 
@@ -265,7 +265,7 @@ class Plan:
         self.flags = np.zeros(3, dtype=np.uint8)       # fmi3DoStep's three fmi3Booleans
         self.last_ok = np.zeros(1, dtype=np.float64)   # and its lastSuccessfulTime
         self.last_t = np.zeros(n, dtype=np.float64)
-        self.rate = float(rate)
+        self.clock = np.array(clock, dtype=np.float64)   # tick n at (a + b n) / c + s0
         # the profile: each slot's cycles from its inputs set to its outputs read, the
         # chunks' cycles in the last entry, and the chunks' wall time (s) to convert them
         self.prof = np.zeros(n + 1 if profile else 0, dtype=np.int64)
@@ -282,7 +282,7 @@ class Plan:
 
         t0 = time.perf_counter()
         done, slot, call, status = _ticks(
-            n0, n1, self.rate, self.period, self.comp, self.fns, self.kind, self.every,
+            n0, n1, self.clock, self.period, self.comp, self.fns, self.kind, self.every,
             self.ops, self.in_vr, self.in_src, self.in_pos, self.in_ptr, self.out_vr,
             self.out_dst, self.out_ptr, self.cache, self.latched, self.real_buf,
             self.int_buf, self.flags, self.last_ok, self.rec, rows, self.last_t,

@@ -1,10 +1,11 @@
 """The stepping loop: an integer tick clock, a schedule precomputed from the rates and the
 algorithm, one loop, and observers (the recorder, the profiler, progress, signals).
 
-Time: the communication point of tick n is ``t_n = n / rate_hz``, computed from the integer
-n (the correctly rounded value of the exact instant: 3 / 10 is 0.3, where 3 * 0.1 would be
-0.30000000000000004), and every step size is ``h = t_(n+1) - t_n`` of those values, so
-that ``t + h`` is exactly the next communication point. libcosim, whose clock is integer
+Time: the communication point of tick n is ``t_n = start + n * step``, computed from the
+integer n as the correctly rounded value of the exact instant (:func:`master.cosim.scenario.clock`:
+3 ticks of 0.1 s are at 0.3, where 3 * 0.1 would be 0.30000000000000004; with a start of
+0 and a whole rate it is ``n / rate_hz``), and every step size is ``h = t_(n+1) - t_n``
+of those values, so that ``t + h`` is exactly the next communication point. libcosim, whose clock is integer
 nanoseconds, passes the same doubles whenever the step is a whole number of nanoseconds.
 The ``time`` column of the results holds the same values.
 
@@ -28,7 +29,7 @@ gets them as its long step starts, as libcosim does.
 
 Initialisation, the same whatever the listed order and the algorithm:
 
-1. every instance: ``fmi2SetupExperiment`` (start 0, the stop time), then its parameters
+1. every instance: ``fmi2SetupExperiment`` (the start and the stop time), then its parameters
    (after the set-up, because some exporters reset their parameters there), then
    ``fmi2EnterInitializationMode``; each parameter is read back, and one that does not
    hold the value set is an error naming the FMU, the variable and both values;
@@ -150,14 +151,14 @@ class _NotFinite(RunError):
     that component (the first whose output is not finite: the others' came from it) and
     the output. ``tick``: the tick whose step gave it (0: initialisation)."""
 
-    def __init__(self, slot: _Slot, variable: str, value: float, tick: int, rate: float):
+    def __init__(self, slot: _Slot, variable: str, value: float, tick: int, time):
         harm = "a non-finite value would poison every component it reaches"
         if tick == 0:
             super().__init__(slot.name, f"its output {variable} is {value} in "
-                             f"initialisation ({harm})", 0.0, during="initialisation")
+                             f"initialisation ({harm})", time(0), during="initialisation")
         else:
             super().__init__(slot.name, f"its output {variable} is {value} at t = "
-                             f"{tick / rate:.6g} s ({harm})", (tick - slot.every) / rate)
+                             f"{time(tick):.6g} s ({harm})", time(tick - slot.every))
         self.tick = tick
 
 
@@ -170,13 +171,13 @@ def _not_finite(slot: _Slot, values) -> tuple[str, float] | None:
     return None
 
 
-def _check_outputs(slot: _Slot, values, tick: int, rate: float) -> None:
+def _check_outputs(slot: _Slot, values, tick: int, time) -> None:
     """Raise _NotFinite for the first NaN or infinite number among the outputs ``values``
-    just read from ``slot`` in ``tick``. The loops call it where a sum of the values is
+    just read from ``slot`` in ``tick`` (``time``: the scenario's, of a tick). The loops call it where a sum of the values is
     not finite (a NaN or an infinity among them, or finite ones too large to add)."""
     found = _not_finite(slot, values)
     if found is not None:
-        raise _NotFinite(slot, *found, tick, rate)
+        raise _NotFinite(slot, *found, tick, time)
 
 
 def _same(a, b) -> bool:
@@ -197,18 +198,18 @@ def _initialise(sc: Scenario, slots: list, cache: list, names: list) -> None:
         _exchange(sc, slots, cache, names, first)
     except RunError as exc:
         if first and exc.component != first[0][0].name:
-            raise _NotFinite(*first[0], 0, sc.rate_hz) from None
+            raise _NotFinite(*first[0], 0, sc.time) from None
         raise
     bad = [(s, *found) for s in slots
            for found in [_not_finite(s, cache[s.out_offset:s.out_offset + s.n_out])] if found]
     if bad:
-        raise _NotFinite(*(first[0] if first else bad[0]), 0, sc.rate_hz)
+        raise _NotFinite(*(first[0] if first else bad[0]), 0, sc.time)
 
 
 def _exchange(sc: Scenario, slots: list, cache: list, names: list, first: list) -> None:
     """_initialise's calls, noting in ``first`` the first output not finite."""
     for s in slots:
-        s.inst.setup(0.0, sc.stop_time)
+        s.inst.setup(sc.start_time, sc.stop_time)
         s.inst.set_parameters(s.comp.parameters)
     for s in slots:
         s.inst.enter_initialization()
@@ -423,7 +424,7 @@ def _run_compiled(sc: Scenario, fast, cache: list, recorder, observers,
                 slot, what, status = failure
                 if what is None:             # an output not finite, read in tick n + 1
                     _check_outputs(slot, fast.cache[slot.out_offset:slot.out_offset +
-                                                     slot.n_out].tolist(), n + 1, sc.rate_hz)
+                                                     slot.n_out].tolist(), n + 1, sc.time)
                 elif what == "fmi2DoStep":
                     slot.inst._fail(what, status, slot.inst._t)
                 else:                        # as each instance reports it in the Python loop
@@ -431,7 +432,7 @@ def _run_compiled(sc: Scenario, fast, cache: list, recorder, observers,
             if n - recorder.flushed >= FLUSH_ROWS:
                 recorder.check()
             for observe in observers:
-                observe(n, n / sc.rate_hz)
+                observe(n, sc.time(n))
     finally:
         cache[:] = fast.cache.tolist()
 
@@ -498,7 +499,6 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     columns = [f"{a}.{b}" for a, b in sc.record]
     data = np.full((sc.n_ticks + 1, len(rec_idx) + 1), np.nan)
     cache = list(start)
-    rate = sc.rate_hz
     recorder = _Recorder(cache, rec_idx, sink, data)
     observers = [recorder]
     if progress is not None:
@@ -511,7 +511,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     t0 = t_start = time.perf_counter()
     try:
         _initialise(sc, slots, cache, names)
-        data[0, 0] = 0.0
+        data[0, 0] = sc.time(0)
         data[0, 1:] = [cache[i] for i in rec_idx]
         setup_time_s += time.perf_counter() - t0
         if sink is not None:
@@ -529,7 +529,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         slow = compiled.why_not(slots, series, profile, sc.n_ticks, loop)
         if slow is None:
             t0 = clock()
-            fast = compiled.Plan(slots, plan, rec_idx, cache, sc.rate_hz, profile)
+            fast = compiled.Plan(slots, plan, rec_idx, cache, sc.clock, profile)
             setup_time_s += clock() - t0
             t_start = clock()
             counter = [0]
@@ -543,12 +543,13 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         else:
             period, series_at, ops_at = plan.period, plan.series, plan.ops
             latched: dict[int, tuple] = {}
+            a, b, c, s0 = sc.clock                 # tick n at (a + b * n) / c + s0
             t_start = clock()
             for n in range(sc.n_ticks):
                 p = n % period
                 for i, values in series_at[p]:
                     cache[i] = values[n]
-                t_next = (n + 1) / rate
+                t_next = (a + b * (n + 1)) / c + s0
                 for code, (slot, every, inputs, set_inputs, do_step, get_outputs, lo,
                            hi) in ops_at[p]:
                     if code == LATCH:
@@ -556,7 +557,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                         continue
                     if inputs is not None:
                         set_inputs(latched.pop(slot) if code == STEP_LATCHED else inputs(cache))
-                    t_begin = (n + 1 - every) / rate
+                    t_begin = (a + b * (n + 1 - every)) / c + s0
                     do_step(t_begin, t_next - t_begin)
                     if get_outputs is not None:
                         cache[lo:hi] = out = get_outputs()
@@ -565,7 +566,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                         except TypeError:                  # a String among them
                             suspect = True
                         if suspect:
-                            _check_outputs(slots[slot], out, n + 1, rate)
+                            _check_outputs(slots[slot], out, n + 1, sc.time)
                 n_done = n + 1
                 for observe in observers:
                     observe(n_done, t_next)
@@ -577,7 +578,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         reason = str(exc)
         interrupted = getattr(exc, "signum", None)
         if isinstance(exc, _NotFinite):
-            recorder.keep(exc.tick, exc.tick / rate)   # the row of the bad value is kept
+            recorder.keep(exc.tick, sc.time(exc.tick))   # the row of the bad value is kept
             n_done = exc.tick
         wall = time.perf_counter() - t_start
     finally:

@@ -83,7 +83,7 @@ def summary(res: RunResult, measure=None) -> dict:
     study's accuracy: :func:`master.study.metrics.accuracy`)."""
     sc = res.scenario
     stats = measure(res) if measure else {}
-    sim_time = float(sc.time(res.steps))
+    sim_time = float(sc.time(res.steps) - sc.time(0))     # simulated, from the start time
     ctrl = sc.component(sc.controller).label if sc.controller else None
     out = {
         "scenario": sc.name,

@@ -97,8 +97,11 @@ class MetricsSpec(Strict):
 class ScenarioSpec(Strict):
     name: str | None = None
     description: str | None = None
+    start_time: Finite = 0.0
     stop_time: Number = Field(gt=0, allow_inf_nan=False)
-    rate_hz: Number = Field(default=400.0, gt=0, allow_inf_nan=False)
+    #: the base tick as a rate (default 400 Hz) or as a step in seconds, not both
+    rate_hz: Number | None = Field(default=None, gt=0, allow_inf_nan=False)
+    step: Number | None = Field(default=None, gt=0, allow_inf_nan=False)
     seed: Seed = 0
     algorithm: Literal["gauss-seidel", "jacobi"] = "gauss-seidel"
     flavour: str | None = None
@@ -171,8 +174,8 @@ class Scenario:
     path: Path
     name: str
     stop_time: float
-    rate_hz: float              # the base tick's rate; tick n is at n / rate_hz exactly
-    step: float                 # base tick, s (1 / rate_hz)
+    rate_hz: float              # the base tick's rate (1 / step)
+    step: float                 # base tick, s
     n_ticks: int
     seed: int
     algorithm: str
@@ -187,11 +190,16 @@ class Scenario:
     description: str | None = None
     #: the dict the scenario was given as (before any transform)
     spec: dict = field(default_factory=dict, compare=False, repr=False)
+    start_time: float = 0.0
+    #: the clock: tick n is at ``(a + b * n) / c + s0`` (:func:`clock`)
+    clock: tuple[float, float, float, float] = (0.0, 1.0, 400.0, 0.0)
 
     def time(self, n):
-        """Communication point of tick ``n`` (an int or an integer array): ``n / rate_hz``,
-        the correctly rounded value of the exact instant, never an accumulated sum."""
-        return n / self.rate_hz
+        """Communication point of tick ``n`` (an int or an integer array): the correctly
+        rounded value of the exact instant start + n * step (:func:`clock`), never an
+        accumulated sum."""
+        a, b, c, s0 = self.clock
+        return (a + b * n) / c + s0
 
     def component(self, name: str) -> Component:
         return next(c for c in self.components if c.name == name)
@@ -555,6 +563,7 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict, source: dict,
     """The checked scenario, phase by phase (:class:`_Checker`); every problem of every
     phase is reported at once."""
     check = _Checker(spec, path, problems)
+    spec = check.spec                    # with its base tick's rate (_Checker.__init__)
     for name, cs in spec.components.items():
         check.component(name, cs)
     check.once_per_process()
@@ -568,12 +577,49 @@ def _resolve(spec: ScenarioSpec, path: Path, raw: dict, source: dict,
     comps = check.comps
     return Scenario(
         path=path, name=spec.name or path.stem, stop_time=spec.stop_time,
-        rate_hz=spec.rate_hz, step=1.0 / spec.rate_hz, n_ticks=int(round(check.n_ticks)),
+        start_time=spec.start_time, clock=check.clock,
+        rate_hz=spec.rate_hz, step=check.step, n_ticks=int(round(check.n_ticks)),
         seed=spec.seed, algorithm=spec.algorithm,
         controller=spec.controller if spec.controller in comps else None,
         components=tuple(comps.values()), connections=tuple(conns), record=record,
         reference=reference, actual=actual, window=window, inputs=tuple(given),
         description=spec.description, spec=source)
+
+
+def clock(start: float, step: float | None, rate_hz: float, n_ticks: int
+          ) -> tuple[float, float, float, float]:
+    """The clock of a run: ``(a, b, c, s0)``, tick n at ``(a + b * n) / c + s0``.
+
+    The start and the step are taken as the decimals they are written as (a step of 0.3 s
+    is 3/10 s; a rate of 400 Hz a step of 1/400 s), and tick n is the correctly rounded
+    double of the exact instant ``start + n * step``: with a common denominator c, the
+    integers ``a + b * n`` and c are exact doubles (below 2**53) and one division rounds
+    their quotient correctly, so 3 ticks of 0.1 s are at 0.3, where fmpy's
+    ``start + n * step`` gives 0.30000000000000004, and a start of 0 with a whole rate
+    gives ``n / rate_hz``, the clock of every earlier release. A rate that is not whole
+    (no exact step) keeps ``n / rate_hz + start``, and so does a clock whose integers would
+    not be exact doubles."""
+    from fractions import Fraction
+    from math import lcm
+
+    s = Fraction(repr(float(start)))
+    if step is not None:
+        h = Fraction(repr(float(step)))
+    elif float(rate_hz).is_integer():
+        h = Fraction(1, int(rate_hz))
+    else:
+        return 0.0, 1.0, float(rate_hz), float(start)
+    c = lcm(s.denominator, h.denominator)
+    a, b = int(s * c), int(h * c)
+    if max(abs(a) + abs(b) * max(n_ticks, 1), c) < 2 ** 53:
+        return float(a), float(b), float(c), 0.0
+    return 0.0, float(step or 1.0 / rate_hz), 1.0, float(start)
+
+
+def tick_times(clock_: tuple, n_ticks: int) -> np.ndarray:
+    """Every communication point of a run, ticks 0 to n_ticks (as ``Scenario.time``)."""
+    a, b, c, s0 = clock_
+    return (a + b * np.arange(n_ticks + 1, dtype=np.float64)) / c + s0
 
 
 def finite_number(value) -> bool:
@@ -612,11 +658,23 @@ class _Checker:
     on, so that one run of the checks reports them all."""
 
     def __init__(self, spec: ScenarioSpec, path: Path, problems: list[str]):
-        self.spec, self.where, self.base = spec, str(path), Path(path).parent
+        self.where, self.base = str(path), Path(path).parent
         self.problems = problems
         self.comps: dict[str, Component] = {}
         self.fed: dict[tuple[str, str], str] = {}     # input -> the output that feeds it
-        self.n_ticks = spec.stop_time * spec.rate_hz
+        if spec.rate_hz is not None and spec.step is not None:
+            self.say("step", f"give the base tick as rate_hz ({spec.rate_hz:g} Hz) or as "
+                     f"step ({spec.step:g} s), not both")
+        if spec.stop_time <= spec.start_time:
+            self.say("stop_time", f"expected a stop time after the start time "
+                     f"({spec.start_time:g} s) instead of {spec.stop_time:g} s")
+        self.step, rate = ((spec.step, 1.0 / spec.step) if spec.step is not None else
+                           (1.0 / (spec.rate_hz or 400.0), spec.rate_hz or 400.0))
+        # the spec with its rate: the checks below read it there
+        self.spec = spec = spec.model_copy(update={"rate_hz": rate})
+        self.n_ticks = (spec.stop_time - spec.start_time) / self.step
+        self.clock = clock(spec.start_time, spec.step, spec.rate_hz,
+                           int(round(self.n_ticks)) if self.n_ticks < MAX_TICKS else 0)
 
     def say(self, key: str, text: str) -> None:
         self.problems.append(f"{self.where}: {key}: {text}")
@@ -856,11 +914,13 @@ class _Checker:
                              "its steps, so the error would be measured against stale "
                              f"values; step {cname} at the base rate (remove its rate_hz)")
         if m is None:
-            return reference, actual, (0.0, spec.stop_time)
+            return reference, actual, (spec.start_time, spec.stop_time)
         lo, hi = self._bound(m.window[0], 0), self._bound(m.window[1], 1)
-        if lo is not None and hi is not None and not (0.0 <= lo < hi <= spec.stop_time + 1e-12):
-            self.say("metrics.window", f"expected 0 <= start < end <= stop_time "
-                     f"({spec.stop_time:g} s) instead of [{lo:g}, {hi:g}] s"
+        if lo is not None and hi is not None and not (
+                spec.start_time <= lo < hi <= spec.stop_time + 1e-12):
+            self.say("metrics.window", f"expected start_time <= start < end <= stop_time "
+                     f"({spec.start_time:g}, {spec.stop_time:g} s) instead of "
+                     f"[{lo:g}, {hi:g}] s"
                      + (f" (from {list(m.window)})" if any(isinstance(b, str)
                                                            for b in m.window) else ""))
         return reference, actual, (lo, hi)
@@ -868,7 +928,7 @@ class _Checker:
     def _bound(self, value, i: int) -> float | None:
         """A window bound: a number (s), null (the stop time) or a component's parameter."""
         if value is None:
-            return self.spec.stop_time if i == 1 else 0.0
+            return self.spec.stop_time if i == 1 else self.spec.start_time
         if not isinstance(value, str):
             return float(value)
         key = f"metrics.window[{i}]"
@@ -894,7 +954,7 @@ class _Checker:
         time and the rate: their product may be beyond a double's range)."""
         spec, n = self.spec, self.n_ticks
         if n > MAX_TICKS:
-            run = f"{spec.stop_time:g} s at {spec.rate_hz:g} Hz"
+            run = f"{spec.stop_time - spec.start_time:g} s at {spec.rate_hz:g} Hz"
             if math.isfinite(n):
                 count = f"{n:,.0f}" if n < 1e15 else f"{n:.3g}"
                 self.say("stop_time", f"{run} is {count} ticks, more than the "
@@ -908,8 +968,11 @@ class _Checker:
                      f"{n * (n_record + 1):,.0f} values, more than the {MAX_RECORDED:,} a run "
                      "may keep; record fewer (record: [...]) or shorten stop_time")
         if abs(n - round(n)) > 1e-6:
-            self.say("stop_time", f"{spec.stop_time:g} s is not a whole number of base ticks "
-                     f"of 1/{spec.rate_hz:g} s")
+            run = (f"{spec.stop_time:g} s" if not spec.start_time else
+                   f"{spec.start_time:g} to {spec.stop_time:g} s")
+            self.say("stop_time", f"{run} is not a whole number of base ticks "
+                     f"of {self.step:g} s" if spec.step is not None else
+                     f"{run} is not a whole number of base ticks of 1/{spec.rate_hz:g} s")
 
 
 def _out_of_range(var: Variable, value) -> str:
@@ -977,7 +1040,8 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
         problems.append(f"{key}.interpolation: {var.type} input: expected 'hold' (values "
                         "between samples cannot be interpolated)")
         return None
-    if spec.stop_time * spec.rate_hz > MAX_TICKS:
+    n_ticks = (spec.stop_time - spec.start_time) * spec.rate_hz
+    if not n_ticks <= MAX_TICKS:
         return None                       # the run's length is refused on its own
     path = (base / value.file).resolve()
     where = f"{key}.file: {path}"
@@ -1007,11 +1071,13 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
     if np.any(np.diff(t) <= 0):
         problems.append(f"{where}: the {value.time!r} column must increase strictly")
         return None
-    if t[0] > 0.0 or t[-1] < spec.stop_time:
+    if t[0] > spec.start_time or t[-1] < spec.stop_time:
         problems.append(f"{where}: the series covers {t[0]:g} to {t[-1]:g} s, not the run's "
-                        f"0 to {spec.stop_time:g} s (values are not extrapolated)")
+                        f"{spec.start_time:g} to {spec.stop_time:g} s (values are not "
+                        "extrapolated)")
         return None
-    ticks = np.arange(int(round(spec.stop_time * spec.rate_hz)) + 1) / spec.rate_hz
+    ticks = tick_times(clock(spec.start_time, spec.step, spec.rate_hz, int(round(n_ticks))),
+                       int(round(n_ticks)))
     if value.interpolation == "linear":
         samples = np.interp(ticks, t, v)
     else:                                   # the last sample at or before each tick

@@ -178,7 +178,8 @@ def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = T
         out.append("      </ssd:Connection>")
     out.append("    </ssd:Connections>")
     out.append("  </ssd:System>")
-    out.append(f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{sc.stop_time!r}">')
+    out.append(f'  <ssd:DefaultExperiment startTime="{float(sc.start_time)!r}" '
+               f'stopTime="{sc.stop_time!r}">')
     out.append("    <ssd:Annotations>")
     out.append('      <ssc:Annotation type="com.opensimulationplatform">')
     out.append(f'        <osp:Algorithm><osp:FixedStepAlgorithm baseStepSize="{sc.step!r}"/>'

@@ -15,7 +15,7 @@ is either honoured or refused with an error naming it; none is dropped. Honoured
   or ``ssc:BooleanMappingTransformation``, and the conversion between the units of its two
   connectors (``ssd:Units``: factor and offset to the SI base unit) unless
   ``suppressUnitConversion``;
-- ``ssd:DefaultExperiment`` (start time 0, the stop time) and its OSP
+- ``ssd:DefaultExperiment`` (the start and the stop time) and its OSP
   ``FixedStepAlgorithm`` annotation (the base step);
 - our own study annotation (type :data:`STUDY`, which :mod:`master.interop.ssp` writes
   under ``ssd:DefaultExperiment``): the scenario's name, base rate, controller and
@@ -568,10 +568,8 @@ def read_package(ssp: Path, workdir: Path | None = None, step: float | None = No
         conns.append(text if len(item) == 2 else item)
 
     exp = root.find("ssd:DefaultExperiment", NS)
-    if exp is not None and r.number(exp.get("startTime"), "ssd:DefaultExperiment", "startTime",
-                                    default="0") != 0.0:
-        r.refuse("ssd:DefaultExperiment", f"startTime {exp.get('startTime')}: this master "
-                                          "starts every run at 0")
+    start_time = (r.number(exp.get("startTime"), "ssd:DefaultExperiment", "startTime",
+                           default="0") if exp is not None else 0.0)
     stop = exp.get("stopTime") if exp is not None else None
     package_stop = (r.number(stop, "ssd:DefaultExperiment", "stopTime", positive=True)
                     if stop is not None else None)
@@ -597,7 +595,8 @@ def read_package(ssp: Path, workdir: Path | None = None, step: float | None = No
         rate_hz = 1.0 / base_step
     else:
         raise ScenarioError(f"{where}: no fixed step in the package; give --step")
-    raw = {"name": root.get("name") or ssp.stem, "stop_time": stop_time,
+    raw = {"name": root.get("name") or ssp.stem, "start_time": start_time,
+           "stop_time": stop_time,
            "rate_hz": rate_hz, "algorithm": algorithm, "components": comps,
            "connections": conns}
     if study is not None:
