@@ -220,10 +220,11 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
     fmu_dir = _folder(fmu_dir, "fmu_dir") if fmu_dir is not None else None
     times = {k: _time(v, k) for k, v in (("start_time", start_time), ("stop_time", stop_time),
                                          ("step", step))}
-    if isinstance(source, _scenario.Scenario) and (overrides or any(
-            v is not None for v in times.values())):
-        raise InputError("overrides, start_time, stop_time, step: they apply to a file or a "
-                         "dict, not to a loaded Scenario")
+    if isinstance(source, _scenario.Scenario):
+        given = [k for k, v in (("overrides", overrides), *times.items()) if v]
+        if given:
+            raise InputError(f"{', '.join(given)}: they apply to a file or a dict, not to a "
+                             "loaded Scenario")
     is_fmu = isinstance(source, (str, Path)) and str(source).lower().endswith(".fmu")
     if not is_fmu:
         given = [k for k, v in (("values", values), ("input", input), ("output", output))

@@ -9,6 +9,7 @@ libcosim is measured with Jacobi stepping (its semantics), to 1e-12 relative or 
 """
 from __future__ import annotations
 
+import csv
 import json
 import subprocess
 import sys
@@ -311,6 +312,22 @@ def ssd_package(tmp: Path, probes, body_edit, name="edited") -> Path:
     return rewrite_zip(pkg, tmp / f"{name}.ssp", "SystemStructure.ssd", body_edit)
 
 
+def test_import_starts_the_run_at_the_packages_start_time(probes, tmp_path):
+    """An ssd:DefaultExperiment startTime is the run's start (it was refused while every
+    run started at 0): the probe's steps start at 0.5 s, as the package says."""
+    raw = system(probes, {"a": CHAIN["a"], "b": CHAIN["b"]}, ["a.y -> b.u"], stop=1.5,
+                 start_time=0.5)
+    pkg = ssp.export(S.from_dict(raw, tmp_path / "probes.yaml"), tmp_path / "late.ssp")
+    with zipfile.ZipFile(pkg) as z:
+        assert 'startTime="0.5" stopTime="1.5"' in z.read("SystemStructure.ssd").decode()
+    proc = run_cli("import", str(pkg), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    with open(tmp_path / "out" / "results.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [float(r["time"]) for r in rows] == [(5 + k) / 10 for k in range(11)]
+    assert [float(r["b.t_seen"]) for r in rows[1:]] == [(5 + k) / 10 for k in range(10)]
+
+
 UNITS = ('<ssd:Units><ssc:Unit name="mm"><ssc:BaseUnit m="1" factor="0.001"/></ssc:Unit>'
          '<ssc:Unit name="m"><ssc:BaseUnit m="1"/></ssc:Unit></ssd:Units>')
 
@@ -346,7 +363,6 @@ def test_import_converts_between_connector_units(probes, tmp_path):
      "ssc:EnumerationMappingTransformation"),
     (lambda t: t.replace("</ssd:Elements>", '<ssd:System name="inner"/></ssd:Elements>'),
      "ssd:System elements"),
-    (lambda t: t.replace('startTime="0.0"', 'startTime="1.0"'), "startTime 1.0"),
     (lambda t: t.replace("<ssd:Connections>", "<ssd:SignalDictionaries/><ssd:Connections>"),
      "ssd:SignalDictionaries"),
     (lambda t: t.replace("<ssd:Connections>", "<ssd:Frobnicate/><ssd:Connections>"),
