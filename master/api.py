@@ -221,7 +221,8 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
     times = {k: _time(v, k) for k, v in (("start_time", start_time), ("stop_time", stop_time),
                                          ("step", step))}
     if isinstance(source, _scenario.Scenario):
-        given = [k for k, v in (("overrides", overrides), *times.items()) if v]
+        given = (["overrides"] if overrides else []) + [k for k, v in times.items()
+                                                        if v is not None]
         if given:
             raise InputError(f"{', '.join(given)}: they apply to a file or a dict, not to a "
                              "loaded Scenario")
