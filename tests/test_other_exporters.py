@@ -237,7 +237,7 @@ def test_an_input_follows_a_csv_series(probes, tmp_path, interpolation):
 
 @pytest.mark.parametrize("inputs, problem", [
     ({"u": {"file": "u.csv", "column": "cmd"}}, "has no column 'cmd' (did you mean 'command'?)"),
-    ({"u": {"file": "short.csv", "column": "command"}}, "covers 0 to 0.5 s, not the run's 0 to 1 s"),
+    ({"u": {"file": "short.csv", "column": "command"}}, "column must not decrease (0.5 then 0.2 s"),
     ({"u": {"file": "missing.csv", "column": "command"}}, "cannot read it"),
     ({"y": 1.0}, "inputs.y: is an output, not an input"),
     ({"gain": 1.0}, "inputs.gain: is a parameter, not an input; set it under parameters"),
@@ -245,7 +245,7 @@ def test_an_input_follows_a_csv_series(probes, tmp_path, interpolation):
 ])
 def test_bad_input_values_are_refused(probes, tmp_path, inputs, problem):
     (tmp_path / "u.csv").write_text("time,command\n0,1\n1,2\n")
-    (tmp_path / "short.csv").write_text("time,command\n0,1\n0.5,2\n")
+    (tmp_path / "short.csv").write_text("time,command\n0,1\n0.5,2\n0.2,3\n")
     raw = system(probes, {"p": ("plain", {"inputs": inputs})})
     proc, out = cli_run(raw, tmp_path, name="bad")
     assert proc.returncode == 2, proc.stdout + proc.stderr

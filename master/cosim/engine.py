@@ -480,7 +480,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         if given.values is None:
             start.append(given.constant)
         else:
-            start.append(given.values[0])
+            start.append(given.values[0] if given.initial is None else given.initial)
             series.append((len(start) - 1, given.values, every_of[given.component]))
 
     slots = []

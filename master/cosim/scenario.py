@@ -164,6 +164,9 @@ class InputValue:
     constant: float | int | bool | None
     values: tuple | None = None
     source: str = ""                # how the scenario gave it, for messages and tables
+    #: a series' value in initialisation mode, where it differs from ``values[0]`` (the
+    #: value before a step change at the start time: see :func:`series_samples`)
+    initial: float | int | bool | None = None
 
 
 @dataclass(frozen=True)
@@ -973,8 +976,9 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
             return None
         constant = {"Real": float, "Integer": int, "Boolean": bool}[var.type](value)
         return InputValue(comp, vname, constant, source=shown(constant))
-    if var.type != "Real" and value.interpolation != "hold":
-        problems.append(f"{key}.interpolation: {var.type} input: expected 'hold' (values "
+    if value.interpolation != "hold" and (var.type != "Real" or var.variability == "discrete"):
+        kind = "discrete Real" if var.type == "Real" else var.type
+        problems.append(f"{key}.interpolation: {kind} input: expected 'hold' (values "
                         "between samples cannot be interpolated)")
         return None
     if spec.stop_time * spec.rate_hz > MAX_TICKS:
@@ -1004,30 +1008,90 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
     if len(t) == 0 or not np.all(np.isfinite(t)) or not np.all(np.isfinite(v)):
         problems.append(f"{where}: expected finite numbers, at least one row")
         return None
-    if np.any(np.diff(t) <= 0):
-        problems.append(f"{where}: the {value.time!r} column must increase strictly")
+    if np.any(np.diff(t) < 0):
+        k = int(np.flatnonzero(np.diff(t) < 0)[0])
+        problems.append(f"{where}: the {value.time!r} column must not decrease ({t[k]:g} then "
+                        f"{t[k + 1]:g} s on rows {k + 2} and {k + 3}; a repeated time is a "
+                        "step change)")
         return None
-    if t[0] > 0.0 or t[-1] < spec.stop_time:
-        problems.append(f"{where}: the series covers {t[0]:g} to {t[-1]:g} s, not the run's "
-                        f"0 to {spec.stop_time:g} s (values are not extrapolated)")
+    if var.type == "Integer" and not np.all(v == np.round(v)):
+        problems.append(f"{where}: Integer input: expected whole numbers in "
+                        f"{value.column!r}")
+        return None
+    if var.type == "Boolean" and not np.all((v == 0) | (v == 1)):
+        problems.append(f"{where}: Boolean input: expected 0 or 1 in {value.column!r}")
         return None
     ticks = np.arange(int(round(spec.stop_time * spec.rate_hz)) + 1) / spec.rate_hz
-    if value.interpolation == "linear":
-        samples = np.interp(ticks, t, v)
-    else:                                   # the last sample at or before each tick
-        samples = v[np.searchsorted(t, ticks, side="right") - 1]
-    if var.type == "Integer":
-        if not np.all(samples == np.round(samples)):
-            problems.append(f"{where}: Integer input: expected whole numbers in "
-                            f"{value.column!r}")
-            return None
-        values = tuple(int(x) for x in samples)
-    elif var.type == "Boolean":
-        values = tuple(bool(x) for x in samples)
-    else:
-        values = tuple(float(x) for x in samples)
+    first, samples = series_samples(t, v, ticks, value.interpolation == "hold")
+    cast = {"Integer": int, "Boolean": bool}.get(var.type, float)
+    values = tuple(cast(x) for x in samples)
+    initial = None if first == samples[0] else cast(first)
     return InputValue(comp, vname, None, values,
-                      source=f"{value.file}:{value.column} ({value.interpolation})")
+                      source=f"{value.file}:{value.column} ({value.interpolation})",
+                      initial=initial)
+
+
+def series_samples(t, v, ticks, hold: bool):
+    """(the value in initialisation mode, the value for the step from each tick) of the
+    series ``t``, ``v`` (times not decreasing) at the tick times ``ticks``, as fmpy's
+    ``Input`` gives them to an FMI 2.0 co-simulation FMU (``simulate_fmu(input=...)``):
+    ``apply(start)`` in initialisation mode, ``apply(t_n, after_event=True)`` before the
+    step from t_n. Doing exactly what fmpy does is the point: a user moving a run from
+    fmpy to this master gets the same inputs, step changes and ends included.
+
+    That is: a repeated time is a step change; the step from that tick takes the last of
+    its rows (initialisation the first). Times are compared as fmpy does, with
+    ``math.isclose`` (relative 1e-9), so a tick within that of a row counts as at it.
+    Before or at the first row's time the first row holds (so a step change at the very
+    first time applies from the next tick on, as in fmpy), and past the last row the last.
+    ``hold``: fmpy's discrete inputs (the last row at or before the tick); otherwise its
+    continuous ones, linear between rows with fmpy's weights (bit for bit)."""
+    t = np.asarray(t, dtype=float)
+    v = np.asarray(v, dtype=float)
+    ticks = np.asarray(ticks, dtype=float)
+    return _fmpy_input(t, v, ticks[:1], hold, False)[0], _fmpy_input(t, v, ticks, hold, True)
+
+
+def _isclose(a, b):
+    """``math.isclose(a, b)`` with its defaults (fmpy's comparison of times), elementwise
+    on finite arrays."""
+    return (a == b) | (np.abs(a - b) <= 1e-9 * np.maximum(np.abs(a), np.abs(b)))
+
+
+def _fmpy_input(t, v, at, hold: bool, after_event: bool):
+    """fmpy 0.3.32's ``Input.interpolate(time, t, table, discrete=hold, after_event)`` at
+    each time of ``at``, vectorised (its loops over equal times run once per row of the
+    longest run of them)."""
+    n = len(t)
+    if n < 2:
+        return np.full(len(at), v[0])
+    i0 = np.searchsorted(t, at)                   # fmpy's left insertion index
+    out = np.where(i0 == 0, v[0], v[-1])          # hold the first value, or the last
+    inside = (i0 > 0) & (i0 < n)
+    if hold:
+        i = i0 - 1
+        go = inside & after_event
+        while go.any():
+            j = np.minimum(i + 1, n - 1)
+            go &= (i + 1 < n) & ((t[j] < at) | _isclose(at, t[j]))
+            i = i + go
+        out[inside] = v[i[inside]]
+        return out
+    k = np.minimum(i0, n - 1)
+    event = inside & (i0 < n - 1) & _isclose(at, t[k]) & _isclose(t[k], t[np.minimum(k + 1,
+                                                                                       n - 1)])
+    go = event & after_event
+    while go.any():
+        go &= (k < n - 1) & _isclose(t[k], t[np.minimum(k + 1, n - 1)])
+        k = k + go
+    out[event] = v[k[event]]
+    mid = inside & ~event
+    a = i0[mid] - 1
+    t0, t1 = t[a], t[a + 1]
+    w0 = (t1 - at[mid]) / (t1 - t0)
+    w1 = 1 - w0
+    out[mid] = w0 * v[a] + w1 * v[a + 1]
+    return out
 
 
 def label(kind: str | None, fmu_path: Path | None) -> str:
