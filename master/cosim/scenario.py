@@ -1078,11 +1078,14 @@ def _fmpy_input(t, v, at, hold: bool, after_event: bool):
         out[inside] = v[i[inside]]
         return out
     k = np.minimum(i0, n - 1)
-    event = inside & (i0 < n - 1) & _isclose(at, t[k]) & _isclose(t[k], t[np.minimum(k + 1,
-                                                                                       n - 1)])
+
+    def repeated(k):                              # the next row has the same time
+        return (k < n - 1) & _isclose(t[k], t[np.minimum(k + 1, n - 1)])
+
+    event = inside & _isclose(at, t[k]) & repeated(k)
     go = event & after_event
-    while go.any():
-        go &= (k < n - 1) & _isclose(t[k], t[np.minimum(k + 1, n - 1)])
+    while go.any():                               # after the event: the group's last row
+        go &= repeated(k)
         k = k + go
     out[event] = v[k[event]]
     mid = inside & ~event
