@@ -128,6 +128,13 @@ def build_dahlquist(root: Path, fmi3: bool = False) -> Path:
     return _build(root, "c_dahlquist3" if fmi3 else "c_dahlquist")
 
 
+def build_enum(root: Path) -> Path:
+    """Compile and pack the c_enum FMU under ``root``: Enumeration variables (a
+    TypeDefinitions type Mode, items Idle = 1, Run = 2, Fault = 7) beside an Integer and a
+    Real (see c_fmu/c_enum.c); its path (fails if gcc warns)."""
+    return _build(root, "c_enum")
+
+
 def build_hostile(root: Path) -> Path:
     """Compile and pack the c_hostile FMU under ``root``: its parameters ``fault`` and
     ``at`` choose how and when its step misbehaves (spin, junk on its file descriptors;

@@ -114,8 +114,9 @@ def run_ecos(ssp: Path, step: float, steps: int) -> tuple[list[str], list[list]]
     import shutil
     import tempfile
 
+    # an Enumeration output is read as the Integer FMI exchanges it as (its item's value)
     cols = [(f"{c}.{v}", f"{c}::{v}", t) for c, v, t in outputs(ssp)
-            if t in ("Real", "Integer")]
+            if t in ("Real", "Integer", "Enumeration")]
     # ecos unpacks the package into the temporary folder and leaves it there: note what
     # is there now, to remove what it adds
     pattern = str(Path(tempfile.gettempdir()) / "ecos_*")

@@ -32,7 +32,7 @@ from xml.sax.saxutils import quoteattr
 from master.library import build
 from master.cosim import scenario
 from master.cosim.errors import ScenarioError
-from master.interop.ssp_import import STUDY, STUDY_NS, STUDY_VERSION
+from master.interop.ssp_import import STUDY, STUDY_NS, STUDY_VERSION, enumerations
 
 NS = {
     "ssd": "http://ssp-standard.org/SSP1/SystemStructureDescription",
@@ -73,17 +73,84 @@ def _values(sc: scenario.Scenario, comp: scenario.Component) -> dict:
     return out
 
 
+class _Enumerations:
+    """The SSD's ``ssd:Enumerations``: one ``ssc:Enumeration`` (its items, from the FMU's
+    TypeDefinitions) per distinct declared type of the components' Enumeration variables.
+    SSP 1.0 types an Enumeration connector as ``ssc:Enumeration name=...`` referring to it,
+    and gives an Enumeration value as ``ssv:Enumeration`` with the item's name: an
+    Enumeration written as an Integer is a variable of another type to a tool that reads
+    the FMU (ecos then finds no Integer of that name and stops). Two FMUs whose types share
+    a name but not their items get two names (the second prefixed with its component).
+
+    An Enumeration variable gets a connector only where the system uses it (a connection
+    or a value): the standard asks only for the connectors connections refer to, and the
+    tools measured here cannot run any (libcosim 0.0.6 aborts on an ssc:Enumeration
+    connector, "Don't know how to handle Enumeration type!"; ecos 0.7.2 reads no FMI 2.0
+    Enumeration variable), so an unused one would stop them for nothing."""
+
+    def __init__(self, sc: scenario.Scenario):
+        self.of: dict[tuple[str, str], tuple[str, tuple]] = {}   # (comp, var) -> (name, items)
+        self.defined: dict[str, tuple] = {}                     # name -> items
+        for comp in sc.components:
+            for var, (tname, items) in enumerations(comp.fmu_path).items():
+                name = tname
+                if self.defined.get(name, items) != items:
+                    name = f"{comp.name}.{tname}"
+                self.defined[name] = items
+                self.of[(comp.name, var)] = (name, items)
+
+    def item(self, sc, comp, var: str, value) -> str:
+        """The name of the item whose value the scenario gives (refused if none has it)."""
+        name, items = self.of[(comp.name, var)]
+        for iname, ivalue in items:
+            if ivalue == value:
+                return iname
+        raise ScenarioError(
+            f"{sc.path}: components.{comp.name}: {var} = {value!r} is no item of its "
+            f"Enumeration type {name!r} (expected one of "
+            + ", ".join(f"{n} = {v}" for n, v in items) + "); SSP gives it by item name")
+
+    def block(self, names, indent: str, prefix: str) -> list[str]:
+        """The definitions ``names`` as an ``<prefix>:Enumerations`` element (none: [])."""
+        if not names:
+            return []
+        out = [f"{indent}<{prefix}:Enumerations>"]
+        for name in names:
+            out.append(f"{indent}  <ssc:Enumeration name={quoteattr(name)}>")
+            out += [f"{indent}    <ssc:Item name={quoteattr(i)} value=\"{v}\"/>"
+                    for i, v in self.defined[name]]
+            out.append(f"{indent}  </ssc:Enumeration>")
+        out.append(f"{indent}</{prefix}:Enumerations>")
+        return out
+
+
 def parameter_set(comp: scenario.Component, name: str, indent: str, standalone=False,
-                  values: dict | None = None) -> str:
+                  values: dict | None = None, enums: _Enumerations | None = None,
+                  sc: scenario.Scenario | None = None) -> str:
+    """One ``ssv:ParameterSet``; an Enumeration variable's value is written as
+    ``ssv:Enumeration`` with its item's name and its type's name (a standalone .ssv file
+    carries the definitions it names in its own ``ssv:Enumerations``, as the standard has
+    a name refer to the Enumerations of the file's root element)."""
     ns = "".join(f' xmlns:{k}="{v}"' for k, v in NS.items() if k in ("ssv", "ssc")) \
         if standalone else ""
     lines = [f'{indent}<ssv:ParameterSet version="1.0" name={quoteattr(name)}{ns}>',
              f"{indent}  <ssv:Parameters>"]
+    used = []
     for pname, value in (comp.parameters if values is None else values).items():
+        if enums is not None and (comp.name, pname) in enums.of:
+            ename = enums.of[(comp.name, pname)][0]
+            used += [ename] if ename not in used else []
+            lines.append(f"{indent}    <ssv:Parameter name={quoteattr(pname)}>"
+                         f"<ssv:Enumeration value={quoteattr(enums.item(sc, comp, pname, value))}"
+                         f" name={quoteattr(ename)}/></ssv:Parameter>")
+            continue
         vtype = _TYPES[comp.variables[pname].type]
         lines.append(f"{indent}    <ssv:Parameter name={quoteattr(pname)}>"
                      f"<ssv:{vtype} value={quoteattr(_value(vtype, value))}/></ssv:Parameter>")
-    lines += [f"{indent}  </ssv:Parameters>", f"{indent}</ssv:ParameterSet>"]
+    lines.append(f"{indent}  </ssv:Parameters>")
+    if standalone and enums is not None:
+        lines += enums.block(used, indent + "  ", "ssv")
+    lines.append(f"{indent}</ssv:ParameterSet>")
     return "\n".join(lines)
 
 
@@ -117,6 +184,8 @@ def study(sc: scenario.Scenario, indent: str) -> list[str]:
 def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = True) -> str:
     used = {(c.src, c.src_var) for c in sc.connections} | \
            {(c.dst, c.dst_var) for c in sc.connections}
+    enums = _Enumerations(sc)
+    named: set[str] = set()       # the Enumerations the connectors name
     out = ['<?xml version="1.0" encoding="UTF-8"?>',
            '<ssd:SystemStructureDescription version="1.0" name=' + quoteattr(sc.name)
            + "".join(f'\n    xmlns:{k}="{v}"' for k, v in NS.items()) + ">",
@@ -131,11 +200,15 @@ def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = T
         for v in comp.variables.values():
             if v.causality not in ("input", "output", "parameter"):
                 continue
-            if not all_connectors and (comp.name, v.name) not in used \
-                    and v.name not in values:
-                continue
+            if (not all_connectors or (comp.name, v.name) in enums.of) \
+                    and (comp.name, v.name) not in used and v.name not in values:
+                continue      # an Enumeration only where used: see _Enumerations
+            if (comp.name, v.name) in enums.of:
+                named.add(enums.of[(comp.name, v.name)][0])
+            typed = (f"<ssc:Enumeration name={quoteattr(enums.of[(comp.name, v.name)][0])}/>"
+                     if (comp.name, v.name) in enums.of else f"<ssc:{_TYPES[v.type]}/>")
             out.append(f"          <ssd:Connector name={quoteattr(v.name)} "
-                       f'kind="{v.causality}"><ssc:{_TYPES[v.type]}/></ssd:Connector>')
+                       f'kind="{v.causality}">{typed}</ssd:Connector>')
         out.append("        </ssd:Connectors>")
         if values:
             out.append("        <ssd:ParameterBindings>")
@@ -144,7 +217,8 @@ def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = T
             else:
                 out.append("          <ssd:ParameterBinding>")
                 out.append("            <ssd:ParameterValues>")
-                out.append(parameter_set(comp, PARAMETER_SET, " " * 14, values=values))
+                out.append(parameter_set(comp, PARAMETER_SET, " " * 14, values=values,
+                                         enums=enums, sc=sc))
                 out.append("            </ssd:ParameterValues>")
                 out.append("          </ssd:ParameterBinding>")
             out.append("        </ssd:ParameterBindings>")
@@ -178,6 +252,8 @@ def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = T
         out.append("      </ssd:Connection>")
     out.append("    </ssd:Connections>")
     out.append("  </ssd:System>")
+    # after the system, as SSP 1.0 orders the root's children
+    out += enums.block([n for n in enums.defined if n in named], "  ", "ssd")
     out.append(f'  <ssd:DefaultExperiment startTime="0.0" stopTime="{sc.stop_time!r}">')
     out.append("    <ssd:Annotations>")
     out.append('      <ssc:Annotation type="com.opensimulationplatform">')
@@ -202,6 +278,10 @@ def export(sc: scenario.Scenario, out_path, ssv_files: bool = False,
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
     text = ssd(sc, ssv_files, all_connectors)     # refuses what SSP cannot say, first
+    enums = _Enumerations(sc)
+    ssvs = {comp.name: parameter_set(comp, PARAMETER_SET, "", True, values, enums, sc)
+            for comp in sc.components for values in [_values(sc, comp)]
+            if ssv_files and values}                  # refused (an item) before writing
     with zipfile.ZipFile(out_path, "w", zipfile.ZIP_DEFLATED) as z:
         z.writestr("SystemStructure.ssd", text)
         for comp in sc.components:
@@ -209,9 +289,7 @@ def export(sc: scenario.Scenario, out_path, ssv_files: bool = False,
                 comp.kind, fmu_dir, comp.flavour, report)
             # FMUs are stored uncompressed: they are zips already
             z.write(fmu, f"resources/{comp.name}.fmu", compress_type=zipfile.ZIP_STORED)
-            values = _values(sc, comp)
-            if ssv_files and values:
+            if comp.name in ssvs:
                 z.writestr(f"resources/{comp.name}.ssv",
-                           '<?xml version="1.0" encoding="UTF-8"?>\n'
-                           + parameter_set(comp, PARAMETER_SET, "", True, values) + "\n")
+                           '<?xml version="1.0" encoding="UTF-8"?>\n' + ssvs[comp.name] + "\n")
     return out_path

@@ -3,6 +3,9 @@
 Read whole: every element of ``SystemStructure.ssd`` (and of the ``.ssv`` files it binds)
 is either honoured or refused with an error naming it; none is dropped. Honoured:
 
+- ``ssc:Enumeration`` connectors and ``ssv:Enumeration`` values (an item's name), by the
+  item mapping of the FMU variable's declared type, after checking that the Enumeration the
+  SSD or .ssv defines under that name has the same items and numbers;
 - ``ssd:Component`` whose source is an FMU (in the package or a path relative to it), in
   document order (the stepping order), with its ``ssd:Connectors`` (type and unit) and the
   Open Simulation Platform ``StepSizeHint`` annotation (the component's rate);
@@ -29,7 +32,7 @@ is either honoured or refused with an error naming it; none is dropped. Honoured
 Refused with the element named: nested systems, signal dictionaries, system connectors and
 system-level parameter bindings, ``ssd:ParameterMapping``, binding prefixes, component
 sources that are not FMU files (``proxyfmu://`` remote FMUs among them), model exchange
-implementations, enumeration and binary values, a transformation on a connection that
+implementations, binary values and arrays, a transformation on a connection that
 also converts units, a start time other than 0. The system runs in Jacobi stepping, the
 semantics of the tools that write SSP, unless told otherwise.
 """
@@ -84,11 +87,14 @@ class _Reader:
         self.where = f"{package}: {name}"
         self.base = base
         self.units: dict[str, tuple[tuple, float, float]] = {}
+        #: the file's Enumerations: name -> ((item name, value), ...)
+        self.enums: dict[str, tuple[tuple[str, int], ...]] = {}
 
     def member(self, name: str) -> "_Reader":
         """A reader of the package's file ``name`` (an .ssv it binds), sharing the units."""
         other = copy.copy(self)
         other.where = f"{self.package}: {name}"
+        other.enums = dict(self.enums)      # its own ssv:Enumerations add to the SSD's
         return other
 
     def inside(self, src: str, at: str) -> Path:
@@ -180,6 +186,44 @@ class _Reader:
             self.refuse(at, f"units {src!r} and {dst!r} are not of the same quantity")
         return f1 / f2, (o1 - o2) / f2
 
+    # -- enumerations -------------------------------------------------------------------
+    def read_enums(self, e, at: str) -> None:
+        """An ssd:Enumerations or ssv:Enumerations element: each ssc:Enumeration's items
+        (a name and an integer value each), refused where one is missing or not a number."""
+        for en in self.children(e, at, {"ssc:Enumeration"}):
+            name = en.get("name")
+            eat = f"{at}: ssc:Enumeration {name!r}"
+            if not name:
+                self.refuse(at, "an ssc:Enumeration has no name")
+            items = []
+            for it in self.children(en, eat, {"ssc:Item"}):
+                try:
+                    items.append((it.get("name"), int(it.get("value"))))
+                except (TypeError, ValueError):
+                    self.refuse(eat, f"ssc:Item name={it.get('name')!r} value="
+                                     f"{it.get('value')!r}: expected a name and an integer")
+                if not it.get("name"):
+                    self.refuse(eat, "an ssc:Item has no name")
+            if not items:
+                self.refuse(eat, "it has no ssc:Item")
+            self.enums[name] = tuple(items)
+
+    def enum_agrees(self, name: str, fmu_enum, at: str, what: str) -> None:
+        """Refuses the Enumeration ``name`` (of this file) unless it is defined and its items
+        are those of the FMU variable's type ``fmu_enum`` ((type, items), None: the variable
+        is no Enumeration): the FMU's numbers are what is exchanged, so an SSP type with
+        other numbers for the same names would be read otherwise than it was written."""
+        if name not in self.enums:
+            self.refuse(at, f"{what} names the Enumeration {name!r}, which no Enumerations "
+                            "element of the file defines")
+        if fmu_enum is None:
+            self.refuse(at, f"{what} is an Enumeration {name!r}, but the FMU's variable is "
+                            "not an Enumeration")
+        if dict(self.enums[name]) != dict(fmu_enum[1]):
+            shown = lambda items: ", ".join(f"{n} = {v}" for n, v in items)
+            self.refuse(at, f"{what}: the Enumeration {name!r} has {shown(self.enums[name])}, "
+                            f"the FMU's type {fmu_enum[0]!r} {shown(fmu_enum[1])}")
+
     # -- parameter values -----------------------------------------------------------------
     def parameter_set(self, root, at: str) -> list[tuple[str, str, object, str | None]]:
         """(name, type, value, unit) of every entry of an ssv:ParameterSet."""
@@ -192,7 +236,8 @@ class _Reader:
                 self.read_units(part, at)
                 continue
             if _tag(part) == "ssv:Enumerations":
-                continue            # declarations; an Enumeration value is refused below
+                self.read_enums(part, at)
+                continue
             for p in self.children(part, at, {"ssv:Parameter"}):
                 name = p.get("name")
                 pat = f"{at}: parameter {name!r}"
@@ -203,8 +248,17 @@ class _Reader:
                     self.refuse(pat, "expected exactly one value element")
                 kind = _tag(values[0]).split(":")[1]
                 raw = values[0].get("value")
-                if kind in ("Enumeration", "Binary"):
+                if kind == "Binary":
                     self.refuse(pat, f"ssv:{kind} values are not supported by this master")
+                if kind == "Enumeration" and (values[0].get("name") is not None
+                                              or list(values[0])):
+                    if list(values[0]):
+                        self.refuse(pat, "ssv:Enumeration Value elements (arrays) are not "
+                                         "supported by this master")
+                    ename = values[0].get("name")
+                    if ename not in self.enums:
+                        self.refuse(pat, f"ssv:Enumeration name={ename!r}: no Enumerations "
+                                         "element of the file defines it")
                 if raw is None:
                     self.refuse(pat, "the value element has no value attribute")
                 unit = values[0].get("unit")
@@ -213,6 +267,8 @@ class _Reader:
                                      "a unit")
                 try:
                     value = {"Real": float, "Integer": int, "String": str,
+                             # the item's name and its type's (mapped by the FMU's type)
+                             "Enumeration": lambda v: (v, values[0].get("name")),
                              "Boolean": lambda v: {"true": True, "false": False, "1": True,
                                                    "0": False}[v.strip().lower()]}[kind](raw)
                 except (ValueError, KeyError):
@@ -253,6 +309,39 @@ class _Reader:
             for ps in v:
                 out += self.parameter_set(ps, at)
         return out
+
+
+def enumerations(fmu) -> dict[str, tuple[str, tuple[tuple[str, int], ...]]]:
+    """{variable: (its declared type's name, its items (name, value) in order)} of every
+    Enumeration variable of the FMU file ``fmu`` (None: a library component, none). Our
+    scenario's variables carry an Enumeration as an Integer (the FMI calls are the same);
+    SSP writes and reads it by its type and item names, so both sides read the FMU."""
+    if fmu is None:
+        return {}
+    from master.cosim.fmu_info import model_description
+
+    return {v.name: (v.declaredType.name,
+                     tuple((i.name, int(i.value)) for i in v.declaredType.items))
+            for v in model_description(fmu).modelVariables
+            if v.type == "Enumeration" and v.declaredType is not None}
+
+
+def _enum_value(r: _Reader, at: str, value: tuple, fmu_enum) -> tuple[int, str]:
+    """(the number, "Integer") of an ssv:Enumeration value (item name, its type's name or
+    None), by the item mapping of the FMU variable's type, as the standard has it; refused
+    if the variable is no Enumeration, the item is not among its type's, or the type the
+    value names gives the item another number."""
+    item, ename = value
+    if fmu_enum is None:
+        r.refuse(at, f"an ssv:Enumeration value ({item!r}) for a variable that is not an "
+                     "Enumeration of the FMU")
+    if ename is not None:
+        r.enum_agrees(ename, fmu_enum, at, "its ssv:Enumeration")
+    items = dict(fmu_enum[1])
+    if item not in items:
+        r.refuse(at, f"ssv:Enumeration value={item!r} is no item of the FMU's type "
+                     f"{fmu_enum[0]!r} (expected one of {', '.join(items)})")
+    return items[item], "Integer"
 
 
 def _article(word: str) -> str:
@@ -436,6 +525,8 @@ def read_package(ssp: Path, workdir: Path | None = None, step: float | None = No
     for e in top:
         if _tag(e) == "ssd:Units":
             r.read_units(e, "ssd:Units")
+        if _tag(e) == "ssd:Enumerations":
+            r.read_enums(e, "ssd:Enumerations")
     system = root.find("ssd:System", NS)
     if system is None:
         raise ScenarioError(f"{where}: SystemStructure.ssd has no ssd:System")
@@ -480,8 +571,9 @@ def read_package(ssp: Path, workdir: Path | None = None, step: float | None = No
         entry: dict = {"fmu": str(fmu)}
         try:
             variables[name] = fmu_variables(fmu) if fmu.is_file() else {}
+            fmu_enums = enumerations(fmu) if fmu.is_file() else {}
         except Exception:                  # the scenario check reports the FMU's problem
-            variables[name] = {}
+            variables[name], fmu_enums = {}, {}
         inner = r.children(c, at, {"ssd:Connectors", "ssd:ParameterBindings"})
         kinds: dict[str, str] = {}
         types: dict[str, str] = {}        # the connectors' types (Real, Integer, ...)
@@ -492,9 +584,12 @@ def read_package(ssp: Path, workdir: Path | None = None, step: float | None = No
                     typed = r.children(con, cat, {"ssc:Real", "ssc:Integer", "ssc:Boolean",
                                                   "ssc:String", "ssc:Enumeration",
                                                   "ssc:Binary"})
-                    if typed and _tag(typed[0]) in ("ssc:Enumeration", "ssc:Binary"):
+                    if typed and _tag(typed[0]) == "ssc:Binary":
                         r.refuse(cat, f"{_tag(typed[0])} connectors are not supported by this "
                                       "master")
+                    if typed and _tag(typed[0]) == "ssc:Enumeration":
+                        r.enum_agrees(typed[0].get("name"), fmu_enums.get(con.get("name")),
+                                      cat, "its type")
                     if typed and typed[0].get("unit"):
                         units[(name, con.get("name"))] = typed[0].get("unit")
                     if typed:
@@ -508,6 +603,8 @@ def read_package(ssp: Path, workdir: Path | None = None, step: float | None = No
                 for pname, ptype, value, unit, file in r.binding(b, at):
                     var = variables[name].get(pname)
                     pat = f"{at}: parameter {pname!r}"
+                    if ptype == "Enumeration":
+                        value, ptype = _enum_value(file, pat, value, fmu_enums.get(pname))
                     vtype = var.type if var else types.get(pname)
                     if vtype and ptype != vtype and (ptype, vtype) != ("Integer", "Real"):
                         file.refuse(pat, f"an ssv:{ptype} value for {_article(vtype)} "

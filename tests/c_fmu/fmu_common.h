@@ -9,6 +9,8 @@
  *   COSIM_ONLY_DETAIL   (optional) text after "... is a co-simulation FMU only"
  *   GET_REAL_STATES     (optional) the states in which fmi2GetReal is allowed, a mask of
  *                       IN(S_...); without it fmi2GetReal is allowed in every state
+ *   MODEL_INTEGERS      (optional) the model defines fmi2GetInteger and fmi2SetInteger
+ *                       itself (its Integer and Enumeration variables; c_enum.c)
  * and, after it, its Instance, a struct with an FmuBase as its first member, and the model
  * hooks declared below. Every refused call is logged at fmi2Error with its reason.
  */
@@ -295,10 +297,14 @@ static fmi2Status no_such_type(fmi2Component c, const char *fn, size_t nvr) {
         (void)vr; (void)value;                                                       \
         return no_such_type(c, #fn, nvr);                                            \
     }
+#ifndef MODEL_INTEGERS   /* defined by a model that has Integer (or Enumeration) variables */
 NO_SUCH_TYPE(fmi2GetInteger, fmi2Integer)
+#endif
 NO_SUCH_TYPE(fmi2GetBoolean, fmi2Boolean)
 NO_SUCH_TYPE(fmi2GetString, fmi2String)
+#ifndef MODEL_INTEGERS
 NO_SUCH_TYPE(fmi2SetInteger, const fmi2Integer)
+#endif
 NO_SUCH_TYPE(fmi2SetBoolean, const fmi2Boolean)
 NO_SUCH_TYPE(fmi2SetString, const fmi2String)
 
