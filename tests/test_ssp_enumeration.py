@@ -1,0 +1,231 @@
+"""SSP export and import of Enumeration variables (issue 25, item 3), on the c_enum test FMU
+(tests/c_fmu/c_enum.c: FMI 2.0, a TypeDefinitions type Mode with items Idle = 1, Run = 2,
+Fault = 7, beside an Integer and a Real), two instances connected by all three types.
+
+The export writes an Enumeration as SSP 1.0 has it (an ``ssc:Enumeration`` connector naming
+an ``ssc:Enumeration`` definition of the SSD's ``ssd:Enumerations``, ``ssv:Enumeration``
+values by item name); the import reads it back and gives the Jacobi run exactly. libcosim
+(libcosimpy 0.0.6) and ecos (ecospy 0.7.2) cannot run an Enumeration at all: their
+refusals are pinned here, so that a version that can is noticed; where the Enumerations are
+not used, both run the FMU and give our results to the bit.
+"""
+from __future__ import annotations
+
+import subprocess
+import sys
+import xml.etree.ElementTree as ET
+import zipfile
+
+import numpy as np
+import pytest
+import yaml
+
+from master.cosim import results
+
+from c_fmus import build_enum
+from conftest import rewrite_zip, run_cli
+
+SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
+SSC = "http://ssp-standard.org/SSP1/SystemStructureCommon"
+SSV = "http://ssp-standard.org/SSP1/SystemStructureParameterValues"
+ITEMS = [("Idle", "1"), ("Run", "2"), ("Fault", "7")]
+
+
+def scenario(fmu, enums: bool = True, **a_params) -> dict:
+    """a -> b, both c_enum: a's Mode output into b's Mode input, its Integer into b's
+    Integer, its Real into b's Real; a's unconnected inputs given constants (mode_in an
+    Enumeration one), both start_modes set. ``enums=False``: only the Real and the
+    Integer connected, and no Enumeration value given."""
+    a = {"fmu": str(fmu), "parameters": {"start_mode": 7, **a_params},
+         "inputs": {"u": 0.5, "n_in": 3, "mode_in": 2}}
+    b = {"fmu": str(fmu), "parameters": {"start_mode": 2}}
+    conns = ["a.mode_out -> b.mode_in", "a.n_out -> b.n_in", "a.y -> b.u"]
+    if not enums:
+        del a["parameters"], a["inputs"]["mode_in"], b["parameters"]
+        conns = conns[1:]
+    return {"name": "enum", "stop_time": 0.5, "rate_hz": 10.0, "algorithm": "jacobi",
+            "components": {"a": a, "b": b}, "connections": conns}
+
+
+def export_and_run(tmp, raw, *export_args):
+    """(the package, our Jacobi run's (columns, rows)) of the scenario dict ``raw``."""
+    path = tmp / "enum.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    proc = run_cli("export", str(path), "--out", str(tmp / "pkg"), *export_args)
+    assert proc.returncode == 0, proc.stderr
+    proc = run_cli("run", str(path), "--out", str(tmp / "ours"))
+    assert proc.returncode == 0, proc.stderr
+    return tmp / "pkg" / "enum.ssp", results.read_csv(tmp / "ours" / "results.csv")
+
+
+@pytest.fixture(scope="module")
+def fmu(tmp_path_factory):
+    return build_enum(tmp_path_factory.mktemp("c_enum"))
+
+
+@pytest.fixture(scope="module")
+def exported(fmu, tmp_path_factory):
+    return export_and_run(tmp_path_factory.mktemp("enum"), scenario(fmu))
+
+
+def _connector_types(root) -> dict:
+    return {(c.get("name"), k.get("name")): (k[0].tag, dict(k[0].attrib))
+            for c in root.iter(f"{{{SSD}}}Component")
+            for k in c.iter(f"{{{SSD}}}Connector")}
+
+
+def _values(parent) -> dict:
+    return {p.get("name"): (p[0].tag, dict(p[0].attrib))
+            for p in parent.iter(f"{{{SSV}}}Parameter")}
+
+
+def _items(enumerations) -> dict:
+    return {e.get("name"): [(i.get("name"), i.get("value")) for i in e]
+            for e in enumerations.findall(f"{{{SSC}}}Enumeration")}
+
+
+def test_ssd_writes_enumerations_as_the_standard_has_them(exported):
+    """SSP 1.0: an Enumeration connector's type is ssc:Enumeration with the name of an
+    ssc:Enumeration in the root's ssd:Enumerations (after ssd:System, before
+    ssd:DefaultExperiment), whose ssc:Items are the FMU's; a value is ssv:Enumeration with
+    the item's name. The Integer and the Real stay as they were."""
+    ssp, _ = exported
+    root = ET.fromstring(zipfile.ZipFile(ssp).read("SystemStructure.ssd"))
+    types = _connector_types(root)
+    enum = (f"{{{SSC}}}Enumeration", {"name": "Mode"})
+    for comp in "ab":
+        assert types[(comp, "mode_in")] == enum
+        assert types[(comp, "n_in")] == types[(comp, "n_out")] == (f"{{{SSC}}}Integer", {})
+        assert types[(comp, "y")] == (f"{{{SSC}}}Real", {})
+    assert types[("a", "mode_out")] == enum
+    # an Enumeration connector only where the system uses it (b's Mode output is not)
+    assert ("b", "mode_out") not in types
+    assert types[("a", "start_mode")] == types[("b", "start_mode")] == enum
+    assert [c.tag.split("}")[1] for c in root] == ["System", "Enumerations", "DefaultExperiment"]
+    assert root[1].tag == f"{{{SSD}}}Enumerations"
+    assert _items(root[1]) == {"Mode": ITEMS}
+    comps = {c.get("name"): c for c in root.iter(f"{{{SSD}}}Component")}
+    a, b = _values(comps["a"]), _values(comps["b"])
+    assert a["start_mode"] == (f"{{{SSV}}}Enumeration", {"value": "Fault", "name": "Mode"})
+    assert a["mode_in"] == (f"{{{SSV}}}Enumeration", {"value": "Run", "name": "Mode"})
+    assert a["n_in"] == (f"{{{SSV}}}Integer", {"value": "3"})
+    assert b["start_mode"] == (f"{{{SSV}}}Enumeration", {"value": "Run", "name": "Mode"})
+
+
+def test_ssv_file_carries_its_enumerations(fmu, tmp_path):
+    """With --ssv, a component's .ssv gives the values by item name and defines the type
+    they name in its own ssv:Enumerations (after ssv:Parameters, as SSP 1.0 orders)."""
+    ssp, _ = export_and_run(tmp_path, scenario(fmu), "--ssv")
+    root = ET.fromstring(zipfile.ZipFile(ssp).read("resources/a.ssv"))
+    assert [c.tag for c in root] == [f"{{{SSV}}}Parameters", f"{{{SSV}}}Enumerations"]
+    assert _items(root[1]) == {"Mode": ITEMS}
+    assert _values(root)["start_mode"] == (f"{{{SSV}}}Enumeration",
+                                           {"value": "Fault", "name": "Mode"})
+
+
+def test_export_refuses_a_value_that_is_no_item(fmu, tmp_path):
+    """A scenario value that is no item of the type has no SSP form (a value is an item's
+    name): refused in one line naming the component, the variable and the items; nothing
+    written."""
+    path = tmp_path / "enum.yaml"
+    path.write_text(yaml.safe_dump(scenario(fmu, start_mode=5)))
+    proc = run_cli("export", str(path), "--out", str(tmp_path / "pkg"))
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert "components.a: start_mode = 5 is no item" in proc.stderr
+    assert "Idle = 1, Run = 2, Fault = 7" in proc.stderr
+    assert not (tmp_path / "pkg" / "enum.ssp").exists()
+
+
+@pytest.mark.parametrize("ssv", [False, True], ids=["inline", "ssv-files"])
+def test_import_round_trips(fmu, tmp_path, ssv):
+    """`import` reads the Enumerations back (item names to the FMU type's numbers) and gives
+    the Jacobi run of the scenario it came from, exactly, the Mode columns among them."""
+    from master.interop import ssp_import
+
+    ssp, (cols, ours) = export_and_run(tmp_path, scenario(fmu), *(["--ssv"] if ssv else []))
+    assert b"ssc:Enumeration" in zipfile.ZipFile(ssp).read("SystemStructure.ssd")
+    raw, _ = ssp_import.read(ssp, tmp_path / "unpacked")
+    assert raw["components"]["a"]["parameters"] == {"start_mode": 7}
+    assert raw["components"]["a"]["inputs"] == {"u": 0.5, "n_in": 3, "mode_in": 2}
+    assert raw["components"]["b"]["parameters"] == {"start_mode": 2}
+    proc = run_cli("import", str(ssp), "--out", str(tmp_path / "imported"))
+    assert proc.returncode == 0, proc.stderr
+    theirs_cols, theirs = results.read_csv(tmp_path / "imported" / "results.csv")
+    assert theirs_cols == cols and {"a.mode_out", "b.mode_out", "b.n_out"} <= set(cols)
+    assert np.array_equal(theirs, ours)
+    # the run went through every item, and b's Mode input mattered
+    assert set(ours[:, 1 + cols.index("b.mode_out")]) == {1.0, 2.0, 7.0}
+
+
+@pytest.mark.parametrize("edit, message", [
+    (lambda t: t.replace('<ssc:Item name="Run" value="2"/>', '<ssc:Item name="Run" value="3"/>'),
+     "the Enumeration 'Mode' has Idle = 1, Run = 3, Fault = 7, the FMU's type 'Mode' "
+     "Idle = 1, Run = 2, Fault = 7"),
+    (lambda t: t.replace('<ssv:Enumeration value="Fault"', '<ssv:Enumeration value="Stop"'),
+     "ssv:Enumeration value='Stop' is no item of the FMU's type 'Mode' (expected one of "
+     "Idle, Run, Fault)"),
+    (lambda t: t.replace('name="n_in" kind="input"><ssc:Integer/>',
+                         'name="n_in" kind="input"><ssc:Enumeration name="Mode"/>'),
+     "connector 'n_in': its type is an Enumeration 'Mode', but the FMU's variable is not"),
+    (lambda t: t.replace('<ssc:Enumeration name="Mode">', '<ssc:Enumeration name="Other">'),
+     "names the Enumeration 'Mode', which no Enumerations element of the file defines"),
+], ids=["other-numbers", "no-such-item", "not-an-enumeration", "undefined"])
+def test_import_refuses_what_it_would_misread(exported, tmp_path, edit, message):
+    """An SSD whose Enumeration means other numbers than the FMU's, an item the FMU's type
+    lacks, an Enumeration connector on an Integer, an undefined name: refused before
+    anything is loaded, in one line naming the component and connector or parameter."""
+    ssp, _ = exported
+    bad = rewrite_zip(ssp, tmp_path / "bad.ssp", "SystemStructure.ssd", edit)
+    proc = run_cli("import", str(bad), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
+    assert message in proc.stderr, proc.stderr
+    assert "component 'a'" in proc.stderr
+
+
+def external(tool, ssp, out, steps=5):
+    return subprocess.run([sys.executable, "-m", "master.interop.external", tool, str(ssp),
+                           str(out), "--step", "0.1", "--steps", str(steps)],
+                          capture_output=True, text=True, timeout=300)
+
+
+#: what each tool says of the package, measured with libcosimpy 0.0.6 and ecospy 0.7.2:
+#: libcosim aborts on the first ssc:Enumeration connector (and, given an Integer one
+#: instead, ignores the FMU's Enumeration variables: "FMI 2.0 Enumeration variable type not
+#: supported"); ecos reads no ssv:Enumeration value (and, without one, no Enumeration
+#: variable: "No such real property: a::mode_out")
+LIMITS = {"libcosim": "Don't know how to handle Enumeration type!",
+          "ecos": "Unknown XML node in ssv:Parameter encountered!"}
+
+
+@pytest.mark.parametrize("tool", ["libcosim", "ecos"])
+def test_tools_cannot_run_an_enumeration(exported, tmp_path, tool):
+    """The tools' own limit (README, docs/cli.md): neither runs the package, and each says
+    why; nothing is written. Should a version run it, this fails: compare its outputs with
+    ours (every column, to the bit) instead."""
+    ssp, _ = exported
+    proc = external(tool, ssp, tmp_path / "out.csv")
+    assert proc.returncode != 0
+    assert LIMITS[tool] in proc.stderr, proc.stderr[-2000:]
+    assert not (tmp_path / "out.csv").exists()
+
+
+@pytest.mark.parametrize("tool", ["libcosim", "ecos"])
+def test_tools_run_the_fmu_where_its_enumerations_are_unused(fmu, tmp_path, tool):
+    """The same FMUs connected by their Integer and Real only, no Enumeration value given:
+    the export writes no Enumeration connector (an unused one would stop both tools), and
+    libcosim and ecos give every output of our Jacobi run, to the bit."""
+    ssp, (cols, ours) = export_and_run(tmp_path, scenario(fmu, enums=False))
+    ssd = zipfile.ZipFile(ssp).read("SystemStructure.ssd").decode()
+    assert "Enumeration" not in ssd and 'name="n_out" kind="output"><ssc:Integer/>' in ssd
+    proc = external(tool, ssp, tmp_path / "theirs.csv")
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    theirs_cols, theirs = results.read_csv(tmp_path / "theirs.csv")
+    common = [c for c in cols if c in theirs_cols]
+    assert set(common) == {"a.y", "a.n_out", "b.y", "b.n_out"}
+    assert theirs.shape == (6, 1 + len(theirs_cols))
+    assert np.array_equal(theirs[:, 0], ours[:, 0])
+    for c in common:
+        assert np.array_equal(theirs[:, 1 + theirs_cols.index(c)], ours[:, 1 + cols.index(c)]), c
+    assert len(set(ours[:, 1 + cols.index("b.n_out")])) > 1
