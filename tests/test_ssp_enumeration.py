@@ -11,6 +11,7 @@ not used, both run the FMU and give our results to the bit.
 """
 from __future__ import annotations
 
+import shutil
 import subprocess
 import sys
 import xml.etree.ElementTree as ET
@@ -229,3 +230,62 @@ def test_tools_run_the_fmu_where_its_enumerations_are_unused(fmu, tmp_path, tool
     for c in common:
         assert np.array_equal(theirs[:, 1 + theirs_cols.index(c)], ours[:, 1 + cols.index(c)]), c
     assert len(set(ours[:, 1 + cols.index("b.n_out")])) > 1
+
+
+def fmpy_jacobi(fmu, steps: int = 5, h: float = 0.1) -> dict:
+    """The two-instance system of :func:`scenario` stepped by hand on fmpy's FMU2Slave, in
+    Jacobi order (each input from the outputs at the start of the step; in
+    initialisation a's outputs into b once, a chain settling in one pass): an independent
+    reference for our master's run, as no other tool runs an Enumeration."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    unzipped = extract(str(fmu))
+    a, b = (FMU2Slave(guid=md.guid, unzipDirectory=unzipped,
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=n)
+            for n in "ab")
+    for s, mode in ((a, 7), (b, 2)):
+        s.instantiate()
+        s.setupExperiment(startTime=0.0, stopTime=steps * h)
+        s.setInteger([vr["start_mode"]], [mode])
+    a.setReal([vr["u"]], [0.5])
+    a.setInteger([vr["n_in"], vr["mode_in"]], [3, 2])
+
+    def outs(s):
+        return [s.getReal([vr["y"]])[0], *s.getInteger([vr["n_out"], vr["mode_out"]])]
+
+    def feed(src):
+        y, n, m = src
+        b.setReal([vr["u"]], [y])
+        b.setInteger([vr["n_in"], vr["mode_in"]], [n, m])
+
+    for s in (a, b):
+        s.enterInitializationMode()
+    feed(outs(a))
+    for s in (a, b):
+        s.exitInitializationMode()
+    rows = {"a": [outs(a)], "b": [outs(b)]}
+    for k in range(steps):
+        feed(rows["a"][-1])
+        a.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+        b.doStep(currentCommunicationPoint=k * h, communicationStepSize=h)
+        rows["a"].append(outs(a))
+        rows["b"].append(outs(b))
+    for s in (a, b):
+        s.terminate()
+        s.freeInstance()
+    shutil.rmtree(unzipped, ignore_errors=True)
+    return {f"{c}.{n}": [r[i] for r in rows[c]] for c in "ab"
+            for i, n in enumerate(("y", "n_out", "mode_out"))}
+
+
+def test_our_jacobi_run_is_fmpys(exported, fmu):
+    """Our master's run of the system (the reference of the import and tool tests) is the
+    Jacobi stepping of the same two FMUs driven by hand through fmpy, every output exactly."""
+    _, (cols, ours) = exported
+    ref = fmpy_jacobi(fmu)
+    assert set(ref) == set(cols)
+    for c, values in ref.items():
+        assert np.array_equal(ours[:, 1 + cols.index(c)], np.array(values, dtype=float)), c
