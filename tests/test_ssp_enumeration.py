@@ -289,3 +289,33 @@ def test_our_jacobi_run_is_fmpys(exported, fmu):
     assert set(ref) == set(cols)
     for c, values in ref.items():
         assert np.array_equal(ours[:, 1 + cols.index(c)], np.array(values, dtype=float)), c
+
+
+def test_two_types_of_one_name_get_two_definitions(fmu, tmp_path):
+    """Two FMUs whose types share the name Mode but not the items (b's Fault is 9): each
+    connector names the definition with its own FMU's items (the second prefixed with its
+    component), and the import reads each value by its own FMU's numbers."""
+    from master.interop import ssp_import
+
+    other = rewrite_zip(fmu, tmp_path / "c_enum_9.fmu", "modelDescription.xml",
+                        lambda t: t.replace('name="Fault" value="7"', 'name="Fault" value="9"'))
+    raw = scenario(fmu, enums=False)
+    raw["components"]["a"]["parameters"] = {"start_mode": 7}
+    raw["components"]["b"] = {"fmu": str(other), "parameters": {"start_mode": 9}}
+    path = tmp_path / "enum.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    proc = run_cli("export", str(path), "--out", str(tmp_path / "pkg"))
+    assert proc.returncode == 0, proc.stderr
+    ssp = tmp_path / "pkg" / "enum.ssp"
+    root = ET.fromstring(zipfile.ZipFile(ssp).read("SystemStructure.ssd"))
+    types = _connector_types(root)
+    assert types[("a", "start_mode")] == (f"{{{SSC}}}Enumeration", {"name": "Mode"})
+    assert types[("b", "start_mode")] == (f"{{{SSC}}}Enumeration", {"name": "b.Mode"})
+    assert _items(root.find(f"{{{SSD}}}Enumerations")) == {
+        "Mode": ITEMS, "b.Mode": [("Idle", "1"), ("Run", "2"), ("Fault", "9")]}
+    comps = {c.get("name"): c for c in root.iter(f"{{{SSD}}}Component")}
+    assert _values(comps["b"])["start_mode"] == (f"{{{SSV}}}Enumeration",
+                                                 {"value": "Fault", "name": "b.Mode"})
+    raw_back, _ = ssp_import.read(ssp, tmp_path / "unpacked")
+    assert raw_back["components"]["a"]["parameters"] == {"start_mode": 7}
+    assert raw_back["components"]["b"]["parameters"] == {"start_mode": 9}
