@@ -355,7 +355,7 @@ def test_import_converts_between_connector_units(probes, tmp_path):
                                  'Transformation factor="2"/></ssd:Connection>'),
      "joins units 'mm' and 'm'"),
     (lambda t: t.replace('<ssv:Real value="2.0"/>', '<ssv:Enumeration value="two"/>'),
-     "ssv:Enumeration values are not supported"),
+     "an ssv:Enumeration value ('two') for a variable that is not an Enumeration"),
 ])
 def test_import_refuses_what_it_cannot_honour_by_name(probes, tmp_path, edit, named):
     pkg = ssd_package(tmp_path, probes, edit)
