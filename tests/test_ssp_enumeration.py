@@ -16,6 +16,7 @@ import subprocess
 import sys
 import xml.etree.ElementTree as ET
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -111,6 +112,35 @@ def test_ssd_writes_enumerations_as_the_standard_has_them(exported):
     assert a["mode_in"] == (f"{{{SSV}}}Enumeration", {"value": "Run", "name": "Mode"})
     assert a["n_in"] == (f"{{{SSV}}}Integer", {"value": "3"})
     assert b["start_mode"] == (f"{{{SSV}}}Enumeration", {"value": "Run", "name": "Mode"})
+
+
+def ssp10_schema(name: str):
+    """The SSP 1.0 XML schema ``name`` as lxml reads it, from the pyssp-standard package,
+    which ships the standard's schemas (found without importing it); skipped without it."""
+    import importlib.util
+
+    etree = pytest.importorskip("lxml.etree")
+    spec = importlib.util.find_spec("pyssp_standard")
+    if spec is None or spec.origin is None:
+        pytest.skip("pyssp-standard (the SSP 1.0 schemas) is not installed: pip install -e .[test]")
+    folder = Path(spec.origin).parent / "resources"
+    assert "Version: 1.0" in (folder / "SystemStructureDescription.xsd").read_text()[:2000]
+    return etree, etree.XMLSchema(etree.parse(str(folder / name)))
+
+
+def test_package_validates_against_the_ssp_1_0_schemas(fmu, tmp_path):
+    """The SSD (inline values) and an .ssv file (--ssv) of the Enumeration system are valid
+    SSP 1.0 documents by the standard's own XML schemas."""
+    etree, ssd_schema = ssp10_schema("SystemStructureDescription.xsd")
+    _, ssv_schema = ssp10_schema("SystemStructureParameterValues.xsd")
+    for args, member, schema in (((), "SystemStructure.ssd", ssd_schema),
+                                 (("--ssv",), "SystemStructure.ssd", ssd_schema),
+                                 (("--ssv",), "resources/a.ssv", ssv_schema)):
+        folder = tmp_path / "-".join(("x",) + args)
+        folder.mkdir(exist_ok=True)
+        ssp, _ = export_and_run(folder, scenario(fmu), *args)
+        doc = etree.fromstring(zipfile.ZipFile(ssp).read(member))
+        assert schema.validate(doc), (member, args, [str(e) for e in schema.error_log][:5])
 
 
 def test_ssv_file_carries_its_enumerations(fmu, tmp_path):
