@@ -349,3 +349,45 @@ def test_two_types_of_one_name_get_two_definitions(fmu, tmp_path):
     raw_back, _ = ssp_import.read(ssp, tmp_path / "unpacked")
     assert raw_back["components"]["a"]["parameters"] == {"start_mode": 7}
     assert raw_back["components"]["b"]["parameters"] == {"start_mode": 9}
+
+
+def test_a_connection_between_enumerations_of_other_items_is_refused(fmu, tmp_path, exported):
+    """An Enumeration connected to one of another type whose items differ: this master
+    passes the number, a tool may pass the item's name. The export refuses the scenario
+    and the import such a package, each in one line naming the connection."""
+    other = rewrite_zip(fmu, tmp_path / "c_enum_9.fmu", "modelDescription.xml",
+                        lambda t: t.replace('name="Fault" value="7"', 'name="Fault" value="9"'))
+    raw = scenario(fmu)
+    raw["components"]["b"]["fmu"] = str(other)
+    path = tmp_path / "enum.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    proc = run_cli("export", str(path), "--out", str(tmp_path / "pkg"))
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert ("connections: a.mode_out -> b.mode_in joins the Enumeration types 'Mode' and "
+            "'b.Mode', whose items differ") in proc.stderr
+    # the same system as a package: b's FMU the one with Fault = 9, its connectors and
+    # value naming a type Mode9 with those items
+    ssp, _ = exported
+    mode9 = ('<ssc:Enumeration name="Mode9"><ssc:Item name="Idle" value="1"/><ssc:Item '
+             'name="Run" value="2"/><ssc:Item name="Fault" value="9"/></ssc:Enumeration>')
+
+    def edit(text):
+        head, b = text.split('<ssd:Component name="b"')
+        b, tail = b.split("</ssd:Component>", 1)
+        return (head + '<ssd:Component name="b"' + b.replace('name="Mode"', 'name="Mode9"')
+                + "</ssd:Component>" + tail.replace("</ssd:Enumerations>",
+                                                    mode9 + "</ssd:Enumerations>"))
+
+    bad = tmp_path / "bad.ssp"
+    with zipfile.ZipFile(ssp) as zin, zipfile.ZipFile(bad, "w") as zout:
+        for member in zin.namelist():
+            data = zin.read(member)
+            if member == "SystemStructure.ssd":
+                data = edit(data.decode()).encode()
+            elif member == "resources/b.fmu":
+                data = other.read_bytes()
+            zout.writestr(member, data)
+    proc = run_cli("import", str(bad), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1, proc.stderr
+    assert ("connection 'a.mode_out -> b.mode_in': it joins the Enumerations 'Mode' and "
+            "'Mode9', whose items differ") in proc.stderr, proc.stderr

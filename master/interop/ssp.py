@@ -232,6 +232,13 @@ def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = T
     out.append("    </ssd:Elements>")
     out.append("    <ssd:Connections>")
     for c in sc.connections:
+        ends = (enums.of.get((c.src, c.src_var)), enums.of.get((c.dst, c.dst_var)))
+        if all(ends) and ends[0][1] != ends[1][1]:
+            raise ScenarioError(
+                f"{sc.path}: connections: {c.src}.{c.src_var} -> {c.dst}.{c.dst_var} joins "
+                f"the Enumeration types {ends[0][0]!r} and {ends[1][0]!r}, whose items differ: "
+                "a tool may pass the item's name where this master passes its number, so "
+                "export refuses it")
         head = (f"      <ssd:Connection startElement={quoteattr(c.src)} "
                 f"startConnector={quoteattr(c.src_var)} endElement={quoteattr(c.dst)} "
                 f"endConnector={quoteattr(c.dst_var)}")

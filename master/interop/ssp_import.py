@@ -542,6 +542,7 @@ def read_package(ssp: Path, workdir: Path | None = None, step: float | None = No
 
     comps: dict[str, dict] = {}
     units: dict[tuple[str, str], str] = {}       # connector units
+    enum_types: dict[tuple[str, str], str] = {}  # Enumeration connectors' types
     variables: dict[str, dict] = {}
     elements = system.find("ssd:Elements", NS)
     for c in (r.children(elements, f"{sys_at}: ssd:Elements",
@@ -590,6 +591,7 @@ def read_package(ssp: Path, workdir: Path | None = None, step: float | None = No
                     if typed and _tag(typed[0]) == "ssc:Enumeration":
                         r.enum_agrees(typed[0].get("name"), fmu_enums.get(con.get("name")),
                                       cat, "its type")
+                        enum_types[(name, con.get("name"))] = typed[0].get("name")
                     if typed and typed[0].get("unit"):
                         units[(name, con.get("name"))] = typed[0].get("unit")
                     if typed:
@@ -643,6 +645,12 @@ def read_package(ssp: Path, workdir: Path | None = None, step: float | None = No
                                 "ssc:EnumerationMappingTransformation"})
         item: dict = {"from": f"{a}.{e.get('startConnector')}",
                       "to": f"{b}.{e.get('endConnector')}"}
+        t1, t2 = (enum_types.get((a, e.get("startConnector"))),
+                  enum_types.get((b, e.get("endConnector"))))
+        if t1 and t2 and dict(r.enums[t1]) != dict(r.enums[t2]):
+            r.refuse(at, f"it joins the Enumerations {t1!r} and {t2!r}, whose items differ; "
+                         "whether a value passes as its number or its item's name is not "
+                         "settled here")
         if tf:
             t = _tag(tf[0])
             if t == "ssc:EnumerationMappingTransformation":
