@@ -21,7 +21,8 @@ ecos (ecospy) needs the set's name at ``init(0.0, "initialValues")``, matches th
 prefixes ``ssd:``/``ssc:``/``ssv:`` literally and ignores the annotations (its step is
 given to its API). Both exchange values in initialisation mode, which our FMUs support.
 Both run a package with our study annotation as one without (the standard lets a tool
-ignore an annotation whose type it does not know).
+ignore an annotation whose type it does not know). Neither runs a system that uses an FMU's
+Enumeration variable, which is written as SSP 1.0 has it (:class:`_Enumerations`).
 """
 from __future__ import annotations
 
