@@ -580,7 +580,9 @@ def inspect(fmu, as_json) -> None:
               "description"):
         table.add_column(c, overflow="fold")
     for v in info["variables"]:
-        table.add_row(v["name"], v["causality"], v["variability"], v["type"], v["unit"],
+        table.add_row(v["name"], v["causality"], v["variability"], v["type"] + (
+                          f"[{','.join(map(str, v['shape']))}]" if v.get("shape") else ""),
+                      v["unit"],
                       "" if v["start"] is None else str(v["start"]), v["range"],
                       v["description"])
     out.print(table)

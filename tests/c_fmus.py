@@ -135,6 +135,19 @@ def build_hostile(root: Path) -> Path:
     return _build(root, "c_hostile")
 
 
+def build_statespace(root: Path) -> Path:
+    """Compile and pack the c_statespace3 FMU (FMI 3.0: array variables sized by a
+    structural parameter or fixed, Binary variables) under ``root``; its path (fails if gcc
+    warns)."""
+    return _build(root, "c_statespace3")
+
+
+def build_scheduled(root: Path) -> Path:
+    """Compile and pack the c_scheduled3 FMU (FMI 3.0, a clock, Scheduled Execution only)
+    under ``root``; its path (fails if gcc warns)."""
+    return _build(root, "c_scheduled3")
+
+
 if __name__ == "__main__":
     # python tests/c_fmus.py DIR: build c_dahlquist.fmu and its FMI 3.0 twin
     # c_dahlquist3.fmu in DIR (for bench --overhead)

@@ -159,6 +159,11 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
         return "an input is a series of values"
     for s in slots:
         if type(s.inst) is FmuInstance3:
+            elements = [n for n, _ in s.binding[0] + s.binding[1] if n not in s.inst.vars]
+            if elements:
+                return (f"{s.name} is an FMI 3.0 FMU exchanging array elements "
+                        f"({', '.join(elements[:3])}{', ...' if len(elements) > 3 else ''}; "
+                        "the compiled loop passes scalars only)")
             odd = sorted({s.inst.vars[n].type for n, _ in s.binding[0] + s.binding[1]}
                          - TYPES3)
             if odd:

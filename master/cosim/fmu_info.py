@@ -11,6 +11,7 @@ raise. fmpy's parse takes about 60 us and 3 KB per variable (10^6 variables: 38 
 from __future__ import annotations
 
 import functools
+import math
 import os
 import platform
 import sys
@@ -172,6 +173,11 @@ def _problem(path: Path) -> str | None:
     if md.fmiVersion not in ("2.0", "3.0"):
         return f"FMI {md.fmiVersion} is not supported (this master runs FMI 2.0 and 3.0)"
     if md.coSimulation is None:
+        if getattr(md, "scheduledExecution", None) is not None:
+            return ("it offers Scheduled Execution" + (" and Model Exchange" if
+                    md.modelExchange is not None else "") + " only, no co-simulation "
+                    "interface: this master runs co-simulation FMUs and does not implement "
+                    "Scheduled Execution")
         return "it has no co-simulation interface (model exchange only)"
     ident = md.coSimulation.modelIdentifier
     lib = {"linux": ".so", "win": ".dll", "darwin": ".dylib"}[platform_dir()[:-2]]
@@ -208,23 +214,105 @@ def _names(items, n=4) -> str:
 
 
 def _fmi3_problem(md) -> str | None:
-    """What of FMI 3.0 this master does not do, found in the model description: arrays,
-    clocks (and so event mode, which only clocked FMUs need here), types it does not
-    exchange. A master that loaded such an FMU could only crash or give wrong values."""
-    arrays = [v.name for v in md.modelVariables if getattr(v, "dimensions", None)]
-    if arrays:
-        return (f"it has array variables ({_names(arrays)}): this master exchanges scalars "
-                "only")
-    clocks = [v.name for v in md.modelVariables if v.type == "Clock"
-              or getattr(v, "clocks", None)]
-    if clocks:
-        return (f"it has clocks or clocked variables ({_names(clocks)}): this master has no "
-                "event mode and cannot tick clocks")
-    odd = [f"{v.name} ({v.type})" for v in md.modelVariables if v.type not in (*FMI3_TYPES, "Enumeration")
+    """What of FMI 3.0 this master does not do, found in the model description: clocks
+    (and so event mode, which only clocked FMUs need here), types it does not exchange,
+    arrays whose size it cannot know before loading. A master that loaded such an FMU
+    could only crash or give wrong values. Binary variables are not refused here: the
+    scenario's checks refuse one that is connected, recorded or set (unused, it keeps its
+    start value, as it does in fmpy)."""
+    clocks = [v.name for v in md.modelVariables if v.type == "Clock"]
+    clocked = [v.name for v in md.modelVariables if v.type != "Clock"
+               and getattr(v, "clocks", None)]
+    if clocks or clocked:
+        found = " and ".join(f"{what} ({_names(names)})" for what, names in
+                             (("clocks", clocks), ("clocked variables", clocked)) if names)
+        return (f"it has {found}: this master does not implement FMI 3.0 clocks (no event "
+                "mode, no clock ticks), so their variables would never be updated")
+    odd = [f"{v.name} ({v.type})" for v in md.modelVariables
+           if v.type not in (*FMI3_TYPES, "Enumeration", "Binary")
            and v.causality in ("input", "output", "parameter")]
     if odd:
         return f"it has variables of types this master does not exchange: {_names(odd)}"
+    return _array_problem(md)
+
+
+def _array_problem(md) -> str | None:
+    """None if every array's size is known from the model description (a Dimension's start,
+    or the start of the structural parameter or constant it names, which this master never
+    changes) and its elements, each a variable of the scenario's checks, are at most
+    ORTHOGLIDE_MAX_FMU_VARIABLES, else why not."""
+    from .archive import env_limit
+
+    by_vr = {v.valueReference: v for v in md.modelVariables}
+    names = {v.name for v in md.modelVariables}
+    total = 0
+    for v in md.modelVariables:
+        for d in getattr(v, "dimensions", None) or ():
+            if d.start is None:
+                ref = by_vr.get(d.valueReference)
+                if ref is None or not (ref.causality == "structuralParameter"
+                                       or ref.variability == "constant"):
+                    return (f"the size of its array variable {v.name} is the value reference "
+                            f"{d.valueReference}, which is not a structural parameter or a "
+                            "constant: this master cannot know the array's size")
+        shape = array_shape(v)
+        if not shape:
+            continue
+        if any(n < 0 for n in shape):
+            return f"its array variable {v.name} has a negative size {list(shape)}"
+        count = math.prod(shape)
+        total += count
+        if v.type == "Binary":
+            continue                         # never exchanged: refused where it would be
+        clash = [e for e in element_names(v.name, shape) if e in names]
+        if clash:
+            return (f"its array variable {v.name} has an element named like the variable "
+                    f"{clash[0]}: the master names array elements {v.name}[i,j]")
+    limit = env_limit("ORTHOGLIDE_MAX_FMU_VARIABLES", MAX_VARIABLES)
+    if total > limit:
+        return (f"its arrays hold {total:,} elements, more than the {limit:,} variables this "
+                "master reads (ORTHOGLIDE_MAX_FMU_VARIABLES raises the limit)")
     return None
+
+
+def array_shape(v) -> tuple[int, ...]:
+    """An FMI 3.0 variable's array shape as the model description fixes it (fmpy's ``shape``:
+    each Dimension's start, or the start of the variable it names); () for a scalar."""
+    return tuple(int(n) for n in (getattr(v, "shape", None) or ()))
+
+
+def element_names(name: str, shape: tuple[int, ...]) -> list[str]:
+    """The names this master gives an array variable's elements, in the row-major order the
+    FMI 3.0 standard serialises arrays in: ``A[1,1]``, ``A[1,2]``, ... (1-based, as the
+    standard's structured naming convention indexes arrays), for an array ``name`` of
+    ``shape``."""
+    import itertools
+
+    return [f"{name}[{','.join(str(i + 1) for i in idx)}]"
+            for idx in itertools.product(*(range(n) for n in shape))]
+
+
+def array_start(v) -> list | None:
+    """An array variable's start values, one per element in row-major order, of its Python
+    type (float, int, bool, str); None where it declares none or not one per element (one
+    value is given to every element)."""
+    raw = getattr(v, "start", None)
+    n = math.prod(array_shape(v))
+    if raw is None:
+        return None
+    items = raw.split() if isinstance(raw, str) and v.type != "String" else (
+        list(raw) if isinstance(raw, (list, tuple)) else [raw])
+    if len(items) == 1 and n != 1:
+        items = items * n
+    if len(items) != n:
+        return None
+    if v.type == "Boolean":
+        return [x in ("true", "1", True) for x in items]
+    if v.type.startswith("Float"):
+        return [float(x) for x in items]
+    if v.type == "String":
+        return [str(x) for x in items]
+    return [int(x) for x in items]
 
 
 def describe(path: Path) -> dict:
@@ -258,7 +346,8 @@ def describe(path: Path) -> dict:
             ("start", de.startTime), ("stop", de.stopTime), ("step", de.stepSize),
             ("tolerance", de.tolerance))} if de else None),
         "variables": [{"name": v.name, "causality": v.causality, "variability": v.variability,
-                       "type": v.type, "unit": v.unit or (v.declaredType.unit if v.declaredType
+                       "type": v.type, "shape": list(array_shape(v)) or None,
+                       "unit": v.unit or (v.declaredType.unit if v.declaredType
                                                          is not None else None) or "",
                        "start": v.start,
                        "range": _range(v),

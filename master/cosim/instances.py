@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import functools
+import math
 import operator
 import sys
 import shutil
@@ -20,7 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
 from .errors import RunError
-from .fmu_info import FMI3_TYPES, model_description
+from .fmu_info import FMI3_TYPES, array_shape, array_start, model_description
 
 if TYPE_CHECKING:       # not at run time: an isolated FMU's process (master.cosim.isolation)
     from .scenario import Component   # needs none of the scenario module's imports
@@ -665,10 +666,72 @@ class FmuInstance3(_FmuBase):
             fmi_type, float if fmi_type.startswith("Float") else int)
 
     def set_parameters(self, params: dict) -> None:
+        arrays: dict[str, tuple] = {}      # an array's name -> (variable, its values)
         for name, value in params.items():
-            v = self.vars[name]
+            v, k = self._element(name)
+            if not array_shape(v):
+                self._call(f"setting {name}", self._accessor("set", v.type),
+                           [v.valueReference], [self._convert(v.type)(value)])
+                continue
+            values = arrays.setdefault(v.name, (v, self._start(v)))[1]
+            convert = self._convert(v.type)
+            if k is None:
+                values[:] = [convert(x) for x in _row_major(value)]
+            else:
+                values[k] = convert(value)
+        for name, (v, values) in arrays.items():   # one call per array, all its elements
             self._call(f"setting {name}", self._accessor("set", v.type), [v.valueReference],
-                       [self._convert(v.type)(value)])
+                       values)
+
+    # -- FMI 3.0 arrays: the scenario's element variables are A[i,j] (1-based, row-major) --
+    def _element(self, name: str):
+        """(the model variable, the element's position in it in row-major order) for an
+        element name ``A[i,j]``; (the variable, None) for a variable's own name."""
+        v = self.vars.get(name)
+        if v is not None:
+            return v, None
+        base, _, rest = name.rpartition("[")
+        v = self.vars[base]
+        k = 0
+        for i, n in zip(rest.rstrip("]").split(","), array_shape(v)):
+            k = k * n + int(i) - 1
+        return v, k
+
+    def _start(self, v) -> list:
+        """An array's start values (the model description's; zeros if it declares none),
+        which the elements the master does not set keep when it sets the whole array."""
+        start = array_start(v)
+        if start is None:
+            start = [self._convert(v.type)(0)] * math.prod(array_shape(v))
+        return list(start)
+
+    def _groups(self, items, inputs: bool) -> list:
+        """Per FMI type: (setter, getter, positions in ``items``, value references, each
+        position's index among the values, the values' count, a buffer of the inputs'
+        values). Every array is got or set whole, once per call (the FMU takes arrays only
+        whole); for scalars only, count and buffer are None and the call is the plain one."""
+        by: dict[str, list] = {}
+        for pos, (n, _) in enumerate(items):
+            v, k = self._element(n)
+            by.setdefault(v.type, []).append((pos, v, k))
+        out = []
+        for t, g in by.items():
+            if not any(array_shape(v) for _, v, _ in g):
+                out.append((self._accessor("set", t), self._accessor("get", t),
+                            [p for p, _, _ in g], [v.valueReference for _, v, _ in g],
+                            None, None, None))
+                continue
+            offset: dict[str, int] = {}
+            vrs, buf = [], []
+            for _, v, _ in g:
+                if v.name not in offset:
+                    offset[v.name] = len(buf)
+                    vrs.append(v.valueReference)
+                    buf += self._start(v) if array_shape(v) else [None]  # always given
+            index = [offset[v.name] + (k or 0) for _, v, k in g]
+            out.append((self._accessor("set", t), self._accessor("get", t),
+                        [p for p, _, _ in g], vrs, index, len(buf), buf if inputs else None))
+        return out
 
     def setup(self, start: float, stop: float) -> None:
         self._experiment = (start, stop)      # FMI 3.0 passes them on entering initialisation
@@ -681,7 +744,20 @@ class FmuInstance3(_FmuBase):
 
     def _read_all(self, params: dict):
         for name, value in params.items():
+            v, k = self._element(name)
+            if array_shape(v):
+                yield (name, *self._read_array(name, v, k, value))
+                continue
             yield (name, *self._read_back(name, value))
+
+    def _read_array(self, name: str, v, k: int | None, value):
+        """(value set, value read) of an array parameter or one of its elements."""
+        convert = self._convert(v.type)
+        got = self._call(f"reading {name} back", self._accessor("get", v.type),
+                         [v.valueReference], math.prod(array_shape(v)))
+        if k is None:
+            return [convert(x) for x in _row_major(value)], list(got)
+        return convert(value), got[k]
 
     def enter_initialization(self) -> None:
         start, stop = self._experiment
@@ -696,21 +772,18 @@ class FmuInstance3(_FmuBase):
         self._last_call = "fmi3ExitInitializationMode"
 
     def bind(self, inputs, outputs) -> None:
-        def groups(items):
-            by: dict[str, list] = {}
-            for pos, (n, _) in enumerate(items):
-                v = self.vars[n]
-                by.setdefault(v.type, []).append((pos, v.valueReference))
-            return [(self._accessor("set", t), self._accessor("get", t), [p for p, _ in g],
-                     [r for _, r in g]) for t, g in by.items()]
-
-        self._in = groups(inputs)
-        self._out = groups(outputs)
+        self._in = self._groups(inputs, True)
+        self._out = self._groups(outputs, False)
         self._n_out = len(outputs)
 
     def set_inputs(self, values) -> None:
-        for setter, _, pos, vrs in self._in:
-            self._call("fmi3Set", setter, vrs, [values[p] for p in pos])
+        for setter, _, pos, vrs, index, _, buf in self._in:
+            if buf is None:
+                self._call("fmi3Set", setter, vrs, [values[p] for p in pos])
+                continue
+            for p, i in zip(pos, index):
+                buf[i] = values[p]
+            self._call("fmi3Set", setter, vrs, buf)
 
     def do_step(self, t: float, h: float) -> None:
         self._t = t
@@ -720,7 +793,20 @@ class FmuInstance3(_FmuBase):
 
     def get_outputs(self):
         out = [0.0] * self._n_out
-        for _, getter, pos, vrs in self._out:
-            for p, value in zip(pos, self._call("fmi3Get", getter, vrs)):
-                out[p] = value
+        for _, getter, pos, vrs, index, n, _ in self._out:
+            if index is None:
+                for p, value in zip(pos, self._call("fmi3Get", getter, vrs)):
+                    out[p] = value
+                continue
+            got = self._call("fmi3Get", getter, vrs, n)
+            for p, i in zip(pos, index):
+                out[p] = got[i]
         return out
+
+
+def _row_major(value) -> list:
+    """A whole array's value as the scenario gives it (a flat list, or lists nested as its
+    shape) as its elements in row-major order."""
+    if not isinstance(value, (list, tuple)):
+        return [value]
+    return [x for item in value for x in _row_major(item)]

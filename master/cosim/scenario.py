@@ -79,7 +79,7 @@ class ComponentSpec(Strict):
     fmu: str
     flavour: str | None = None
     rate_hz: Number | None = Field(default=None, gt=0, allow_inf_nan=False)
-    parameters: dict[str, float | int | str | bool] = Field(default_factory=dict)
+    parameters: dict[str, float | int | str | bool | list] = Field(default_factory=dict)
     inputs: dict[str, bool | int | Finite | SeriesSpec] = Field(default_factory=dict)
     isolation: Literal["none", "process"] | None = None
     timeout_s: Number | None = Field(default=None, gt=0, allow_inf_nan=False)
@@ -257,9 +257,24 @@ def fmu_variables(path: Path) -> dict[str, Variable]:
     md = model_description(path)
     if md.coSimulation is None:
         raise ValueError("it has no co-simulation interface (model exchange only)")
+    from dataclasses import replace
+
+    from .fmu_info import array_shape, array_start, element_names
+
     out = {}
     for v in md.modelVariables:
         unit = v.unit or (v.declaredType.unit if v.declaredType is not None else None) or ""
+        shape = array_shape(v)
+        if shape:        # the whole array, then each element as a variable of its own
+            start = array_start(v)
+            whole = Variable(v.name, v.causality, normal_type(v.type), unit,
+                             v.variability or "", start, _bound(v, "min"), _bound(v, "max"),
+                             shape)
+            out[v.name] = whole
+            for k, name in enumerate(element_names(v.name, shape)):
+                out[name] = replace(whole, name=name, shape=(),
+                                    start=None if start is None else start[k])
+            continue
         out[v.name] = Variable(v.name, v.causality, normal_type(v.type), unit,
                                v.variability or "", v.start, _bound(v, "min"), _bound(v, "max"))
     return out
@@ -481,7 +496,8 @@ def validation_problems(exc: ValidationError, where: str, at: tuple = (),
 
 #: pydantic's names of the members of a union in an error's location, and what they mean
 _UNION_TAGS = {"bool": "true/false", "int": "an integer", "float": "a number",
-               "str": "a string", "SeriesSpec": "a series {file, column, time, interpolation}",
+               "str": "a string", "list": "a list (an array's values)",
+               "SeriesSpec": "a series {file, column, time, interpolation}",
                "ConnectionSpec": "a connection {from, to, factor, offset, map}"}
 
 
@@ -648,13 +664,49 @@ class _Checker:
             at = f"{key}.parameters.{pname}"
             if var is None:
                 self.say(at, f"{what} has no such variable{close(pname, variables)}")
+            elif var.causality == "structuralParameter":
+                self.say(at, "is a structural parameter (it sets array sizes): this master "
+                         "keeps its start value, the size the model description gives")
             elif var.causality != "parameter" or var.variability == "constant":
                 is_ = "a constant" if var.variability == "constant" else f"an {var.causality}"
                 self.say(at, f"is {is_}, not a parameter the scenario may set"
                          + (f"; give it a value under {key}.inputs"
                             if var.causality == "input" else ""))
+            elif var.type == "Binary":
+                self.say(at, "is a Binary parameter: this master does not set Binary values "
+                         "(it keeps its start value)")
+            elif var.shape or isinstance(value, list):
+                self._array_value(at, var, value, given)
             elif _value_problem(var, value):
                 self.say(at, _value_problem(var, value))
+
+    def _array_value(self, at: str, var: Variable, value, given: dict) -> None:
+        """Check a whole array parameter's value: a list of its elements in row-major order,
+        flat or nested as its shape (none of its elements also given on its own)."""
+        if not var.shape:
+            self.say(at, _value_problem(var, value))
+            return
+        shape = "[" + ",".join(map(str, var.shape)) + "]"
+        if not isinstance(value, list):
+            self.say(at, f"is an array of shape {shape}: expected a list of its "
+                     f"{math.prod(var.shape)} values (row-major) instead of {shown(value)}")
+            return
+        both = [k for k in given if k.startswith(var.name + "[")]
+        if both:
+            self.say(at, f"is given whole and by element ({_names(both)}): give one or "
+                     "the other")
+            return
+        flat = _flat(value, var.shape)
+        if flat is None:
+            self.say(at, f"is an array of shape {shape}: expected {math.prod(var.shape)} "
+                     "values, flat in row-major order or nested as its shape")
+            return
+        element = replace_shape(var)
+        for k, item in enumerate(flat):
+            trouble = _value_problem(element, item)
+            if trouble:
+                self.say(at, f"element {k + 1} of {len(flat)}: {trouble}")
+                return
 
     def component(self, name: str, cs: ComponentSpec) -> None:
         key = f"components.{name}"
@@ -740,11 +792,55 @@ class _Checker:
             self.say(key, f"{cname}.{vname} is an {var.causality}, expected an "
                      f"{' or '.join(want)}")
             return None
+        if var.type == "Binary":
+            self.say(key, f"{cname}.{vname} is a Binary variable: this master does not "
+                     "exchange or record Binary values (unused, an input keeps its start "
+                     "value)")
+            return None
         return cname, vname
 
     def refs(self, texts, key: str, want) -> tuple[tuple[str, str], ...]:
-        return tuple(r for t in texts for item in expand(t)
-                     if (r := self.ref(item, key, want)) is not None)
+        """The references of ``texts`` (brace groups expanded), a whole array as its
+        elements in row-major order."""
+        return tuple((r[0], e) for t in texts for item in expand(t)
+                     if (r := self.ref(item, key, want)) is not None
+                     for e in self._elements(*r))
+
+    def _elements(self, cname: str, vname: str) -> list[str]:
+        """A variable's name, or an array's element names in row-major order."""
+        from .fmu_info import element_names
+
+        var = self.comps[cname].variables[vname]
+        return element_names(vname, var.shape) if var.shape else [vname]
+
+    def _whole(self, text: str) -> Variable | None:
+        """The variable ``text`` names if it is a whole array (None otherwise, or unknown)."""
+        cname, _, vname = text.partition(".")
+        var = self.comps[cname].variables.get(vname) if cname in self.comps else None
+        return var if var is not None and var.shape else None
+
+    def _element_pairs(self, key: str, s_text: str, d_text: str) -> list[tuple[str, str]]:
+        """A connection's (source, destination) pairs: itself, or for two whole arrays of
+        the same shape, element to element; a whole array on one side only, or arrays of
+        two shapes, are refused (none)."""
+        sa, da = self._whole(s_text), self._whole(d_text)
+        if sa is None and da is None:
+            return [(s_text, d_text)]
+
+        def what(text, var):
+            return (f"{text} is an array of shape [{','.join(map(str, var.shape))}]"
+                    if var is not None else f"{text} is not a whole array")
+        if sa is None or da is None or sa.shape != da.shape:
+            self.say(key, f"{what(s_text, sa)} and {what(d_text, da)}: a whole connection "
+                     "needs two arrays of the same shape (or connect elements, "
+                     "a.y[1] -> b.u[1])")
+            return []
+        if self.ref(s_text, key, ("output",)) is None or \
+                self.ref(d_text, key, ("input",)) is None:
+            return []
+        sc, dc = s_text.partition(".")[0], d_text.partition(".")[0]
+        return [(f"{sc}.{a}", f"{dc}.{b}") for a, b in
+                zip(self._elements(sc, sa.name), self._elements(dc, da.name))]
 
     def connections(self) -> list[Connection]:
         conns: list[Connection] = []
@@ -762,7 +858,8 @@ class _Checker:
             if len(srcs) != len(dsts):
                 self.say(key, f"{len(srcs)} outputs for {len(dsts)} inputs")
                 continue
-            for s_text, d_text in zip(srcs, dsts):
+            for s_text, d_text in (p for pair in zip(srcs, dsts)
+                                   for p in self._element_pairs(key, *pair)):
                 conn = self._connection(key, item, s_text, d_text)
                 if conn is not None:
                     conns.append(conn)
@@ -812,6 +909,9 @@ class _Checker:
                 elif (name, vname) in self.fed:
                     self.say(at, f"is already fed by {self.fed[(name, vname)]}; an input "
                              "takes a value or a connection, not both")
+                elif var.shape:
+                    self.say(at, f"is an array input: give its elements values ({vname}[1], "
+                             "...), each a constant or a series")
                 else:
                     item = _input_value(name, vname, var, value, f"{self.where}: {at}",
                                         self.base, self.spec, self.problems)
@@ -824,7 +924,8 @@ class _Checker:
         if self.spec.record is None:       # every output of a type the results can hold
             return tuple((c.name, v.name) for c in self.comps.values()
                          for v in c.variables.values()
-                         if v.causality == "output" and v.type in ("Real", "Integer", "Boolean"))
+                         if v.causality == "output" and v.type in ("Real", "Integer", "Boolean")
+                         and not v.shape)        # an array: its elements are recorded
         return self.refs(self.spec.record, "record", ("output",))
 
     def metrics(self, raw: dict):
@@ -910,6 +1011,40 @@ class _Checker:
         if abs(n - round(n)) > 1e-6:
             self.say("stop_time", f"{spec.stop_time:g} s is not a whole number of base ticks "
                      f"of 1/{spec.rate_hz:g} s")
+
+
+def _names(items, n=4) -> str:
+    items = list(items)
+    return ", ".join(items[:n]) + (f" and {len(items) - n} more" if len(items) > n else "")
+
+
+def replace_shape(var: Variable) -> Variable:
+    """An array variable as one of its elements (its checks: type, range)."""
+    from dataclasses import replace
+
+    return replace(var, shape=(), start=None)
+
+
+def _flat(value: list, shape: tuple[int, ...]) -> list | None:
+    """An array parameter's list value as its elements in row-major order: a flat list of
+    them all, or lists nested as the shape; None if it is neither."""
+    n = math.prod(shape)
+    if len(value) == n and not any(isinstance(x, list) for x in value):
+        return list(value)
+
+    def walk(item, dims):
+        if not dims:
+            return None if isinstance(item, list) else [item]
+        if not isinstance(item, list) or len(item) != dims[0]:
+            return None
+        out = []
+        for x in item:
+            got = walk(x, dims[1:])
+            if got is None:
+                return None
+            out += got
+        return out
+    return walk(value, shape)
 
 
 def _out_of_range(var: Variable, value) -> str:

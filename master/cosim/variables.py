@@ -11,7 +11,8 @@ from typing import Any
 class Variable:
     """One variable: its FMI causality (parameter, input, output, ...), its type (Real,
     Integer, Boolean, String, ...), unit, FMI variability (fixed, tunable, continuous,
-    discrete, constant), start value and the range the FMU declares (inclusive)."""
+    discrete, constant), start value and the range the FMU declares (inclusive); for an
+    array, its shape and its start values in a list (row-major)."""
 
     name: str
     causality: str
@@ -21,6 +22,9 @@ class Variable:
     start: Any = None
     min: float | None = None
     max: float | None = None
+    #: an FMI 3.0 array's shape (() for a scalar): the scenario names its elements
+    #: ``name[i,j]`` (1-based), each a Variable of its own, and the whole array by its name
+    shape: tuple[int, ...] = ()
 
 
 __all__ = ["Variable"]
