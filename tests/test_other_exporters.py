@@ -440,14 +440,14 @@ def fmi3(tmp: Path, name: str, extra: str) -> Path:
 
 
 @pytest.mark.parametrize("extra, problem", [
-    ('<Float64 name="v" valueReference="2" causality="output" variability="continuous" '
-     'initial="exact" start="0 0 0"><Dimension start="3"/></Float64>',
-     "array variables (v): this master exchanges scalars only"),
+    ('<Float64 name="k" valueReference="5" causality="parameter" variability="fixed" '
+     'start="3"/><Float64 name="v" valueReference="2" causality="output" '
+     'variability="continuous" initial="exact" start="0 0 0"><Dimension valueReference="5"/>'
+     '</Float64>', "the size of its array variable v is the value reference 5, which is not "
+     "a structural parameter or a constant"),
     ('<Clock name="tick" valueReference="3" causality="input" variability="discrete" '
      'intervalVariability="constant" intervalDecimal="0.1"/>',
-     "clocks or clocked variables (tick)"),
-    ('<Binary name="blob" valueReference="4" causality="output" variability="discrete" '
-     'initial="exact"><Start value="00"/></Binary>', "types this master does not exchange: blob"),
+     "it has clocks (tick): this master does not implement FMI 3.0 clocks"),
 ])
 def test_unsupported_fmi3_features_are_refused_by_inspect_and_run(tmp_path, extra, problem):
     path = fmi3(tmp_path, "probe3", extra)
@@ -508,9 +508,9 @@ def test_inspect_says_whether_the_master_runs_it_and_shows_the_default_experimen
     assert info["default_experiment"] == {"start": 0.5, "stop": 2.0, "step": 0.3,
                                           "tolerance": None}
     # without one, and one this master cannot run: said in both outputs
-    bad = fmi3(tmp_path, "probe3b", '<Binary name="blob" valueReference="4" '
-               'causality="output" variability="discrete" initial="exact">'
-               '<Start value="00"/></Binary>')
+    bad = fmi3(tmp_path, "probe3b", '<Clock name="blob" valueReference="4" '
+               'causality="input" variability="discrete" intervalVariability="constant" '
+               'intervalDecimal="0.1"/>')
     proc = run_cli("inspect", str(bad))
     assert "default experiment: none" in proc.stdout
     assert "this master cannot run it" in proc.stdout

@@ -199,7 +199,9 @@ class RunFiles:
                        {"scenario": sc.name, "completed": False, "status": "running",
                         "scenario_file": str(sc.path)})
             self._csv = LineFile(self.dir / "results.csv")
-            self._csv.write(",".join(["time", *[f"{a}.{b}" for a, b in sc.record]]) + "\n")
+            # a 2-D array's element (plant.A[1,2]) holds a comma: quoted as CSV quotes it
+            self._csv.write(",".join(["time", *[_csv_name(f"{a}.{b}") for a, b in sc.record]])
+                            + "\n")
         except OSError as exc:
             for name in (*self.FILES, self.SPARE):      # no summary that says "running"
                 with contextlib.suppress(OSError):
@@ -314,6 +316,11 @@ class RunFiles:
 def write(res: RunResult, out_dir: Path, measure=None) -> dict:
     """Write ``results.csv`` and ``summary.json`` of a finished run into out_dir."""
     return RunFiles(out_dir, res.scenario, measure=measure).finish(res)
+
+
+def _csv_name(name: str) -> str:
+    """A column's name as a CSV header field: quoted where it holds a comma or a quote."""
+    return '"' + name.replace('"', '""') + '"' if any(c in name for c in ',"') else name
 
 
 def read_csv(path: Path) -> tuple[list[str], np.ndarray]:

@@ -496,7 +496,7 @@ def validation_problems(exc: ValidationError, where: str, at: tuple = (),
 
 #: pydantic's names of the members of a union in an error's location, and what they mean
 _UNION_TAGS = {"bool": "true/false", "int": "an integer", "float": "a number",
-               "str": "a string", "list": "a list (an array's values)",
+               "str": "a string", "list[any]": "a list (an array's values)",
                "SeriesSpec": "a series {file, column, time, interpolation}",
                "ConnectionSpec": "a connection {from, to, factor, offset, map}"}
 
@@ -663,7 +663,7 @@ class _Checker:
             var = variables.get(pname)
             at = f"{key}.parameters.{pname}"
             if var is None:
-                self.say(at, f"{what} has no such variable{close(pname, variables)}")
+                self.say(at, f"{what} has no such variable{_no_such(pname, variables)}")
             elif var.causality == "structuralParameter":
                 self.say(at, "is a structural parameter (it sets array sizes): this master "
                          "keeps its start value, the size the model description gives")
@@ -786,7 +786,7 @@ class _Checker:
         var = self.comps[cname].variables.get(vname)
         if var is None:
             self.say(key, f"{cname} has no variable {vname!r}"
-                     f"{close(vname, self.comps[cname].variables)}")
+                     f"{_no_such(vname, self.comps[cname].variables)}")
             return None
         if var.causality not in want:
             self.say(key, f"{cname}.{vname} is an {var.causality}, expected an "
@@ -1016,6 +1016,18 @@ class _Checker:
 def _names(items, n=4) -> str:
     items = list(items)
     return ", ".join(items[:n]) + (f" and {len(items) - n} more" if len(items) > n else "")
+
+
+def _no_such(name: str, variables: dict) -> str:
+    """What to say after '... has no such variable': an array's range of elements where the
+    name indexes one (1-based), else a close match."""
+    base = name.rpartition("[")[0]
+    var = variables.get(base) if name.endswith("]") else None
+    if var is not None and var.shape:
+        shape = ",".join(map(str, var.shape))
+        return (f" ({base} is an array of shape [{shape}]: its elements are {base}[" +
+                ",".join("1" * len(var.shape)) + f"] to {base}[{shape}], 1-based)")
+    return close(name, variables)
 
 
 def replace_shape(var: Variable) -> Variable:

@@ -126,11 +126,17 @@ def ssd(sc: scenario.Scenario, ssv_files: bool = False, all_connectors: bool = T
         out.append(f"      <ssd:Component name={quoteattr(comp.name)} "
                    f'type="application/x-fmu-sharedlibrary" '
                    f'source="resources/{comp.name}.fmu">')
+        arrays = [v.name for v in comp.variables.values() if v.shape]
+        if arrays:
+            raise ScenarioError(
+                f"{sc.path}: components.{comp.name}.fmu: {comp.label} has FMI 3.0 array "
+                f"variables ({', '.join(arrays[:4])}), which SSP 1.0 connectors cannot "
+                "describe; export refuses it rather than write connectors the FMU lacks")
         values = _values(sc, comp)
         out.append("        <ssd:Connectors>")
         for v in comp.variables.values():
-            if v.causality not in ("input", "output", "parameter"):
-                continue
+            if v.causality not in ("input", "output", "parameter") or v.type == "Binary":
+                continue              # Binary: never exchanged nor set (scenario checks)
             if not all_connectors and (comp.name, v.name) not in used \
                     and v.name not in values:
                 continue

@@ -41,6 +41,10 @@
              initial="calculated" description="the outputs">
       <Dimension start="3"/>
     </Float64>
+    <Float64 name="x" valueReference="13" causality="output" variability="continuous"
+             initial="calculated" description="the state">
+      <Dimension valueReference="1"/>
+    </Float64>
     <Float64 name="energy" valueReference="9" causality="output" variability="continuous"
              initial="calculated" description="x . x"/>
     <Float64 name="w" valueReference="10" causality="input" variability="continuous"
@@ -54,9 +58,11 @@
   </ModelVariables>
   <ModelStructure>
     <Output valueReference="8"/>
+    <Output valueReference="13"/>
     <Output valueReference="9"/>
     <Output valueReference="11"/>
     <InitialUnknown valueReference="8"/>
+    <InitialUnknown valueReference="13"/>
     <InitialUnknown valueReference="9"/>
     <InitialUnknown valueReference="11"/>
   </ModelStructure>
