@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 import yaml
 
-from master.cosim import engine
+from master.cosim import engine, results
 from master.cosim import scenario as S
 from master.interop import ssp
 
-from c_fmus import build_scheduled, build_statespace
+from c_fmus import build_dahlquist, build_scheduled, build_statespace
 from conftest import rewrite_zip, run_cli
 
 RATE, STOP = 64.0, 1.0                 # h = 1/64 s: every communication point exact
@@ -91,8 +91,10 @@ class Model:
         energy = 0.0
         for j in range(2):
             energy += self.x[j] * self.x[j]
+        xu = {f"xu[{i + 1},{j + 1}]": self.x[i] * self.u[j] for i in range(2)
+              for j in range(2)}
         return {"y[1]": y[0], "y[2]": y[1], "y[3]": y[2], "x[1]": self.x[0],
-                "x[2]": self.x[1], "energy": energy}
+                "x[2]": self.x[1], **xu, "energy": energy}
 
 
 # -- arrays against fmpy -------------------------------------------------------------------
@@ -108,7 +110,8 @@ def test_arrays_run_and_equal_fmpy_bit_for_bit_on_every_output_element(fmus, tmp
                                 "parameters": {"A": A, "C": C, "x0[2]": 2.0,
                                                "D[3,1]": 0.75}}})
     res = run(raw, tmp_path)
-    assert res.columns == ["a.y[1]", "a.y[2]", "a.y[3]", "a.x[1]", "a.x[2]", "a.energy"]
+    assert res.columns == ["a.y[1]", "a.y[2]", "a.y[3]", "a.x[1]", "a.x[2]", "a.xu[1,1]",
+                           "a.xu[1,2]", "a.xu[2,1]", "a.xu[2,2]", "a.energy"]
     D = [0.0, 0.0, 0.0, 0.0, 0.75, -0.5]
     ref = fmpy.simulate_fmu(str(fmus["ss"]), stop_time=STOP, output_interval=1 / RATE,
                             start_values={"u": [1.0, -0.5], "w": 0.25,
@@ -119,6 +122,9 @@ def test_arrays_run_and_equal_fmpy_bit_for_bit_on_every_output_element(fmus, tmp
     for name in ("y", "x"):
         for j in range(ref[name].shape[1]):
             assert np.array_equal(res.column(f"a.{name}[{j + 1}]"), ref[name][:, j]), (name, j)
+    for i in range(2):                      # a 2-D output: row-major, xu[i,j] = x[i] u[j]
+        for j in range(2):
+            assert np.array_equal(res.column(f"a.xu[{i + 1},{j + 1}]"), ref["xu"][:, i, j])
     assert np.array_equal(res.column("a.energy"), ref["energy"])
     assert not np.allclose(res.column("a.y[3]"), res.column("a.y[3]")[0])   # it moves
     assert "python" in res.loop and "array elements" in res.loop
@@ -157,6 +163,26 @@ def test_a_whole_connection_and_element_connections_between_two_instances(fmus, 
     assert not np.array_equal(whole.column("b.x[1]"), crossed.column("b.x[1]"))
 
 
+def test_results_csv_names_2d_elements_in_quotes_and_reads_back(fmus, tmp_path):
+    """A 2-D element's name holds a comma (a.xu[1,2]): results.csv quotes it, so that the
+    header has one field per column and reads back as written."""
+    import csv
+
+    raw = scenario(fmus, {"a": {"inputs": {"u[1]": 1.0, "u[2]": 2.0}}}, stop_time=0.25,
+                   record=["a.xu", "a.energy"])
+    path = tmp_path / "arrays.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    proc = run_cli("run", str(path), "--out", str(tmp_path / "out"))
+    assert proc.returncode == 0, proc.stderr
+    text = (tmp_path / "out" / "results.csv").read_text()
+    assert text.splitlines()[0] == ('time,"a.xu[1,1]","a.xu[1,2]","a.xu[2,1]","a.xu[2,2]",'
+                                    'a.energy')
+    rows = list(csv.reader(text.splitlines()))
+    assert all(len(r) == 6 for r in rows)
+    cols, data = results.read_csv(tmp_path / "out" / "results.csv")
+    assert cols[1] == "a.xu[1,2]" and data[0, 2] == 1.0 * 2.0 and data[0, 3] == -1.0
+
+
 def test_an_isolated_fmu_with_arrays_gives_the_same_bits(fmus, tmp_path):
     raw = scenario(fmus, {"a": {"inputs": {"u[1]": 1.0, "w": 0.25},
                                 "parameters": {"A[2,2]": -3.0}}}, stop_time=0.25)
@@ -175,6 +201,30 @@ def test_a_parameter_array_is_read_back(fmus, tmp_path):
     model.u = [1.0, 0.0]
     model.step(1 / RATE)
     assert res.column("a.x[1]")[-1] == model.outputs()["x[1]"]
+
+
+def test_a_scalar_fmu_with_unused_binary_variables_runs_as_in_fmpy(tmp_path):
+    """c_dahlquist3 with a Binary output and a Binary input declared (never called: no
+    master needs them): it runs, its outputs are fmpy's bit for bit, and the Binary ones are
+    neither recorded nor set."""
+    import fmpy
+
+    blobs = ('<Binary name="blob" valueReference="6" causality="output" '
+             'variability="discrete" initial="calculated"/>\n    '
+             '<Binary name="blob_in" valueReference="7" causality="input" '
+             'variability="discrete"><Start value="00"/></Binary>\n  </ModelVariables>')
+    fmu = rewrite_zip(build_dahlquist(tmp_path, fmi3=True), tmp_path / "blobs.fmu",
+                      "modelDescription.xml",
+                      lambda t: t.replace("</ModelVariables>", blobs))
+    raw = {"name": "blobs", "stop_time": STOP, "rate_hz": RATE,
+           "components": {"d": {"fmu": str(fmu), "inputs": {"u": 0.5},
+                                "parameters": {"k": 2.0}}}}
+    res = run(raw, tmp_path / "run")
+    assert res.columns == ["d.x", "d.steps"]
+    ref = fmpy.simulate_fmu(str(fmu), stop_time=STOP, output_interval=1 / RATE,
+                            start_values={"u": 0.5, "k": 2.0})
+    assert np.array_equal(res.column("d.x"), ref["x"])
+    assert np.array_equal(res.column("d.steps"), ref["steps"])
 
 
 # -- what is refused, before loading -------------------------------------------------------

@@ -9,7 +9,8 @@
  * the sizes of A [n,n], B [n,2], C [3,n] and x0 [n] refer to; it can be set only in
  * configuration mode, which a co-simulation master that never enters it leaves alone);
  * 2 A, 3 B, 4 C, 5 D [3,2], 6 x0 (Float64 parameters, fixed); 7 u [2] and 10 w (Float64
- * inputs); 8 y [3], 13 x [n] and 9 energy = x . x (Float64 outputs); 11 blob_out (Binary output, two
+ * inputs); 8 y [3], 13 x [n], 14 xu [n,2] = x u^T and 9 energy = x . x (Float64
+ * outputs); 11 blob_out (Binary output, two
  * bytes, that no master needs) and 12 blob_in (Binary input, kept as given).
  *
  * Only the functions a master needs to run it are implemented here; c_fmus.py generates the
@@ -28,7 +29,7 @@
 #define BLOB_MAX 64
 
 enum { VR_TIME = 0, VR_N, VR_A, VR_B, VR_C, VR_D, VR_X0, VR_U, VR_Y, VR_ENERGY, VR_W,
-       VR_BLOB_OUT, VR_BLOB_IN, VR_X };
+       VR_BLOB_OUT, VR_BLOB_IN, VR_X, VR_XU };
 
 typedef struct {
     double A[N][N], B[N][M], C[R][N], D[R][M], x0[N], u[M], x[N], w;
@@ -157,15 +158,18 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           fmi3Float64 values[], size_t nValues) {
     Instance *m = instance;
-    double y[R], energy;
+    double y[R], energy, xu[N][M];
     size_t k = 0, size;
     outputs(m, y, &energy);
+    for (int i = 0; i < N; i++)
+        for (int j = 0; j < M; j++) xu[i][j] = state(m)[i] * m->u[j];
     for (size_t i = 0; i < nvr; i++) {
         const double *at;
         if (vr[i] == VR_Y) { at = y; size = R; }
         else if (vr[i] == VR_ENERGY) { at = &energy; size = 1; }
         else if (vr[i] == VR_TIME) { at = &m->time; size = 1; }
         else if (vr[i] == VR_X) { at = state(m); size = N; }
+        else if (vr[i] == VR_XU) { at = &xu[0][0]; size = N * M; }
         else at = values_of(m, vr[i], &size);
         if (!at) return refuse(m, "fmi3GetFloat64: no Float64 variable by this value reference");
         if (k + size > nValues) return refuse(m, "fmi3GetFloat64: nValues is less than the sum "

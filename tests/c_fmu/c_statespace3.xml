@@ -45,6 +45,11 @@
              initial="calculated" description="the state">
       <Dimension valueReference="1"/>
     </Float64>
+    <Float64 name="xu" valueReference="14" causality="output" variability="continuous"
+             initial="calculated" description="the outer product x u^T">
+      <Dimension valueReference="1"/>
+      <Dimension start="2"/>
+    </Float64>
     <Float64 name="energy" valueReference="9" causality="output" variability="continuous"
              initial="calculated" description="x . x"/>
     <Float64 name="w" valueReference="10" causality="input" variability="continuous"
@@ -59,10 +64,12 @@
   <ModelStructure>
     <Output valueReference="8"/>
     <Output valueReference="13"/>
+    <Output valueReference="14"/>
     <Output valueReference="9"/>
     <Output valueReference="11"/>
     <InitialUnknown valueReference="8"/>
     <InitialUnknown valueReference="13"/>
+    <InitialUnknown valueReference="14"/>
     <InitialUnknown valueReference="9"/>
     <InitialUnknown valueReference="11"/>
   </ModelStructure>
