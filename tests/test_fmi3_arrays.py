@@ -128,6 +128,10 @@ def test_arrays_run_and_equal_fmpy_bit_for_bit_on_every_output_element(fmus, tmp
     assert np.array_equal(res.column("a.energy"), ref["energy"])
     assert not np.allclose(res.column("a.y[3]"), res.column("a.y[3]")[0])   # it moves
     assert "python" in res.loop and "array elements" in res.loop
+    # asked for the compiled loop, which passes scalars only: the Python loop, saying why
+    forced = run(raw, tmp_path / "compiled", loop="compiled")
+    assert forced.loop.startswith("python: a is an FMI 3.0 FMU exchanging array elements")
+    assert np.array_equal(forced.data, res.data)
 
 
 def test_a_whole_connection_and_element_connections_between_two_instances(fmus, tmp_path):

@@ -691,6 +691,8 @@ class _Checker:
             self.say(at, f"is an array of shape {shape}: expected a list of its "
                      f"{math.prod(var.shape)} values (row-major) instead of {shown(value)}")
             return
+        from .fmu_info import _names
+
         both = [k for k in given if k.startswith(var.name + "[")]
         if both:
             self.say(at, f"is given whole and by element ({_names(both)}): give one or "
@@ -1011,11 +1013,6 @@ class _Checker:
         if abs(n - round(n)) > 1e-6:
             self.say("stop_time", f"{spec.stop_time:g} s is not a whole number of base ticks "
                      f"of 1/{spec.rate_hz:g} s")
-
-
-def _names(items, n=4) -> str:
-    items = list(items)
-    return ", ".join(items[:n]) + (f" and {len(items) - n} more" if len(items) > n else "")
 
 
 def _no_such(name: str, variables: dict) -> str:
