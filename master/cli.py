@@ -300,7 +300,8 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, figure: dict | N
             seen.add(component)
         finals = firsts + others
         for name, value in finals[:_FINALS]:
-            table.add_row(f"final {name}", f"{value:.6g}")
+            table.add_row(f"final {name}", Text(repr(value)) if isinstance(value, str)
+                          else f"{value:.6g}")
         if len(finals) > _FINALS:
             table.add_row(f"(and {len(finals) - _FINALS} more outputs)", "results.csv")
     table.add_row("real-time factor", f"{rtf:.1f}x" if rtf else "-")

@@ -158,6 +158,11 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
     if series:
         return "an input is a series of values"
     for s in slots:
+        text = [n for n, t in s.binding[0] + s.binding[1] if t == "String"]
+        if text:
+            return (f"{s.name} exchanges the String {', '.join(text)} (the compiled loop "
+                    "passes numbers only)")
+    for s in slots:
         if type(s.inst) is FmuInstance3:
             odd = sorted({s.inst.vars[n].type for n, _ in s.binding[0] + s.binding[1]}
                          - TYPES3)

@@ -80,18 +80,24 @@ class RunResult:
     interrupted: int | None = None  # the signal that stopped the run, if one did
     #: the tick loop that ran: "compiled", or "python: <why not compiled>"
     loop: str = ""
+    #: the recorded String columns: then ``data`` is an array of objects (str in these
+    #: columns, numbers in the others), else of floats
+    strings: tuple[str, ...] = ()
 
     @property
     def time(self) -> np.ndarray:
-        return self.data[:, 0]
+        return self.data[:, 0].astype(float, copy=False)
 
     def column(self, name: str) -> np.ndarray:
-        """One recorded column by name (``component.variable``); KeyError if not recorded."""
+        """One recorded column by name (``component.variable``); KeyError if not recorded.
+        A number column is floats whatever ``data`` holds; a String column, objects (str,
+        and NaN in a row not reached)."""
         try:
-            return self.data[:, 1 + self.columns.index(name)]
+            col = self.data[:, 1 + self.columns.index(name)]
         except ValueError:
             raise KeyError(f"{name!r} is not recorded; the columns are "
                            f"{', '.join(self.columns)}") from None
+        return col if name in self.strings else col.astype(float, copy=False)
 
 
 class _Slot:
@@ -462,6 +468,9 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         for v in used[c.name]:
             names.append((c.name, v))
             s = c.variables[v].start
+            if c.variables[v].type == "String":   # exchanged as str, never as a number
+                start.append("" if s is None else str(s))
+                continue
             try:                        # fmpy gives a foreign FMU's start values as strings
                 start.append(float(s) if s is not None else 0.0)
             except (TypeError, ValueError):
@@ -496,7 +505,13 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
 
     rec_idx = [index[r] for r in sc.record]
     columns = [f"{a}.{b}" for a, b in sc.record]
-    data = np.full((sc.n_ticks + 1, len(rec_idx) + 1), np.nan)
+    # a String column cannot live in an array of floats: with one, the rows are objects
+    # (the all-numbers case keeps its float array, which the compiled loop writes into)
+    strings = tuple(f"{a}.{b}" for a, b in sc.record
+                    if sc.component(a).variables[b].type == "String")
+    data = np.full((sc.n_ticks + 1, len(rec_idx) + 1), np.nan,
+                   dtype=object if strings else float)
+    started = False                     # row 0 holds the outputs of initialisation
     cache = list(start)
     rate = sc.rate_hz
     recorder = _Recorder(cache, rec_idx, sink, data)
@@ -513,6 +528,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         _initialise(sc, slots, cache, names)
         data[0, 0] = 0.0
         data[0, 1:] = [cache[i] for i in rec_idx]
+        started = True
         setup_time_s += time.perf_counter() - t0
         if sink is not None:
             sink(0, [tuple(data[0, 1:])])
@@ -579,6 +595,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         if isinstance(exc, _NotFinite):
             recorder.keep(exc.tick, exc.tick / rate)   # the row of the bad value is kept
             n_done = exc.tick
+            started = True
         wall = time.perf_counter() - t_start
     finally:
         for s in slots:
@@ -589,10 +606,12 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         for s in slots:
             steps_of = (n_done + s.every - 1) // s.every
             costs[s.name] = s.cost / steps_of * 1e6
-    return RunResult(sc, mode or _run_mode(instances), columns, data[: n_done + 1],
+    # a run that failed in initialisation has no row: not one of empty cells
+    return RunResult(sc, mode or _run_mode(instances), columns,
+                     data[: n_done + 1] if started else data[:0],
                      reason is None, reason, n_done, wall, setup_time_s, costs,
                      interrupted=interrupted,
-                     loop="compiled" if slow is None else f"python: {slow}")
+                     loop="compiled" if slow is None else f"python: {slow}", strings=strings)
 
 
 def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,

@@ -464,6 +464,7 @@ class FmuInstance(_FmuBase):
         self._fGetReal, self._fSetReal = f["fmi2GetReal"], f["fmi2SetReal"]
         self._fGetInteger, self._fSetInteger = f["fmi2GetInteger"], f["fmi2SetInteger"]
         self._fGetBoolean, self._fSetBoolean = f["fmi2GetBoolean"], f["fmi2SetBoolean"]
+        self._fGetString, self._fSetString = f["fmi2GetString"], f["fmi2SetString"]
         self._fDoStep = f["fmi2DoStep"]
 
     # -- errors --------------------------------------------------------------------------
@@ -534,24 +535,29 @@ class FmuInstance(_FmuBase):
         self._last_call = "fmi2ExitInitializationMode"
 
     def bind(self, inputs: list[tuple[str, str]], outputs: list[tuple[str, str]]) -> None:
-        """Prepare value-reference and value arrays for the loop (names, types)."""
+        """Prepare value-reference and value arrays for the loop (names, types). Each type
+        goes through its own FMI function (an Enumeration through fmi2GetInteger, as FMI
+        2.0 says); a String through fmi2GetString/fmi2SetString, as Python ``str``."""
         def arrays(items, ctype):
             vrs = [self.vars[n].valueReference for n, t in items]
             return ((ctypes.c_uint * len(vrs))(*vrs), len(vrs), (ctype * len(vrs))())
 
         def kind(t):
-            return "Boolean" if t == "Boolean" else ("Real" if t == "Real" else "Integer")
+            return t if t in ("Real", "Boolean", "String") else "Integer"
 
         self._in_pos = {k: [i for i, (_, t) in enumerate(inputs) if kind(t) == k]
-                        for k in ("Real", "Integer", "Boolean")}
+                        for k in ("Real", "Integer", "Boolean", "String")}
         self._in_real = arrays([inputs[i] for i in self._in_pos["Real"]], ctypes.c_double)
         self._in_int = arrays([inputs[i] for i in self._in_pos["Integer"]], ctypes.c_int)
         self._in_bool = arrays([inputs[i] for i in self._in_pos["Boolean"]], ctypes.c_int)
+        self._in_str = arrays([inputs[i] for i in self._in_pos["String"]], ctypes.c_char_p)
         self._out_types = [kind(t) for _, t in outputs]
         self._out_real = arrays([o for o in outputs if kind(o[1]) == "Real"], ctypes.c_double)
         self._out_int = arrays([o for o in outputs if kind(o[1]) == "Integer"], ctypes.c_int)
         self._out_bool = arrays([o for o in outputs if kind(o[1]) == "Boolean"], ctypes.c_int)
-        self._all_real_in = not self._in_pos["Integer"] and not self._in_pos["Boolean"]
+        self._out_str = arrays([o for o in outputs if kind(o[1]) == "String"], ctypes.c_char_p)
+        self._out_str_names = [n for n, t in outputs if kind(t) == "String"]
+        self._all_real_in = not any(self._in_pos[k] for k in ("Integer", "Boolean", "String"))
         self._all_real_out = all(t == "Real" for t in self._out_types)
 
     def set_inputs(self, values) -> None:
@@ -568,6 +574,12 @@ class FmuInstance(_FmuBase):
                     status = fn(self._c, ivr, ni, ibuf)
                     if status > _FMI_WARNING:
                         self._fail(name, status)
+            svr, ns, sbuf = self._in_str
+            if ns:        # the bytes live in sbuf until the next call; the FMU copies them
+                sbuf[:] = [values[i].encode("utf-8") for i in self._in_pos["String"]]
+                status = self._fSetString(self._c, svr, ns, sbuf)
+                if status > _FMI_WARNING:
+                    self._fail("fmi2SetString", status)
         if n:
             status = self._fSetReal(self._c, vr, n, buf)
             if status > _FMI_WARNING:
@@ -596,7 +608,30 @@ class FmuInstance(_FmuBase):
                 if status > _FMI_WARNING:
                     self._fail(name, status)
             got[key] = iter(ibuf[:])
+        if self._out_str[1]:
+            got["String"] = iter(self._strings())
         return [next(got[t]) for t in self._out_types]
+
+    def _strings(self) -> list[str]:
+        """The String outputs, copied out of the FMU's memory (valid until its next call)
+        and decoded; a NULL or a value that is not UTF-8 (as FMI 2.0 requires) is an error
+        naming the variable, not a value made up."""
+        svr, ns, sbuf = self._out_str
+        status = self._fGetString(self._c, svr, ns, sbuf)
+        if status > _FMI_WARNING:
+            self._fail("fmi2GetString", status)
+        out = []
+        for name, raw in zip(self._out_str_names, sbuf[:]):
+            try:
+                out.append(raw.decode("utf-8"))
+            except (AttributeError, UnicodeDecodeError):
+                what = "NULL" if raw is None else f"bytes that are not UTF-8 ({raw[:40]!r})"
+                during = "initialisation" if self.state in ("instantiated", "initialising") \
+                    else "step"
+                self.state = "error"
+                raise RunError(self.name, f"{self.path.name}: fmi2GetString gave {what} for "
+                               f"{name}", self._t, during=during) from None
+        return out
 
     def _may_free(self) -> bool:
         # freeing a pythonfmu instance whose initialisation failed crashes the process

@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import hashlib
+import io
 import json
 import math
 import os
@@ -101,7 +102,8 @@ def summary(res: RunResult, measure=None) -> dict:
         "algorithm": sc.algorithm,
         "setup_time_s": res.setup_time_s,
         "scenario_file": str(sc.path),
-        "final_values": ({c: float(v) for c, v in zip(res.columns, res.data[-1, 1:])}
+        "final_values": ({c: v if c in res.strings else float(v)
+                          for c, v in zip(res.columns, res.data[-1, 1:])}
                          if len(res.data) else {}),
     }
     if not res.completed:
@@ -110,7 +112,19 @@ def summary(res: RunResult, measure=None) -> dict:
 
 
 def _cells(row) -> str:
-    return ",".join(repr(float(v)) if math.isfinite(v) else "" for v in row) + "\n"
+    try:
+        return ",".join(repr(float(v)) if math.isfinite(v) else "" for v in row) + "\n"
+    except TypeError:           # a String among them
+        return _text_cells(row)
+
+
+def _text_cells(row) -> str:
+    """A row with Strings, each quoted where the csv module quotes it (a comma, a quote,
+    a line break inside), so that ``csv.reader`` reads the same text back."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(
+        [v if isinstance(v, str) else repr(float(v)) if math.isfinite(v) else "" for v in row])
+    return buf.getvalue()
 
 
 def write_json(path: Path, obj: dict) -> None:

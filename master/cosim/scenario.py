@@ -80,7 +80,7 @@ class ComponentSpec(Strict):
     flavour: str | None = None
     rate_hz: Number | None = Field(default=None, gt=0, allow_inf_nan=False)
     parameters: dict[str, float | int | str | bool] = Field(default_factory=dict)
-    inputs: dict[str, bool | int | Finite | SeriesSpec] = Field(default_factory=dict)
+    inputs: dict[str, bool | int | Finite | str | SeriesSpec] = Field(default_factory=dict)
     isolation: Literal["none", "process"] | None = None
     timeout_s: Number | None = Field(default=None, gt=0, allow_inf_nan=False)
 
@@ -161,7 +161,7 @@ class InputValue:
 
     component: str
     variable: str
-    constant: float | int | bool | None
+    constant: float | int | bool | str | None
     values: tuple | None = None
     source: str = ""                # how the scenario gave it, for messages and tables
 
@@ -601,9 +601,23 @@ def _value_problem(var: Variable, value) -> str:
                    f"{INT_MAX}]"
     if var.type == "Boolean" and not isinstance(value, bool):
         return f"expected true or false instead of {shown(value)}"
-    if var.type == "String" and not isinstance(value, str):
-        return f"expected a string (quote it) instead of {shown(value)}"
+    if var.type == "String":
+        if not isinstance(value, str):
+            return f"expected a string (quote it) instead of {shown(value)}"
+        return _text_problem(value)
     return _out_of_range(var, value)
+
+
+def _text_problem(value: str) -> str:
+    """'' if an FMU can be given the text as an FMI String (UTF-8 bytes ended by a NUL),
+    else why not."""
+    if "\0" in value:
+        return "a String cannot hold a NUL character (\\0): the FMU would see it end there"
+    try:
+        value.encode("utf-8")
+    except UnicodeEncodeError:
+        return f"{shown(value)} is not text that UTF-8 can encode (a lone surrogate)"
+    return ""
 
 
 class _Checker:
@@ -845,6 +859,10 @@ class _Checker:
         if spec.controller not in spec.components and "controller" in raw:
             self.say("controller", f"no component {spec.controller!r}"
                      f"{close(spec.controller, self.comps)}")
+        for key, pairs in (("metrics.reference", reference), ("metrics.actual", actual)):
+            for cname, vname in pairs:
+                if self.comps[cname].variables[vname].type == "String":
+                    self.say(key, f"{cname}.{vname} is a String; the metrics measure numbers")
         # the error is measured at every base tick: a reference or an actual pose held
         # between the steps of a slower component would be compared stale
         for key, pairs in (("metrics.reference", reference), ("metrics.actual", actual)):
@@ -962,17 +980,21 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
                  spec: ScenarioSpec, problems: list[str]) -> InputValue | None:
     """One input's value, checked against its type, or None with the problem recorded."""
     if not isinstance(value, SeriesSpec):
-        if var.type not in ("Real", "Integer", "Boolean"):
+        if var.type not in ("Real", "Integer", "Boolean", "String"):
             problems.append(f"{key}: a {var.type} input cannot be given a value")
             return None
         trouble = _value_problem(var, value)
         if trouble:
-            hint = "" if trouble == _out_of_range(var, value) else \
+            hint = "" if trouble == _out_of_range(var, value) or var.type == "String" else \
                 ", or a series ({file, column})"
             problems.append(f"{key}: {trouble}{hint}")
             return None
-        constant = {"Real": float, "Integer": int, "Boolean": bool}[var.type](value)
+        constant = {"Real": float, "Integer": int, "Boolean": bool, "String": str}[var.type](
+            value)
         return InputValue(comp, vname, constant, source=shown(constant))
+    if var.type == "String":
+        problems.append(f"{key}: a String input takes one string, not a series of values")
+        return None
     if var.type != "Real" and value.interpolation != "hold":
         problems.append(f"{key}.interpolation: {var.type} input: expected 'hold' (values "
                         "between samples cannot be interpolated)")

@@ -34,10 +34,9 @@ def error_signal(res: RunResult, full: bool = False):
     """Times (s) and position errors (m) over the metrics window (and, with ``full``, the
     reference and actual poses there)."""
     sc = res.scenario
-    data = res.data
     ref = np.column_stack([res.column(f"{a}.{b}") for a, b in sc.reference])
     act = np.column_stack([res.column(f"{a}.{b}") for a, b in sc.actual])
-    t = data[:, 0]
+    t = res.time                # floats, also where data holds a String column
     lo, hi = sc.window
     keep = (t >= lo - 1e-12) & (t <= hi + 1e-12)
     err = np.linalg.norm(act[keep] - ref[keep], axis=1)

@@ -9,6 +9,9 @@
  *   COSIM_ONLY_DETAIL   (optional) text after "... is a co-simulation FMU only"
  *   GET_REAL_STATES     (optional) the states in which fmi2GetReal is allowed, a mask of
  *                       IN(S_...); without it fmi2GetReal is allowed in every state
+ *   OWN_OTHER_TYPES     (optional) the including file defines fmi2Get/SetInteger, Boolean
+ *                       and String itself (a model with variables of those types, c_strings.c);
+ *                       without it they refuse every variable
  * and, after it, its Instance, a struct with an FmuBase as its first member, and the model
  * hooks declared below. Every refused call is logged at fmi2Error with its reason.
  */
@@ -290,6 +293,7 @@ static fmi2Status no_such_type(fmi2Component c, const char *fn, size_t nvr) {
     return refuse(m, "%s: " MODEL_ID " has no variable of this type", fn);
 }
 
+#ifndef OWN_OTHER_TYPES
 #define NO_SUCH_TYPE(fn, T)                                                          \
     fmi2Status fn(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
         (void)vr; (void)value;                                                       \
@@ -301,6 +305,7 @@ NO_SUCH_TYPE(fmi2GetString, fmi2String)
 NO_SUCH_TYPE(fmi2SetInteger, const fmi2Integer)
 NO_SUCH_TYPE(fmi2SetBoolean, const fmi2Boolean)
 NO_SUCH_TYPE(fmi2SetString, const fmi2String)
+#endif
 
 /* -- FMU state and derivatives: not supported (canGetAndSetFMUstate="false",
  *    providesDirectionalDerivative="false", maxOutputDerivativeOrder="0") ------------- */
