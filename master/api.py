@@ -181,8 +181,9 @@ class Run:
             import pandas as pd
         except ImportError:
             raise ImportError("to_dataframe needs pandas: pip install pandas") from None
-        return pd.DataFrame(self.result.data[:, 1:], columns=self.columns,
-                            index=pd.Index(self.time, name="time"))
+        res = self.result      # with a String column, each column keeps its own type
+        data = {c: res.column(c) for c in self.columns} if res.strings else res.data[:, 1:]
+        return pd.DataFrame(data, columns=self.columns, index=pd.Index(self.time, name="time"))
 
 
 def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None = None, *,
