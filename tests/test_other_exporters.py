@@ -241,7 +241,8 @@ def test_an_input_follows_a_csv_series(probes, tmp_path, interpolation):
     ({"u": {"file": "missing.csv", "column": "command"}}, "cannot read it"),
     ({"y": 1.0}, "inputs.y: is an output, not an input"),
     ({"gain": 1.0}, "inputs.gain: is a parameter, not an input; set it under parameters"),
-    ({"u": "fast"}, "components.p.inputs.u: expected true/false, an integer, a number or a series"),
+    ({"u": "fast"}, "components.p.inputs.u: expected a finite number instead of 'fast', or a "
+                    "series"),
 ])
 def test_bad_input_values_are_refused(probes, tmp_path, inputs, problem):
     (tmp_path / "u.csv").write_text("time,command\n0,1\n1,2\n")
