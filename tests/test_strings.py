@@ -104,6 +104,9 @@ def test_string_output_recorded(fmu, tmp_path):
     assert [int(float(r[4])) for r in table] == [checksum(s) for s in labels]
     assert list(run["a.label"]) == labels
     assert run["a.x"].dtype == float and run.time.dtype == float
+    cols, data = results.read_csv(out / "results.csv")   # the numbers' reader: one column
+    assert data.shape == (N + 1, 5)                      # per field, a String one NaN
+    assert list(data[:, 3]) == list(run["a.x"]) and all(data[:, 1] != data[:, 1])
     summary = json.loads((out / "summary.json").read_text())
     assert summary["final_values"]["a.label"] == labels[-1]
     assert summary["final_values"]["a.x"] == pytest.approx(STOP)
@@ -208,6 +211,29 @@ def test_connected_strings_match_other_masters(fmu, tmp_path, tool):
         assert proc.returncode == 0, proc.stderr[-2000:]
         cols, data = results.read_csv(out)
         assert list(data[:, 1 + cols.index("b.code")]) == list(run["b.code"])
+
+
+def test_fmi3_strings_and_a_connection_across_versions(fmu, tmp_path):
+    """An FMI 3.0 FMU's String parameter, input and output (fmi3GetString/fmi3SetString,
+    tests/c_fmu/c_strings3.c) equal fmpy's numbers, and its label feeds the FMI 2.0 FMU."""
+    import fmpy
+
+    fmu3, messages = compile_c_fmu(tmp_path, C_DIR / "c_strings3.c", "c_strings3",
+                                   (C_DIR / "c_strings3.xml").read_text(encoding="utf-8"))
+    assert messages.strip() == "", messages
+    raw = system(fmu, {"b": {}}, ["a.label -> b.text_in"],
+                 record=["a.label", "a.code", "a.steps", "b.label", "b.code"])
+    raw["components"] = {"a": {"fmu": str(fmu3), "parameters": {"prefix": "q,3"},
+                               "inputs": {"text_in": "hi"}}, **raw["components"]}
+    run = api.run(raw, where=tmp_path / "strings.yaml")
+    assert run.completed, run.reason
+    theirs = fmpy.simulate_fmu(str(fmu3), stop_time=STOP, output_interval=STEP,
+                               start_values={"prefix": "q,3", "text_in": "hi"})
+    assert list(run["a.code"]) == [float(v) for v in theirs["code"]] == [checksum("hi")] * (N + 1)
+    assert list(run["a.steps"]) == [float(v) for v in theirs["steps"]]
+    a = [f"q,3:hi@{k}" for k in range(N + 1)]
+    assert list(run["a.label"]) == a
+    assert list(run["b.label"]) == [f"p:{a[max(k - 1, 0)]}@{k}" for k in range(N + 1)]
 
 
 # -- refused before loading --------------------------------------------------------------

@@ -331,8 +331,19 @@ def write(res: RunResult, out_dir: Path, measure=None) -> dict:
 
 
 def read_csv(path: Path) -> tuple[list[str], np.ndarray]:
-    """Read a results.csv back: (column names without 'time', array with time first)."""
-    with open(path) as f:
-        header = next(csv.reader(f))
-    data = np.genfromtxt(path, delimiter=",", skip_header=1)
-    return header[1:], np.atleast_2d(data)
+    """Read a results.csv back: (column names without 'time', array with time first).
+    Read with the csv module, which splits a quoted String (a comma inside) as it was
+    written; a String cell, as an empty one, is NaN in the array (the numbers' reader)."""
+    def number(cell: str) -> float:
+        try:
+            return float(cell) if cell else math.nan
+        except ValueError:
+            return math.nan
+
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        body = [[number(c) for c in row] for row in reader if row]
+    if not body:                  # the header only (a run that failed in initialisation)
+        return header[1:], np.empty((0, len(header)))
+    return header[1:], np.array(body, dtype=float)
