@@ -1,9 +1,11 @@
 """String variables (issue 25, item 2) with a C FMU as other exporters write them
 (tests/c_fmu/c_strings.c: a String parameter, input and output, and an Enumeration output).
 
-Strings were exchanged as Integers (fmi2GetInteger on a String's value reference), so
-recording or connecting one failed in initialisation and left a results.csv with one empty
-row; a String input could not be given a value. Here they go through fmi2GetString and
+Strings were exchanged as Integers (fmi2GetInteger on a String's value reference): an FMU
+that refuses that call failed in initialisation and left a results.csv with one empty row;
+this one, which numbers its Integers and Strings apart as FMI 2.0 allows, had its label
+recorded as the Integer label_code that shares its value reference, in a run that said it
+completed. A String input could not be given a value. Here they go through fmi2GetString and
 fmi2SetString, are recorded in results.csv (quoted as the csv module quotes), and agree with
 fmpy (which records no String: the FMU's checksums of its Strings stand for them), libcosim
 and ecos (asked for the Strings themselves, tests/string_masters.py). What the master cannot
@@ -238,7 +240,8 @@ def test_fmi3_strings_and_a_connection_across_versions(fmu, tmp_path):
 
 # -- refused before loading --------------------------------------------------------------
 @pytest.mark.parametrize("change, expected", [
-    (lambda r: r["connections"].append("a.label -> b.x"), "b.x is an output"),
+    (lambda r: r["components"]["a"]["parameters"].update(prefix=True),
+     "components.a.parameters.prefix: expected a string (quote it) instead of true"),
     (lambda r: r.update(connections=["a.x -> b.text_in"]), "a.x is Real, b.text_in is String"),
     (lambda r: r.update(connections=["a.steps -> b.text_in"]),
      "a.steps is Integer, b.text_in is String"),
