@@ -187,17 +187,20 @@ def test_isolated_fmu_exchanges_strings(fmu, tmp_path):
 
 @pytest.mark.parametrize("tool", ["libcosim", "ecos"])
 def test_connected_strings_match_other_masters(fmu, tmp_path, tool):
-    """The same String connection exported as SSP: libcosim's and ecos's Strings (read
+    """The same String connection, and a String input given a constant (SSP: a value in
+    the component's parameter set), exported as SSP: libcosim's and ecos's Strings (read
     from each tool) and libcosim's numbers (master.interop.external) equal ours."""
     if importlib.util.find_spec("libcosimpy" if tool == "libcosim" else "ecospy") is None:
         pytest.skip(f"{tool} is not installed")     # ecospy is not imported here: it needs TBB
     raw = connected(fmu)
+    raw["components"]["c"] = {"fmu": str(fmu), "inputs": {"text_in": 'hello, "x"'}}
+    raw["record"].append("c.label")
     run = api.run(raw, where=tmp_path / "strings.yaml")
     sc = api.load(raw, where=tmp_path / "strings.yaml")
     package = ssp.export(sc, tmp_path / "strings.ssp")
     out = tmp_path / f"{tool}.csv"
     proc = subprocess.run([sys.executable, str(HERE / "string_masters.py"), tool, str(package),
-                           str(out), str(STEP), str(N), "a.label", "b.label"],
+                           str(out), str(STEP), str(N), "a.label", "b.label", "c.label"],
                           capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr[-2000:]
     header, table = rows(out)
@@ -205,6 +208,7 @@ def test_connected_strings_match_other_masters(fmu, tmp_path, tool):
     assert [float(r[0]) for r in table] == [k * STEP for k in range(first, N + 1)]
     for j, col in enumerate(header[1:], 1):
         assert [r[j] for r in table] == list(run[col][first:]), col
+    assert run["c.label"][-1] == f'p:hello, "x"@{N}'
     if tool == "libcosim":
         out = tmp_path / "numbers.csv"
         proc = subprocess.run([sys.executable, "-m", "master.interop.external", tool,
