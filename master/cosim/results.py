@@ -6,6 +6,7 @@ from __future__ import annotations
 import contextlib
 import csv
 import hashlib
+import io
 import json
 import math
 import os
@@ -101,7 +102,8 @@ def summary(res: RunResult, measure=None) -> dict:
         "algorithm": sc.algorithm,
         "setup_time_s": res.setup_time_s,
         "scenario_file": str(sc.path),
-        "final_values": ({c: float(v) for c, v in zip(res.columns, res.data[-1, 1:])}
+        "final_values": ({c: v if c in res.strings else float(v)
+                          for c, v in zip(res.columns, res.data[-1, 1:])}
                          if len(res.data) else {}),
     }
     if not res.completed:
@@ -110,7 +112,19 @@ def summary(res: RunResult, measure=None) -> dict:
 
 
 def _cells(row) -> str:
-    return ",".join(repr(float(v)) if math.isfinite(v) else "" for v in row) + "\n"
+    try:
+        return ",".join(repr(float(v)) if math.isfinite(v) else "" for v in row) + "\n"
+    except TypeError:           # a String among them
+        return _text_cells(row)
+
+
+def _text_cells(row) -> str:
+    """A row with Strings, each quoted where the csv module quotes it (a comma, a quote,
+    a line break inside), so that ``csv.reader`` reads the same text back."""
+    buf = io.StringIO()
+    csv.writer(buf, lineterminator="\n").writerow(
+        [v if isinstance(v, str) else repr(float(v)) if math.isfinite(v) else "" for v in row])
+    return buf.getvalue()
 
 
 def write_json(path: Path, obj: dict) -> None:
@@ -324,8 +338,19 @@ def _csv_name(name: str) -> str:
 
 
 def read_csv(path: Path) -> tuple[list[str], np.ndarray]:
-    """Read a results.csv back: (column names without 'time', array with time first)."""
-    with open(path) as f:
-        header = next(csv.reader(f))
-    data = np.genfromtxt(path, delimiter=",", skip_header=1)
-    return header[1:], np.atleast_2d(data)
+    """Read a results.csv back: (column names without 'time', array with time first).
+    Read with the csv module, which splits a quoted String (a comma inside) as it was
+    written; a String cell, as an empty one, is NaN in the array (the numbers' reader)."""
+    def number(cell: str) -> float:
+        try:
+            return float(cell) if cell else math.nan
+        except ValueError:
+            return math.nan
+
+    with open(path, newline="") as f:
+        reader = csv.reader(f)
+        header = next(reader)
+        body = [[number(c) for c in row] for row in reader if row]
+    if not body:                  # the header only (a run that failed in initialisation)
+        return header[1:], np.empty((0, len(header)))
+    return header[1:], np.array(body, dtype=float)

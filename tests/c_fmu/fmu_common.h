@@ -11,6 +11,9 @@
  *                       IN(S_...); without it fmi2GetReal is allowed in every state
  *   MODEL_INTEGERS      (optional) the model defines fmi2GetInteger and fmi2SetInteger
  *                       itself (its Integer and Enumeration variables; c_enum.c)
+ *   OWN_OTHER_TYPES     (optional) the including file defines fmi2Get/SetInteger, Boolean
+ *                       and String itself (a model with variables of those types, c_strings.c);
+ *                       without it they refuse every variable
  * and, after it, its Instance, a struct with an FmuBase as its first member, and the model
  * hooks declared below. Every refused call is logged at fmi2Error with its reason.
  */
@@ -292,6 +295,7 @@ static fmi2Status no_such_type(fmi2Component c, const char *fn, size_t nvr) {
     return refuse(m, "%s: " MODEL_ID " has no variable of this type", fn);
 }
 
+#ifndef OWN_OTHER_TYPES
 #define NO_SUCH_TYPE(fn, T)                                                          \
     fmi2Status fn(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, T value[]) { \
         (void)vr; (void)value;                                                       \
@@ -307,6 +311,7 @@ NO_SUCH_TYPE(fmi2SetInteger, const fmi2Integer)
 #endif
 NO_SUCH_TYPE(fmi2SetBoolean, const fmi2Boolean)
 NO_SUCH_TYPE(fmi2SetString, const fmi2String)
+#endif
 
 /* -- FMU state and derivatives: not supported (canGetAndSetFMUstate="false",
  *    providesDirectionalDerivative="false", maxOutputDerivativeOrder="0") ------------- */
