@@ -115,6 +115,7 @@ class _Slot:
         self.src = list(src_index)
         self.transforms = tuple(transforms)
         self.binding: tuple[list, list] = ([], [])   # (inputs, outputs): (name, type) pairs
+        self.own_start: list = []     # (input position, its start): see run()
         # a callable giving the inputs from the cache (None without inputs): src_index are
         # the positions of each input's source, transforms the connections' (position,
         # function) pairs
@@ -129,6 +130,21 @@ class _Slot:
                 return values
 
             self.inputs = transformed
+
+
+def _start_value(var, default: bool = False):
+    """A variable's start value as the loop exchanges it: a str for a String, else a
+    number (fmpy gives a foreign FMU's start values as text); None where it has none, or
+    with ``default`` '' or 0.0."""
+    s = var.start
+    if s is None:
+        return ("" if var.type == "String" else 0.0) if default else None
+    if var.type == "String":            # exchanged as str, never as a number
+        return str(s)
+    try:
+        return float(s)
+    except (TypeError, ValueError):
+        return 1.0 if str(s).lower() == "true" else 0.0
 
 
 def _used_outputs(sc: Scenario) -> dict[str, list[str]]:
@@ -223,11 +239,16 @@ def _exchange(sc: Scenario, slots: list, cache: list, names: list, first: list) 
     rounds = len(slots) + 1
     changed: set[int] = set()
     last: set[int] = set()
-    for _ in range(rounds):
+    for r in range(rounds):
         before = list(cache)
         for s in slots:
             if s.inputs is not None:
-                s.inst.set_inputs(s.inputs(before))
+                values = s.inputs(before)
+                if r == 0 and s.own_start:
+                    values = list(values)
+                    for k, value in s.own_start:
+                        values[k] = value
+                s.inst.set_inputs(values)
         for s in slots:
             if s.n_out:
                 values = s.inst.get_initial_outputs()
@@ -464,18 +485,15 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     used = _used_outputs(sc)
     # the output cache: every used output of every component, one flat list
     offsets, names, start = {}, [], []
+    unknown: set[int] = set()           # outputs without a start value
     for c in sc.components:
         offsets[c.name] = len(names)
         for v in used[c.name]:
             names.append((c.name, v))
-            s = c.variables[v].start
-            if c.variables[v].type == "String":   # exchanged as str, never as a number
-                start.append("" if s is None else str(s))
-                continue
-            try:                        # fmpy gives a foreign FMU's start values as strings
-                start.append(float(s) if s is not None else 0.0)
-            except (TypeError, ValueError):
-                start.append(1.0 if str(s).lower() == "true" else 0.0)
+            value = _start_value(c.variables[v])
+            if value is None:           # calculated: known once the FMU is initialising
+                unknown.add(len(start))
+            start.append(_start_value(c.variables[v], default=True))
     index = {n: i for i, n in enumerate(names)}
     feeds: dict[str, list] = {c.name: [] for c in sc.components}
     for con in sc.connections:
@@ -503,6 +521,12 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                            len(outputs), [(k, f) for k, (_, _, f) in enumerate(feeds[c.name])
                                           if f is not None]))
         slots[-1].binding = (inputs, outputs)
+        # an input fed by an output that has no start value keeps its own start in the
+        # first round of initialisation: the master never sets a value it made up (a 0
+        # that is no item of an Enumeration, say)
+        slots[-1].own_start = [(k, _start_value(c.variables[v])) for k, (v, src, _) in
+                               enumerate(feeds[c.name]) if src in unknown
+                               and _start_value(c.variables[v]) is not None]
 
     rec_idx = [index[r] for r in sc.record]
     columns = [f"{a}.{b}" for a, b in sc.record]

@@ -14,10 +14,9 @@
  *   mode_out = Mode[(idx(start_mode) + idx(mode_in) + k) mod 3]
  *   n_out    = 2 n_in + mode_in              (the item's value, not its index)
  *   y        = u + 0.5 mode_out + 0.25 n_in
- * A Mode variable that is no item of Mode is refused (fmi2Error) when it is set outside
- * initialisation mode and at fmi2ExitInitializationMode: in initialisation mode a master's
- * exchange may pass through values before they settle (ours sends 0, the value of an output
- * not yet read, in its first round), and mode_out is then 0 (no item) too.
+ * A Mode variable that is no item of Mode is refused (fmi2Error) whenever it is set, in
+ * initialisation mode too, and at fmi2ExitInitializationMode: a master that sets an input
+ * to a value it made up (a 0 for an output it has not read yet) fails here.
  */
 #define MODEL_ID "c_enum"
 #define GUID "{5b0c6f0e-3c1a-4d2e-9f47-c0e1c0de0006}"
@@ -129,8 +128,7 @@ fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t
             && m->base.state != S_INITIALIZATION)
             return refuse(&m->base, "fmi2SetInteger: start_mode is fixed after "
                           "initialisation");
-        if ((vr[k] == VI_MODE_IN || vr[k] == VI_START_MODE) && mode_index(value[k]) < 0
-            && m->base.state != S_INITIALIZATION)
+        if ((vr[k] == VI_MODE_IN || vr[k] == VI_START_MODE) && mode_index(value[k]) < 0)
             return refuse(&m->base, "fmi2SetInteger: %s = %d is no item of Mode (Idle = 1, "
                           "Run = 2, Fault = 7)", INT_NAMES[vr[k]], value[k]);
     }
