@@ -151,8 +151,9 @@ class Run:
 
     @property
     def completed(self) -> bool:
-        """The run reached its stop time and, with ``out=``, its files hold it whole (a
-        write that failed makes it false, as its summary says)."""
+        """The run reached its stop time, or an FMU ended it by asking to (the summary's
+        ``status`` is then ``terminated``, ``ended_by`` names it), and, with ``out=``, its
+        files hold it whole (a write that failed makes it false, as its summary says)."""
         return self.summary["completed"]
 
     @property

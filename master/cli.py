@@ -315,6 +315,8 @@ def _run_and_report(sc, target: Path, mode: str, fmu_dir: Path, figure: dict | N
         from master.study.plot import path_and_error
 
         out.print(f"figure: {path_and_error(target, **figure)}")
+    if s.get("ended_by"):           # an FMU ended the run: a normal end (exit 0), said so
+        out.print(f"terminated: {s['reason']}", markup=False, soft_wrap=True)
     if not s["completed"]:
         err.print(f"error: run stopped: {s['reason']}", markup=False, soft_wrap=True)
         sys.exit(128 + res.interrupted if res.interrupted else 1)

@@ -106,12 +106,14 @@ def test_a_ring_of_fmi3_c_fmus_gives_the_python_loop_s_results(dahlquist, dahlqu
 
 
 def test_an_fmi3_step_that_asks_to_terminate_ends_both_loops_alike(dahlquist3, tmp_path):
-    """c's step that would pass t_end = 0.5 s sets terminateSimulation: the run ends there
-    with the same reason, ticks and rows, whichever loop ran."""
+    """c's step that would pass t_end = 0.5 s sets terminateSimulation without computing it
+    (its lastSuccessfulTime stays 0.5 s): the run ends there, completed, c named, with the
+    same ticks and rows (the last at 0.5 s), whichever loop ran."""
     fast, slow = _both(ring(dahlquist3, tmp_path, "gauss-seidel", stop=3.0,
                             parameters={"c": {"t_end": 0.5}}))
-    assert fast.loop == "compiled" and not fast.completed
-    assert "terminateSimulation" in fast.reason, fast.reason
+    assert fast.loop == "compiled" and fast.completed and fast.reason is None
+    assert fast.ended.component == slow.ended.component == "c"
+    assert not fast.ended.complete and "terminateSimulation" in fast.ended.sentence(0.5)
     assert fast.steps == 500, fast.steps
     _same(fast, slow)
 

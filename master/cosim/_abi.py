@@ -3,7 +3,8 @@ on (:class:`master.cosim.compiled.Plan`) share: a module without numba, so that 
 a run reads them without loading the compiler. The loop's machine code is keyed by this
 file's text too."""
 
-#: the code ``ticks`` returns, as the FMI function, for an FMI 3.0 step that asked to end
+#: the code ``ticks`` returns, as the FMI function, after a tick in which an FMU asked to end
+#: the simulation (FMI 3.0 terminateSimulation, FMI 2.0 fmi2Discard with fmi2Terminated)
 TERMINATE = 7
 #: ... and for a slot whose output just read is NaN or infinite
 NOT_FINITE = 8

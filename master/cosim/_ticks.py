@@ -40,7 +40,10 @@ def _indirect(args: tuple, doc: str):
         return builder.call(builder.inttoptr(values[0], fnty.as_pointer()), values[1:])
 
     # numba's intrinsic needs the typer's parameters spelt out
-    if len(args) == 3:
+    if len(args) == 2:
+        def typer(typingctx, fn, c, a1, a2):
+            return sig, codegen
+    elif len(args) == 3:
         def typer(typingctx, fn, c, a1, a2, a3):
             return sig, codegen
     elif len(args) == 4:
@@ -57,6 +60,9 @@ def _indirect(args: tuple, doc: str):
 call_vec = _indirect((types.uintp, types.uintp, types.uintp), "fmi2Set*/fmi2Get*")
 #: fmi2DoStep(c, t, h, noSetFMUStatePriorToCurrentPoint) through its address
 call_step = _indirect((types.float64, types.float64, types.int32), "fmi2DoStep")
+#: fmi2GetBooleanStatus(c, kind, &value) through its address (after fmi2Discard: does the
+#: FMU ask to end the simulation, kind fmi2Terminated?)
+call_status = _indirect((types.int32, types.uintp), "fmi2GetBooleanStatus")
 #: fmi3{Set,Get}Float64(c, vr, nvr, values, nValues) through its address
 call_vec3 = _indirect((types.uintp, types.uintp, types.uintp, types.uintp),
                       "fmi3SetFloat64/fmi3GetFloat64")
@@ -124,13 +130,16 @@ ARGTYPES = (types.int64, types.int64, types.float64, types.int64,
             types.int64[:, ::1], types.float64[::1], types.float64[::1],
             types.float64[::1], types.int32[::1], types.uint8[::1], types.float64[::1],
             types.int64[::1], types.float64[:, ::1], types.float64[::1], types.uintp[:, ::1],
-            types.int64[::1])
+            types.int64[::1], types.float64[::1])
 
 
 @njit(cache=True)
 def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_pos, in_ptr,
           out_vr, out_dst, out_ptr, cache, latched, real_buf, int_buf, flags, last_ok, rec,
-          rows, last_t, direct, prof):
+          rows, last_t, direct, prof, ended):
+    # ended: the first slot that asked to end the simulation in this tick (-1: none) and
+    # its lastSuccessfulTime (FMI 3.0); the others finish the tick, whose row is written,
+    # and the loop returns (done, that slot, TERMINATE, 0)
     # prof: empty, or one counter per slot and a last one for the whole chunk, to which
     # the cycles from setting a slot's inputs to reading its outputs are added
     timed = prof.shape[0] > 0
@@ -212,11 +221,19 @@ def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_p
                                 fp + np.uintp(1), fp + np.uintp(2), lp)
                 if st > 1:
                     return n - n0, s, 3, st
-                if flags[1]:
-                    return n - n0, s, TERMINATE, 3
+                if flags[1] and ended[0] < 0:
+                    ended[0] = s
+                    ended[1] = last_ok[0]
             else:
                 st = call_step(fns[s, 3], c, t_begin, t_next - t_begin, np.int32(1))
-                if st > 1:
+                if st == 2:                 # fmi2Discard: an end if fmi2Terminated is true
+                    int_buf[0] = 0
+                    if fns[s, 7] == 0 or call_status(fns[s, 7], c, np.int32(3), ibp) > 1 \
+                            or int_buf[0] == 0:
+                        return n - n0, s, 3, st
+                    if ended[0] < 0:
+                        ended[0] = s
+                elif st > 1:
                     return n - n0, s, 3, st
             # outputs: reals, integers, booleans (FmuInstance.get_outputs's order); a real
             # that is not finite stops the loop once they are read (as in the Python loop)
@@ -245,6 +262,10 @@ def ticks(n0, n1, rate, period, comp, fns, kind, every, ops, in_vr, in_src, in_p
         rows[r, 0] = t_next
         for i in range(rec.shape[0]):
             rows[r, 1 + i] = cache[rec[i]]
+        if ended[0] >= 0:
+            if timed:
+                prof[prof.shape[0] - 1] += cycles()
+            return n + 1 - n0, int(ended[0]), TERMINATE, 0
     if timed:
         prof[prof.shape[0] - 1] += cycles()
     return n1 - n0, 0, 0, 0

@@ -16,10 +16,14 @@ on the rows, progress, the signal flag), so a signal ends the run at the end of 
 The calls and their order are those of :class:`master.cosim.instances.FmuInstance` (and
 ``FmuInstance3``) in the Python loop (per step: integers, booleans, then reals set; the
 step; reals, integers, booleans read), on the same doubles, so the results are the same
-bit for bit. A call that returns a status above Warning, or an FMI 3.0 step that sets
-terminateSimulation, stops the chunk there; the instance then raises the error the
-Python loop would have raised, with the FMU's own message. So does an output read that is
-NaN or infinite (of an FMU or a compiled step): the engine names that slot and output.
+bit for bit. A call that returns a status above Warning stops the chunk there; the
+instance then raises the error the Python loop would have raised, with the FMU's own
+message. A step that asks to end the simulation (FMI 3.0 terminateSimulation; FMI 2.0
+fmi2Discard with fmi2GetBooleanStatus(fmi2Terminated) true) is no failure: the other
+components finish the tick, its row is written, and the chunk ends after it, as the
+Python loop ends (:class:`master.cosim.errors.Ended`). An output read that is NaN or
+infinite (of an FMU or a compiled step) stops the chunk too: the engine names that slot
+and output.
 
 The loop also drives compiled steps without FMI (the in-process mode's
 :class:`master.cosim.instances.StepInstance`): their inputs written into their arrays, the
@@ -40,14 +44,12 @@ import numpy as np
 
 #: the FMI functions a slot's loop calls, in the columns of ``Plan.fns``
 FUNCTIONS = ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2DoStep",
-             "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean")
+             "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetBooleanStatus")
 #: an FMI 3.0 slot's, Float64 only: the C functions in the same columns (0 where unused),
-#: and the names its instance reports a failure with (as in the Python loop); code 7 is a
-#: step that asked to terminate
+#: and the names its instance reports a failure with (as in the Python loop)
 FUNCTIONS3 = ("fmi3SetFloat64", "fmi3SetInt32", None, "fmi3DoStep", "fmi3GetFloat64",
-              "fmi3GetInt32", None)
-FAILURES3 = {0: "fmi3Set", 1: "fmi3Set", 3: "fmi3DoStep", 4: "fmi3Get", 5: "fmi3Get",
-             7: "fmi3DoStep (terminateSimulation)"}
+              "fmi3GetInt32", None, None)
+FAILURES3 = {0: "fmi3Set", 1: "fmi3Set", 3: "fmi3DoStep", 4: "fmi3Get", 5: "fmi3Get"}
 #: the FMI 3.0 types the compiled loop exchanges
 TYPES3 = {"Float64", "Int32"}
 
@@ -195,7 +197,8 @@ class Plan:
         self.comp = np.array([0 if k == DIRECT else (s.inst.slave.component or 0)
                               for s, k in zip(slots, self.kind)], dtype=np.uintp)
         self.fns = np.array([[0] * len(FUNCTIONS) if k == DIRECT else
-                             [0 if f is None else
+                             [0 if f is None or (f == FUNCTIONS[-1] and
+                                                 not hasattr(s.inst.slave.dll, f)) else
                               ctypes.cast(getattr(s.inst.slave.dll, f), ctypes.c_void_p).value
                               for f in (FUNCTIONS3 if k == FMI3 else FUNCTIONS)]
                              for s, k in zip(slots, self.kind)], dtype=np.uintp)
@@ -265,6 +268,7 @@ class Plan:
         self.flags = np.zeros(3, dtype=np.uint8)       # fmi3DoStep's three fmi3Booleans
         self.last_ok = np.zeros(1, dtype=np.float64)   # and its lastSuccessfulTime
         self.last_t = np.zeros(n, dtype=np.float64)
+        self.ended = np.full(2, -1.0)                  # the slot that asked to end, its time
         self.rate = float(rate)
         # the profile: each slot's cycles from its inputs set to its outputs read, the
         # chunks' cycles in the last entry, and the chunks' wall time (s) to convert them
@@ -275,10 +279,12 @@ class Plan:
         """Ticks n0 .. n1 - 1, their rows (the time, then the recorded values) in
         ``rows[: n1 - n0]``: returns the ticks done and, for a call that failed, (slot,
         FMI function, status), or (slot, None, None) for a slot whose outputs, just read
-        into ``cache``, are not all finite (the loop stops there)."""
+        into ``cache``, are not all finite (the loop stops there), or (slot, "ended", its
+        lastSuccessfulTime: FMI 3.0; None: FMI 2.0) for a slot that asked to end the
+        simulation in the last tick done (the others finished that tick)."""
         import time
 
-        from ._abi import DIRECT, FMI3, NOT_FINITE
+        from ._abi import DIRECT, FMI3, NOT_FINITE, TERMINATE
 
         t0 = time.perf_counter()
         done, slot, call, status = _ticks(
@@ -286,12 +292,16 @@ class Plan:
             self.ops, self.in_vr, self.in_src, self.in_pos, self.in_ptr, self.out_vr,
             self.out_dst, self.out_ptr, self.cache, self.latched, self.real_buf,
             self.int_buf, self.flags, self.last_ok, self.rec, rows, self.last_t,
-            self.direct, self.prof)
+            self.direct, self.prof, self.ended)
         self.prof_wall += time.perf_counter() - t0
         for i, s in enumerate(self.slots):
             s.inst._t = float(self.last_t[i])
         if call == NOT_FINITE:
             return done, (self.slots[slot], None, None)
+        if call == TERMINATE:
+            reached = float(self.ended[1]) if self.kind[slot] == FMI3 else None
+            self.ended[:] = -1.0
+            return done, (self.slots[slot], "ended", reached)
         if status:
             kind = self.kind[slot]
             name = ("step" if kind == DIRECT else

@@ -43,6 +43,17 @@ Initialisation, the same whatever the listed order and the algorithm:
 
 After the last step the parameters are read back once more: one an FMU changed during the
 run (a tunable parameter it resets) marks the run as not completed, with both values.
+
+An FMU may end the run itself (FMI 2.0: fmi2DoStep returns fmi2Discard and
+fmi2GetBooleanStatus(fmi2Terminated) is true; FMI 3.0: fmi3DoStep sets
+terminateSimulation): that is the run's normal end, not a failure. Its outputs of that step
+are read, the other components finish the tick, and the run stops after it, completed,
+with :attr:`RunResult.ended` naming the FMU. The tick's row is kept when the FMU completed
+the step (its last successful time, fmi2GetRealStatus(fmi2LastSuccessfulTime) or fmi3DoStep's
+lastSuccessfulTime, is the step's end: the standard's reading, and the row fmpy keeps);
+otherwise its outputs are not those of the step's end, and the rows end at the tick before.
+A true fmi2Discard (fmi2Terminated false) is a failure: this master does not retry a step
+with a smaller one.
 """
 from __future__ import annotations
 
@@ -57,7 +68,7 @@ from typing import NamedTuple
 import numpy as np
 
 from . import compiled
-from .errors import Interrupted, RunError
+from .errors import Ended, Interrupted, RunError
 from .scenario import Scenario
 
 #: rows handed to a run's sink (master.cosim.results.RunFiles.rows) at a time
@@ -80,6 +91,9 @@ class RunResult:
     interrupted: int | None = None  # the signal that stopped the run, if one did
     #: the tick loop that ran: "compiled", or "python: <why not compiled>"
     loop: str = ""
+    #: the component that ended the run by asking to (master.cosim.errors.Ended), if one
+    #: did: the run is completed, its rows end where :attr:`reason` says
+    ended: Ended | None = None
 
     @property
     def time(self) -> np.ndarray:
@@ -421,6 +435,8 @@ def _run_compiled(sc: Scenario, fast, cache: list, recorder, observers,
             recorder.count = n
             if failure is not None:
                 slot, what, status = failure
+                if what == "ended":          # tick n done, the slot asked to end in it
+                    raise _ended(slot, status, n, sc.rate_hz)
                 if what is None:             # an output not finite, read in tick n + 1
                     _check_outputs(slot, fast.cache[slot.out_offset:slot.out_offset +
                                                      slot.n_out].tolist(), n + 1, sc.rate_hz)
@@ -434,6 +450,19 @@ def _run_compiled(sc: Scenario, fast, cache: list, recorder, observers,
                 observe(n, n / sc.rate_hz)
     finally:
         cache[:] = fast.cache.tolist()
+
+
+def _ended(slot: _Slot, reached, n: int, rate: float) -> Ended | RunError:
+    """What the compiled loop's end of tick ``n`` (counted from 1) means, its ``slot``
+    having asked to end in it (``reached``: an FMI 3.0 FMU's lastSuccessfulTime): the
+    :class:`Ended` the instance gives in the Python loop, from the same times."""
+    t_begin = slot.inst._t
+    t_next = n / rate
+    if reached is not None:
+        return slot.inst.ended(t_begin, t_next - t_begin, reached)
+    end = slot.inst.ended(t_begin, t_next - t_begin)
+    return end if end is not None else RunError(
+        slot.name, "fmi2GetBooleanStatus(fmi2Terminated) said true, then false", t_begin)
 
 
 def _run_mode(instances: dict) -> str:
@@ -507,6 +536,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     n_done = 0
     reason = None
     interrupted = None
+    ended = None
     slow: str | None = "the run ended before its ticks"
     t0 = t_start = time.perf_counter()
     try:
@@ -543,6 +573,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         else:
             period, series_at, ops_at = plan.period, plan.series, plan.ops
             latched: dict[int, tuple] = {}
+            ended = None
             t_start = clock()
             for n in range(sc.n_ticks):
                 p = n % period
@@ -557,7 +588,10 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                     if inputs is not None:
                         set_inputs(latched.pop(slot) if code == STEP_LATCHED else inputs(cache))
                     t_begin = (n + 1 - every) / rate
-                    do_step(t_begin, t_next - t_begin)
+                    try:
+                        do_step(t_begin, t_next - t_begin)
+                    except Ended as exc:     # the others still finish the tick
+                        ended = ended or exc
                     if get_outputs is not None:
                         cache[lo:hi] = out = get_outputs()
                         try:
@@ -566,6 +600,10 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
                             suspect = True
                         if suspect:
                             _check_outputs(slots[slot], out, n + 1, rate)
+                if ended is not None:
+                    recorder.keep(n + 1, t_next)       # the tick done: its row
+                    n_done = n + 1
+                    raise ended
                 n_done = n + 1
                 for observe in observers:
                     observe(n_done, t_next)
@@ -573,8 +611,23 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         recorder.check()
         for s in slots:        # a tunable parameter an FMU reset during the run is caught here
             s.inst.check_parameters(s.comp.parameters, "the last step")
+    except Ended as exc:
+        # an FMU asked to end the run in the tick n_done counts (the other components
+        # finished it): its row is kept if that FMU completed its step, as fmpy keeps it,
+        # else the rows end at the tick before (its outputs are not those of t_(n_done))
+        wall = time.perf_counter() - t_start
+        if not exc.complete:
+            n_done -= 1
+            recorder.count = n_done
+        ended = exc
+        try:
+            recorder.check()
+            for s in slots:
+                s.inst.check_parameters(s.comp.parameters, "the last step")
+        except RunError as err:
+            reason, ended = str(err), None
     except RunError as exc:
-        reason = str(exc)
+        reason, ended = str(exc), None       # a failure in the tick an FMU ended wins
         interrupted = getattr(exc, "signum", None)
         if isinstance(exc, _NotFinite):
             recorder.keep(exc.tick, exc.tick / rate)   # the row of the bad value is kept
@@ -592,7 +645,7 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
     return RunResult(sc, mode or _run_mode(instances), columns, data[: n_done + 1],
                      reason is None, reason, n_done, wall, setup_time_s, costs,
                      interrupted=interrupted,
-                     loop="compiled" if slow is None else f"python: {slow}")
+                     loop="compiled" if slow is None else f"python: {slow}", ended=ended)
 
 
 def make_instances(sc: Scenario, mode: str, fmu_dir: Path | None = None,

@@ -61,3 +61,41 @@ class Interrupted(RunError):
         name = signal.Signals(signum).name
         super().__init__("the run", f"interrupted by {name} at t = {time:.6g} s; the rows "
                          "up to there are written", time)
+
+
+class Ended(Exception):
+    """A component asked to end the simulation in its step from ``start`` to ``end``
+    (FMI 2.0: fmi2DoStep returned fmi2Discard with fmi2Terminated true; FMI 3.0:
+    fmi3DoStep set terminateSimulation): the normal end of a run, not a failure, so not a
+    :class:`MasterError`. ``reached``: the time the FMU says it computed up to (its last
+    successful time; None if it could not say), ``end`` if it completed the step; only then
+    are its outputs of that step the values at ``end`` and the step's row kept."""
+
+    def __init__(self, component: str, start: float, end: float, reached: float | None,
+                 how: str):
+        self.component, self.start, self.end, self.reached, self.how = (
+            component, start, end, reached, how)
+        super().__init__(f"{component} ended the simulation in its step to t = "
+                         f"{end:.6g} s ({how})")
+
+    @property
+    def complete(self) -> bool:
+        """Whether the FMU completed the step it asked to end in."""
+        import math
+
+        return self.reached is not None and (self.reached >= self.end or math.isclose(
+            self.reached, self.end, rel_tol=1e-12, abs_tol=1e-15))
+
+    def sentence(self, rows_end: float) -> str:
+        """The summary's reason: who ended the run, when, and where the rows end
+        (``rows_end``: the step's end if it completed it, else the communication point
+        before that, the last one every component reached)."""
+        if self.complete:
+            return (f"{self.component} ended the simulation at t = {self.end:.6g} s "
+                    f"({self.how} in its step from t = {self.start:.6g} s, which it "
+                    "completed); the rows end there")
+        got = ("it could not say how far it got" if self.reached is None else
+               f"it reached t = {self.reached:.6g} s only")
+        return (f"{self.component} ended the simulation in its step from t = "
+                f"{self.start:.6g} s to {self.end:.6g} s ({self.how}; {got}); the rows end "
+                f"at t = {rows_end:.6g} s, before that step's end")

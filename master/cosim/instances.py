@@ -19,7 +19,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Protocol
 
-from .errors import RunError
+from .errors import Ended, RunError
 from .fmu_info import FMI3_TYPES, model_description
 
 if TYPE_CHECKING:       # not at run time: an isolated FMU's process (master.cosim.isolation)
@@ -38,7 +38,9 @@ class Instance(Protocol):
        mode until the outputs settle;
     5. ``exit_initialization()``, ``check_parameters(values, after)``, ``get_outputs()``;
     6. per step: ``set_inputs(values)`` (if it has inputs), ``do_step(t, h)``,
-       ``get_outputs()`` (a sequence in the order bound);
+       ``get_outputs()`` (a sequence in the order bound); ``do_step`` of an FMU that asks
+       to end the simulation raises :class:`master.cosim.errors.Ended` (not a failure:
+       its outputs are still read, the other components finish the tick, the run ends);
     7. after the last step ``check_parameters(values, "the last step")``; ``terminate()``
        always, once, whatever happened (also after an error in any call above).
 
@@ -468,7 +470,32 @@ class FmuInstance(_FmuBase):
 
     # -- errors --------------------------------------------------------------------------
     def _fail(self, what: str, status: int, t: float | None = None):
+        if what == "fmi2DoStep" and status == 2:
+            # fmi2Discard that is not a request to end (see do_step): a failure, said as one
+            own = self._last_message()
+            self.state = "error"
+            raise RunError(self.name, "fmi2DoStep returned fmi2Discard: it did not complete "
+                           "the step and does not ask to end the simulation (fmi2Terminated "
+                           "is false); this master does not retry a step with a smaller one"
+                           + (f" ({own})" if own else ""), self._t if t is None else t)
         self._raise_failure(what, status, t)
+
+    def ended(self, t: float, h: float) -> Ended | None:
+        """After fmi2DoStep returned fmi2Discard: the :class:`Ended` of an FMU that asks to
+        end the simulation (fmi2GetBooleanStatus(fmi2Terminated) true; how far it got from
+        fmi2GetRealStatus(fmi2LastSuccessfulTime), as the standard says to), or None (a
+        discarded step: a failure)."""
+        f = self.slave._functions
+        flag, reached = ctypes.c_int(0), ctypes.c_double(0.0)
+        try:
+            if f["fmi2GetBooleanStatus"](self._c, 3, ctypes.byref(flag)) > _FMI_WARNING \
+                    or not flag.value:
+                return None
+            ok = f["fmi2GetRealStatus"](self._c, 2, ctypes.byref(reached)) <= _FMI_WARNING
+        except Exception:       # noqa: BLE001 - a library without the function
+            return None
+        return Ended(self.name, t, t + h, reached.value if ok else None,
+                     "fmi2DoStep returned fmi2Discard with fmi2Terminated true")
 
     def _call(self, what: str, fn, *args):
         try:
@@ -577,6 +604,9 @@ class FmuInstance(_FmuBase):
         self._t = t
         status = self._fDoStep(self._c, t, h, 1)
         if status > _FMI_WARNING:
+            end = self.ended(t, h) if status == 2 else None
+            if end is not None:
+                raise end           # the FMU ends the run: the loop finishes the tick
             self._fail("fmi2DoStep", status, t)
 
     def get_outputs(self):
@@ -714,9 +744,15 @@ class FmuInstance3(_FmuBase):
 
     def do_step(self, t: float, h: float) -> None:
         self._t = t
-        _, terminate, _, _ = self._call("fmi3DoStep", self.slave.doStep, t, h)
+        _, terminate, _, reached = self._call("fmi3DoStep", self.slave.doStep, t, h)
         if terminate:
-            self._fail("fmi3DoStep (terminateSimulation)")
+            raise self.ended(t, h, reached)
+
+    def ended(self, t: float, h: float, reached: float | None) -> Ended:
+        """The :class:`Ended` of a step that set terminateSimulation: the FMU asks to end
+        the run (fmi3DoStep returned OK); ``reached``, its lastSuccessfulTime, says whether
+        it completed the step (fmpy keeps that step's row at t + h whatever it says)."""
+        return Ended(self.name, t, t + h, reached, "fmi3DoStep set terminateSimulation")
 
     def get_outputs(self):
         out = [0.0] * self._n_out

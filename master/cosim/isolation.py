@@ -63,7 +63,7 @@ import zlib
 from dataclasses import dataclass
 from pathlib import Path
 
-from .errors import Interrupted, RunError
+from .errors import Ended, Interrupted, RunError
 
 #: how long a signal lets an isolated FMU's call go on before its process is ended (half
 #: to return, then SIGTERM and the other half to exit, then SIGKILL), s
@@ -228,7 +228,12 @@ def _serve(sock: socket.socket) -> None:
                 values, t, h = args
                 if values is not None:
                     inst.set_inputs(values)
-                inst.do_step(t, h)
+                try:
+                    inst.do_step(t, h)
+                except Ended as end:        # the FMU ends the run: its outputs, and when
+                    value = inst.get_outputs() if has_outputs else ()
+                    reply(("ended", (list(value), end.start, end.end, end.reached, end.how)))
+                    continue
                 value = inst.get_outputs() if has_outputs else ()
             elif request == "bind":
                 inst.bind(*args)
@@ -375,6 +380,9 @@ class IsolatedInstance:
             self._died(during, f"{self.path.name}'s process sent a reply of the wrong form; "
                        "its process was killed")
         status, value = message
+        if status == "ended":                  # a step that asked to end the simulation
+            self._outputs, *when = value
+            raise Ended(self.name, *when)
         if status == "error":
             component, text, t, stage = value
             raise RunError(self.name, text, t, during=stage)

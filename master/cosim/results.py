@@ -89,7 +89,8 @@ def summary(res: RunResult, measure=None) -> dict:
         "scenario": sc.name,
         "controller": ctrl,
         "completed": res.completed,
-        "status": ("completed" if res.completed else
+        "status": ("terminated" if res.completed and res.ended else
+                   "completed" if res.completed else
                    "interrupted" if res.interrupted else "failed"),
         **stats,
         "metrics_window_s": list(sc.window) if sc.reference else None,
@@ -106,6 +107,10 @@ def summary(res: RunResult, measure=None) -> dict:
     }
     if not res.completed:
         out["reason"] = res.reason
+    elif res.ended:         # an FMU ended the run: who, when, and where the rows end
+        out["reason"] = res.ended.sentence(sim_time)
+        out["ended_by"] = res.ended.component
+        out["ended_at_s"] = sim_time
     return out
 
 
@@ -163,7 +168,8 @@ class RunFiles:
     ``"status": "running", "completed": false``. Rows are appended to ``results.csv`` as
     the run goes (``rows``: whole rows, one ``os.write`` per batch); ``finish`` writes the
     rest and replaces the summary atomically with the run's, whose ``status`` is
-    ``completed``, ``failed`` or ``interrupted``.
+    ``completed``, ``terminated`` (an FMU ended the run by asking to: completed too),
+    ``failed`` or ``interrupted``.
 
     A write that fails (a full disk, a file-size limit) cuts ``results.csv`` back to its
     last whole row, stops the run (:class:`RunStopped` from ``rows``) and leaves a summary

@@ -9,6 +9,8 @@
  *   COSIM_ONLY_DETAIL   (optional) text after "... is a co-simulation FMU only"
  *   GET_REAL_STATES     (optional) the states in which fmi2GetReal is allowed, a mask of
  *                       IN(S_...); without it fmi2GetReal is allowed in every state
+ *   MODEL_TERMINATES    (optional) the model defines model_terminated, which
+ *                       fmi2GetBooleanStatus(fmi2Terminated) returns
  * and, after it, its Instance, a struct with an FmuBase as its first member, and the model
  * hooks declared below. Every refused call is logged at fmi2Error with its reason.
  */
@@ -63,6 +65,10 @@ static double model_get_real(FmuBase *m, fmi2ValueReference v);   /* v < N_VARS 
 static fmi2Status model_check_set(FmuBase *m, fmi2ValueReference v);
 /* fmi2DoStep from t by h, in step-complete state */
 static fmi2Status model_do_step(FmuBase *m, double t, double h);
+#ifdef MODEL_TERMINATES
+/* fmi2GetBooleanStatus(fmi2Terminated): whether the model asks to end the simulation */
+static fmi2Boolean model_terminated(FmuBase *m);
+#endif
 
 /* -- logging ------------------------------------------------------------------------------ */
 static void vlog(FmuBase *m, fmi2Status status, const char *category, const char *fmt,
@@ -384,7 +390,11 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *value) {
     if (!c || !value) return fmi2Error;
     if (s != fmi2Terminated) return fmi2Discard;
+#ifdef MODEL_TERMINATES
+    *value = model_terminated((FmuBase *)c);   /* the model may ask to end the simulation */
+#else
     *value = fmi2False;   /* the model never asks to end the simulation */
+#endif
     return fmi2OK;
 }
 

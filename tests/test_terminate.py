@@ -1,0 +1,156 @@
+"""An FMU that ends the run itself (issue 25, item 1): FMI 2.0 fmi2DoStep returns fmi2Discard
+with fmi2GetBooleanStatus(fmi2Terminated) true, FMI 3.0 fmi3DoStep returns fmi3OK with
+terminateSimulation. The run is completed (``status: terminated``, exit 0), names the
+component and the time, and keeps every row up to and including the step it ended in, the
+rows fmpy's ``simulate_fmu`` gives, in the Python loop, the compiled loop and with the FMU in
+a process of its own. A true fmi2Discard (no termination) stays a failure, said as one."""
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from c_fmus import build_dahlquist, build_ender
+from master.cosim import scenario
+from master.cosim.pipeline import run_to_files, simulate
+
+T_END, RATE, STOP = 0.35, 100.0, 1.0
+LOOPS = ["python", "compiled", "isolated"]
+
+
+@pytest.fixture(scope="module")
+def enders(tmp_path_factory) -> dict[str, Path]:
+    root = tmp_path_factory.mktemp("enders")
+    return {"2.0": build_ender(root), "3.0": build_ender(root, fmi3=True),
+            "discard": build_ender(root, discard=True),
+            "dahlquist": build_dahlquist(root)}
+
+
+def _scenario(root: Path, fmu: Path, isolated: bool = False, downstream: Path | None = None):
+    """The ender ``e`` alone (t_end 0.35 s, 1 s at 100 Hz), or followed by a c_dahlquist
+    ``d`` fed by its x (the other component must finish the tick the ender ended in)."""
+    comps = {"e": {"fmu": str(fmu), "parameters": {"t_end": T_END}}}
+    if isolated:
+        comps["e"]["isolation"] = "process"
+    raw = {"name": "ender", "stop_time": STOP, "rate_hz": RATE, "components": comps,
+           "record": ["e.x", "e.steps"]}
+    if downstream is not None:
+        comps["d"] = {"fmu": str(downstream)}
+        raw["connections"] = ["e.x -> d.u"]
+        raw["record"].append("d.x")
+    path = root / "ender.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return scenario.load(path)
+
+
+def _run(sc, loop: str):
+    res = simulate(sc, "fmu", loop="python" if loop == "isolated" else loop)
+    assert res.loop.startswith("compiled" if loop == "compiled" else "python"), res.loop
+    return res
+
+
+def _fmpy(fmu: Path, discard_timeout: float | None = None):
+    """fmpy's rows of the ender alone: (time, x, steps)."""
+    from fmpy import simulate_fmu
+
+    r = simulate_fmu(str(fmu), stop_time=STOP, output_interval=1 / RATE,
+                     start_values={"t_end": T_END}, output=["x", "steps"],
+                     timeout=discard_timeout)
+    return np.column_stack([r["time"], r["x"], r["steps"]])
+
+
+@pytest.mark.parametrize("loop", LOOPS)
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_an_fmu_that_ends_the_run_completes_it_with_fmpy_s_rows(enders, tmp_path, version,
+                                                                  loop):
+    """The run is completed, says who ended it and when, and holds fmpy's rows: every step
+    up to and including the one that reached t_end (its outputs are the step's, as fmpy
+    keeps them), the last at t = 0.35 s."""
+    res = _run(_scenario(tmp_path, enders[version], loop == "isolated"), loop)
+    assert res.completed and res.reason is None, res.reason
+    assert res.ended is not None and res.ended.component == "e"
+    assert res.steps == 35 and res.time[-1] == 0.35
+    ref = _fmpy(enders[version])
+    assert ref.shape == res.data.shape == (36, 3), (ref.shape, res.data.shape)
+    # the same rows but for the last bits of the time sums (fmpy steps t + h, we n / rate)
+    np.testing.assert_allclose(res.data, ref, rtol=1e-12, atol=1e-12)
+    assert res.data[-1, 2] == 35.0                     # the ending step's outputs are kept
+
+
+@pytest.mark.parametrize("version", ["2.0", "3.0"])
+def test_the_others_finish_the_tick_the_fmu_ended_in_alike_in_both_loops(enders, tmp_path,
+                                                                        version):
+    """A component after the ender in the order still steps to t = 0.35 s, so the last row
+    is whole; the compiled loop gives the Python loop's rows bit for bit."""
+    sc = _scenario(tmp_path, enders[version], downstream=enders["dahlquist"])
+    fast, slow = _run(sc, "compiled"), _run(sc, "python")
+    assert fast.completed and slow.completed
+    assert fast.ended.component == slow.ended.component == "e"
+    assert fast.steps == slow.steps == 35
+    assert np.array_equal(fast.data, slow.data)
+    assert not np.isnan(fast.data).any()
+    assert fast.data[-1, 3] != fast.data[-2, 3]        # d stepped in the last tick
+
+
+@pytest.mark.parametrize("loop", LOOPS)
+def test_a_discarded_step_that_does_not_end_the_run_is_a_failure(enders, tmp_path, loop):
+    """fmi2Discard with fmi2Terminated false: the run fails at the step it discarded (the
+    master does not retry it with a smaller step), the rows before it kept. (fmpy retries
+    the same step until its timeout: it never ends on such an FMU.)"""
+    res = _run(_scenario(tmp_path, enders["discard"], loop == "isolated"), loop)
+    assert not res.completed and res.ended is None
+    assert res.reason.startswith("e failed in its step from t = 0.34 s: fmi2DoStep returned "
+                                 "fmi2Discard"), res.reason
+    assert "does not retry" in res.reason and "fmi2Terminated is false" in res.reason
+    assert res.steps == 34 and res.time[-1] == 0.34
+
+
+def _cli(*args, cwd: Path):
+    return subprocess.run([sys.executable, "-m", "master", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)
+
+
+def test_the_cli_exits_0_with_a_terminated_summary_that_names_the_component(enders,
+                                                                            tmp_path):
+    sc = _scenario(tmp_path, enders["3.0"])
+    out = tmp_path / "out"
+    done = _cli("run", str(sc.path), "--out", str(out), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["completed"], s["ended_by"], s["ended_at_s"]) == (
+        "terminated", True, "e", 0.35)
+    assert s["steps"] == 35 and s["reason"].startswith("e ended the simulation at t = 0.35 s")
+    assert "terminated: e ended the simulation at t = 0.35 s" in done.stdout, done.stdout
+    rows = (out / "results.csv").read_text().splitlines()
+    assert len(rows) == 1 + 36 and rows[-1].startswith("0.35,"), rows[-1]
+
+
+def test_a_discard_makes_the_cli_exit_1_with_a_failed_summary(enders, tmp_path):
+    sc = _scenario(tmp_path, enders["discard"])
+    out = tmp_path / "out"
+    done = _cli("run", str(sc.path), "--out", str(out), cwd=tmp_path)
+    assert done.returncode == 1, done.stderr
+    s = json.loads((out / "summary.json").read_text())
+    assert (s["status"], s["completed"]) == ("failed", False) and "ended_by" not in s
+    assert "fmi2Discard" in done.stderr and len(done.stderr.strip().splitlines()) == 1
+
+
+def test_the_api_s_run_is_completed_and_says_who_ended_it(enders, tmp_path):
+    from master import api
+
+    run = api.run(_scenario(tmp_path, enders["2.0"]))
+    assert run.completed and run.summary["status"] == "terminated"
+    assert run.summary["ended_by"] == "e" and run.summary["ended_at_s"] == 0.35
+    assert run.reason.startswith("e ended the simulation at t = 0.35 s"), run.reason
+    assert run.time[-1] == 0.35 and run["e.steps"][-1] == 35.0
+
+
+def test_the_summary_of_files_matches_the_result(enders, tmp_path):
+    res, s = run_to_files(_scenario(tmp_path, enders["2.0"]), tmp_path / "o")
+    assert s["status"] == "terminated" and s["final_values"]["e.steps"] == 35.0
+    assert "fmi2Terminated" in s["reason"], s["reason"]
