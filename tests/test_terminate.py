@@ -54,14 +54,24 @@ def _run(sc, loop: str):
     return res
 
 
-def _fmpy(fmu: Path, discard_timeout: float | None = None):
-    """fmpy's rows of the ender alone: (time, x, steps)."""
-    from fmpy import simulate_fmu
+_FMPY = """
+import sys, numpy as np
+from fmpy import simulate_fmu
+r = simulate_fmu(sys.argv[1], stop_time=float(sys.argv[2]), output_interval=float(sys.argv[3]),
+                 start_values={"t_end": float(sys.argv[4])}, output=["x", "steps"])
+np.save(sys.argv[5], np.column_stack([r["time"], r["x"], r["steps"]]))
+"""
 
-    r = simulate_fmu(str(fmu), stop_time=STOP, output_interval=1 / RATE,
-                     start_values={"t_end": T_END}, output=["x", "steps"],
-                     timeout=discard_timeout)
-    return np.column_stack([r["time"], r["x"], r["steps"]])
+
+def _fmpy(fmu: Path, root: Path):
+    """fmpy's rows of the ender alone, (time, x, steps), from ``simulate_fmu`` in a process
+    of its own: in a process where this master ran the same FMU before, fmpy's fmi2DoStep
+    on it crashed (seen with main's code too, so not this change's)."""
+    out = root / f"fmpy_{fmu.stem}.npy"
+    done = subprocess.run([sys.executable, "-c", _FMPY, str(fmu), str(STOP), str(1 / RATE),
+                           str(T_END), str(out)], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr[-2000:]
+    return np.load(out)
 
 
 @pytest.mark.parametrize("loop", LOOPS)
@@ -75,7 +85,7 @@ def test_an_fmu_that_ends_the_run_completes_it_with_fmpy_s_rows(enders, tmp_path
     assert res.completed and res.reason is None, res.reason
     assert res.ended is not None and res.ended.component == "e"
     assert res.steps == 35 and res.time[-1] == 0.35
-    ref = _fmpy(enders[version])
+    ref = _fmpy(enders[version], tmp_path)
     assert ref.shape == res.data.shape == (36, 3), (ref.shape, res.data.shape)
     # the same rows but for the last bits of the time sums (fmpy steps t + h, we n / rate)
     np.testing.assert_allclose(res.data, ref, rtol=1e-12, atol=1e-12)
@@ -154,3 +164,34 @@ def test_the_summary_of_files_matches_the_result(enders, tmp_path):
     res, s = run_to_files(_scenario(tmp_path, enders["2.0"]), tmp_path / "o")
     assert s["status"] == "terminated" and s["final_values"]["e.steps"] == 35.0
     assert "fmi2Terminated" in s["reason"], s["reason"]
+
+
+@pytest.mark.parametrize("tool,version", [("ecos", "2.0"), ("ecos", "3.0"), ("libcosim", "2.0")])
+def test_what_ecos_and_libcosim_do_with_an_fmu_that_ends_the_run(enders, tmp_path, tool,
+                                                                 version):
+    """Measured, not ours to fix: neither ends the run there. ecos steps on to the stop time
+    (the FMU refuses every later step, which it does not check), the FMU's outputs frozen at
+    their values of t = 0.35 s, its rows up to there ours; libcosim fails the run on the
+    fmi2Discard. (libcosim cannot load FMI 3.0.)"""
+    import importlib.util
+
+    from master.cosim import results
+
+    if importlib.util.find_spec(f"{tool}py") is None:
+        pytest.skip(f"{tool}py is not installed")
+    sc = _scenario(tmp_path, enders[version])
+    done = _cli("export", str(sc.path), "--out", str(tmp_path), cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    out = tmp_path / f"{tool}.csv"
+    proc = subprocess.run([sys.executable, "-m", "master.interop.external", tool,
+                           str(tmp_path / "ender.ssp"), str(out), "--step", "0.01",
+                           "--steps", "100"], capture_output=True, text=True, timeout=300)
+    if tool == "libcosim":
+        assert proc.returncode != 0 and "the simulation failed" in proc.stderr, proc.stderr
+        return
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    cols, theirs = results.read_csv(out)
+    ours = _run(sc, "python").data
+    assert cols == ["e.x", "e.steps"] and theirs.shape == (101, 3)
+    np.testing.assert_allclose(theirs[:36], ours, rtol=1e-12, atol=1e-12)
+    assert (theirs[36:, 1:] == theirs[35, 1:]).all() and theirs[-1, 0] == 1.0
