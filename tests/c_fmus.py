@@ -128,18 +128,21 @@ def build_dahlquist(root: Path, fmi3: bool = False) -> Path:
     return _build(root, "c_dahlquist3" if fmi3 else "c_dahlquist")
 
 
-def build_ender(root: Path, fmi3: bool = False, discard: bool = False) -> Path:
+def build_ender(root: Path, fmi3: bool = False, discard: bool = False,
+                early: bool = False) -> Path:
     """Compile and pack the c_ender FMU, which ends the run itself in the step that reaches
     its parameter t_end (FMI 2.0: fmi2Discard with fmi2Terminated; ``fmi3``: its FMI 3.0
     twin c_ender3, terminateSimulation), or with ``discard`` the FMI 2.0 variant
-    c_ender_discard, which discards that step instead; its path (fails if gcc warns)."""
+    c_ender_discard, which discards that step instead, or with ``early`` c_ender_early,
+    which asks to end in that step without computing it; its path (fails if gcc warns)."""
     if fmi3:
         return _build(root, "c_ender3")
-    identifier = "c_ender_discard" if discard else "c_ender"
+    identifier, macro = (("c_ender_discard", "DISCARD_ONLY") if discard else
+                         ("c_ender_early", "END_EARLY") if early else ("c_ender", None))
     template = (C_DIR / "c_ender.xml").read_text(encoding="utf-8")
     fmu, messages = compile_c_fmu(root, C_DIR / "c_ender.c", identifier,
                                   template.replace("@ID@", identifier),
-                                  ("DISCARD_ONLY",) if discard else ())
+                                  (macro,) if macro else ())
     assert messages.strip() == "", messages
     return fmu
 

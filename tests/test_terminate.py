@@ -28,6 +28,7 @@ def enders(tmp_path_factory) -> dict[str, Path]:
     root = tmp_path_factory.mktemp("enders")
     return {"2.0": build_ender(root), "3.0": build_ender(root, fmi3=True),
             "discard": build_ender(root, discard=True),
+            "early": build_ender(root, early=True),
             "dahlquist": build_dahlquist(root)}
 
 
@@ -105,6 +106,20 @@ def test_the_others_finish_the_tick_the_fmu_ended_in_alike_in_both_loops(enders,
     assert np.array_equal(fast.data, slow.data)
     assert not np.isnan(fast.data).any()
     assert fast.data[-1, 3] != fast.data[-2, 3]        # d stepped in the last tick
+
+
+@pytest.mark.parametrize("loop", LOOPS)
+def test_an_fmu_that_ends_in_a_step_it_did_not_complete_keeps_the_rows_before(enders,
+                                                                          tmp_path, loop):
+    """c_ender_early asks to end in the step from 0.34 s without computing it (its
+    fmi2LastSuccessfulTime stays 0.34 s): its outputs are not those of 0.35 s, so the rows
+    end at 0.34 s, the run completed and the reason saying so. (fmpy records a second row at
+    0.34 s, its lastSuccessfulTime, with the same values.)"""
+    res = _run(_scenario(tmp_path, enders["early"], loop == "isolated"), loop)
+    assert res.completed and res.ended.component == "e" and not res.ended.complete
+    assert res.steps == 34 and res.time[-1] == 0.34 and res.data[-1, 2] == 34.0
+    why = res.ended.sentence(0.34)
+    assert "it reached t = 0.34 s only" in why and "the rows end at t = 0.34 s" in why, why
 
 
 @pytest.mark.parametrize("loop", LOOPS)

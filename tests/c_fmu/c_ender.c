@@ -4,7 +4,9 @@
  * gives true and fmi2GetRealStatus(fmi2LastSuccessfulTime) the end of that step. Built with
  * DISCARD_ONLY (c_ender_discard) it discards the step that would reach t_end instead
  * (fmi2Discard, not computed, fmi2Terminated false): a failure, not an end
- * (tests/test_terminate.py).
+ * (tests/test_terminate.py). Built with END_EARLY (c_ender_early) it asks to end the
+ * simulation in that step without computing it: fmi2LastSuccessfulTime stays at the step's
+ * start.
  *
  * Variables: 0 x (output: the integral of 1 + u, forward Euler), 1 steps (output: the steps
  * taken), 2 t_end (parameter, start 1e300), 3 u (input, start 0).
@@ -65,10 +67,18 @@ static fmi2Status model_do_step(FmuBase *b, double t, double h) {
         return fmi2Discard;
     }
 #endif
+#ifdef END_EARLY
+    if (reaches) {
+        m->ended = fmi2True;
+        say(b, fmi2OK, "logStatusInfo", "c_ender_early: the step from t = %g would reach "
+            "t_end: the model asks to end the simulation at t = %g", t, b->time);
+        return fmi2Discard;
+    }
+#endif
     m->r[VR_X] += h * (1.0 + m->r[VR_U]);
     m->r[VR_STEPS] += 1.0;
     b->time = t + h;
-#ifndef DISCARD_ONLY
+#if !defined(DISCARD_ONLY) && !defined(END_EARLY)
     if (reaches) {
         m->ended = fmi2True;
         say(b, fmi2OK, "logStatusInfo", "c_ender: t_end reached at t = %g: the model asks "
