@@ -66,8 +66,10 @@ np.save(sys.argv[5], np.column_stack([r["time"], r["x"], r["steps"]]))
 
 def _fmpy(fmu: Path, root: Path):
     """fmpy's rows of the ender alone, (time, x, steps), from ``simulate_fmu`` in a process
-    of its own: in a process where this master ran the same FMU before, fmpy's fmi2DoStep
-    on it crashed (seen with main's code too, so not this change's)."""
+    of its own: in a process where this master ran an FMU before, fmpy's fmi2DoStep crashed
+    when the FMU logged (main's code too: FmuInstance's addLoggerProxy leaves fmpy's one
+    logger proxy calling that instance's logger, freed with it, which fmpy's default
+    callbacks then reach)."""
     out = root / f"fmpy_{fmu.stem}.npy"
     done = subprocess.run([sys.executable, "-c", _FMPY, str(fmu), str(STOP), str(1 / RATE),
                            str(T_END), str(out)], capture_output=True, text=True, timeout=120)

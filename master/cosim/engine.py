@@ -92,7 +92,7 @@ class RunResult:
     #: the tick loop that ran: "compiled", or "python: <why not compiled>"
     loop: str = ""
     #: the component that ended the run by asking to (master.cosim.errors.Ended), if one
-    #: did: the run is completed, its rows end where :attr:`reason` says
+    #: did: the run is completed (reason None), its rows end where ``ended.sentence`` says
     ended: Ended | None = None
 
     @property
