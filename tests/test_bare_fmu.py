@@ -224,3 +224,33 @@ def test_time_options_apply_to_a_scenario(tmp_path, dahlquist):
     assert rows[:, 0].tolist() == [0.2, 0.4, 0.6, 0.8]
     run = api.run(tmp_path / "s.yaml", start_time=0.2, stop_time=0.8, step=0.2)
     assert np.array_equal(np.column_stack([run.time, run["d.x"]]), rows)
+
+
+def test_fmpy_runs_in_the_same_process_after_our_master(tmp_path):
+    """fmpy's native logger proxy keeps the last FMI 2.0 logger it was given: the master's
+    must outlive its instances, or fmpy's simulate_fmu of a logging FMU afterwards calls a
+    freed one (a segmentation fault, measured before the fix). In a process of its own."""
+    import subprocess
+    import sys
+
+    script = tmp_path / "both.py"
+    script.write_text(f"""
+import gc, sys
+sys.path.insert(0, {str(Path(__file__).parent)!r})
+from pathlib import Path
+import c_fmus
+from master import api
+fmu = c_fmus.build_ender(Path({str(tmp_path)!r}))
+for _ in range(3):
+    run = api.run(str(fmu), stop_time=1.0, step=0.01, values={{"t_end": 0.35}})
+    del run
+    gc.collect()
+from fmpy import simulate_fmu
+res = simulate_fmu(str(fmu), validate=False, stop_time=1.0, output_interval=0.01,
+                   start_values={{"t_end": 0.35}}, debug_logging=True)
+print("rows", len(res))
+""")
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True,
+                          timeout=300, cwd=tmp_path)
+    assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
+    assert "rows 36" in proc.stdout

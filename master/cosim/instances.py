@@ -401,6 +401,29 @@ class _FmuBase:
             shutil.rmtree(self._unzipdir, ignore_errors=True)
 
 
+def _log2(env, instance, status, category, message) -> None:
+    # pythonfmu FMUs share one library (same soname), and a message may reach the logger
+    # of another instance: file it under the instance name it carries
+    name = instance.decode("utf-8", "replace") if instance else ""
+    kept = _MESSAGES.setdefault(name, [])
+    kept.append((status, message.decode("utf-8", "replace")))
+    if len(kept) > 200:          # keep the recent ones: a chatty FMU must not grow
+        del kept[:100]
+
+
+_LOGGER2: list = []
+
+
+def _fmi2_logger(logger_type):
+    """The one FMI 2.0 logger of the process, which lives as long as it does. fmpy's
+    native logger proxy (``addLoggerProxy``) keeps the last logger it was given in a
+    global, through which every later FMU's messages pass, fmpy's own ``simulate_fmu``'s
+    included: a logger freed with its instance would be called after its end (a crash)."""
+    if not _LOGGER2:
+        _LOGGER2.append(logger_type(_log2))
+    return _LOGGER2[0]
+
+
 class FmuInstance(_FmuBase):
     """An FMI 2.0 co-simulation FMU loaded with fmpy."""
 
@@ -423,18 +446,8 @@ class FmuInstance(_FmuBase):
         self.messages: list[tuple[int, str]] = _MESSAGES.setdefault(comp.name, [])
         self.messages.clear()
 
-        def logger(env, instance, status, category, message):
-            # pythonfmu FMUs share one library (same soname), and a message may reach the
-            # logger of another instance: file it under the instance name it carries
-            name = instance.decode("utf-8", "replace") if instance else comp.name
-            kept = _MESSAGES.setdefault(name, [])
-            kept.append((status, message.decode("utf-8", "replace")))
-            if len(kept) > 200:          # keep the recent ones: a chatty FMU must not grow
-                del kept[:100]
-
         cb = fmi2CallbackFunctions()
-        self._logger = fmi2CallbackLoggerTYPE(logger)   # must outlive the instance
-        cb.logger = self._logger
+        cb.logger = _fmi2_logger(fmi2CallbackLoggerTYPE)
         cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
         addLoggerProxy(ctypes.byref(cb))
