@@ -18,6 +18,8 @@ import sys
 import zipfile
 from pathlib import Path
 
+from .messages import listed
+
 
 #: the defaults: our FMUs' model descriptions hold at most 44 variables in 14 KB
 MAX_VARIABLES = 100_000
@@ -208,11 +210,6 @@ FMI3_TYPES = ("Float64", "Float32", "Int8", "UInt8", "Int16", "UInt16", "Int32",
               "Int64", "UInt64", "Boolean", "String")
 
 
-def _names(items, n=4) -> str:
-    items = list(items)
-    return ", ".join(items[:n]) + (f" and {len(items) - n} more" if len(items) > n else "")
-
-
 def _fmi3_problem(md) -> str | None:
     """What of FMI 3.0 this master does not do, found in the model description: clocks
     (and so event mode, which only clocked FMUs need here), types it does not exchange,
@@ -224,7 +221,7 @@ def _fmi3_problem(md) -> str | None:
     clocked = [v.name for v in md.modelVariables if v.type != "Clock"
                and getattr(v, "clocks", None)]
     if clocks or clocked:
-        found = " and ".join(f"{what} ({_names(names)})" for what, names in
+        found = " and ".join(f"{what} ({listed(names)})" for what, names in
                              (("clocks", clocks), ("clocked variables", clocked)) if names)
         return (f"it has {found}: this master does not implement FMI 3.0 clocks (no event "
                 "mode, no clock ticks), so their variables would never be updated")
@@ -232,7 +229,7 @@ def _fmi3_problem(md) -> str | None:
            if v.type not in (*FMI3_TYPES, "Enumeration", "Binary")
            and v.causality in ("input", "output", "parameter")]
     if odd:
-        return f"it has variables of types this master does not exchange: {_names(odd)}"
+        return f"it has variables of types this master does not exchange: {listed(odd)}"
     return _array_problem(md)
 
 

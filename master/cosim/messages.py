@@ -12,6 +12,12 @@ def close(word: str, choices) -> str:
     return f" (did you mean {match[0]!r}?)" if match else ""
 
 
+def listed(items, n: int = 4) -> str:
+    """The first ``n`` of ``items`` joined, and how many more there are."""
+    items = list(items)
+    return ", ".join(items[:n]) + (f" and {len(items) - n} more" if len(items) > n else "")
+
+
 def shown(value) -> str:
     """A value as the YAML file spelled it (true, not True); an integer too long to read
     by its number of digits."""
@@ -22,4 +28,4 @@ def shown(value) -> str:
     return repr(value)
 
 
-__all__ = ["close", "shown"]
+__all__ = ["close", "listed", "shown"]

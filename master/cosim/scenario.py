@@ -26,7 +26,7 @@ from pydantic_core import PydanticCustomError
 from . import kinds
 from .variables import Variable
 from .errors import ScenarioError
-from .messages import close, shown
+from .messages import close, listed, shown
 from .fmu_info import model_description
 
 ALGORITHMS = ("gauss-seidel", "jacobi")
@@ -766,11 +766,10 @@ class _Checker:
             self.say(at, f"is an array of shape {shape}: expected a list of its "
                      f"{math.prod(var.shape)} values (row-major) instead of {shown(value)}")
             return
-        from .fmu_info import _names
 
         both = [k for k in given if k.startswith(var.name + "[")]
         if both:
-            self.say(at, f"is given whole and by element ({_names(both)}): give one or "
+            self.say(at, f"is given whole and by element ({listed(both)}): give one or "
                      "the other")
             return
         flat = _flat(value, var.shape)
