@@ -127,7 +127,13 @@ class ComponentSlave(ComponentSlaveMixin, Fmi2Slave):
             raise
 
     def _do_step(self, current_time: float, step_size: float) -> bool:
-        return guarded_step(self, current_time, step_size, Fmi2Status.error)
+        if guarded_step(self, current_time, step_size, Fmi2Status.error):
+            return True
+        # pythonfmu turns a do_step that returns False into fmi2Discard with fmi2Terminated
+        # true, the standard's words for an FMU that ends the run normally: a failure
+        # (logged above, with its reason) is raised instead, which it returns as an error
+        raise ComponentError(f"the step from t = {current_time:g} s failed (see the "
+                             "message before)")
 
     def do_step(self, current_time: float, step_size: float) -> bool:
         return self._do_step(current_time, step_size)

@@ -250,7 +250,10 @@ def _exchange(sc: Scenario, slots: list, cache: list, names: list, first: list) 
     for s in slots:
         s.inst.enter_initialization()
         s.inst.check_parameters(s.comp.parameters)
-    rounds = len(slots) + 1
+    # inputs kept at their own start in the first round (their source had none) get their
+    # source's value in the second: the exchange goes on to it even if nothing moved
+    own = any(s.own_start for s in slots)
+    rounds = len(slots) + 1 + own
     changed: set[int] = set()
     last: set[int] = set()
     for r in range(rounds):
@@ -271,7 +274,7 @@ def _exchange(sc: Scenario, slots: list, cache: list, names: list, first: list) 
                 if found:
                     first.append((s, *found))
         now = {i for i, (x, y) in enumerate(zip(cache, before)) if not _same(x, y)}
-        if not now:
+        if not now and (r or not own):
             break
         changed, last = now, changed
     else:
