@@ -254,3 +254,48 @@ print("rows", len(res))
                           timeout=300, cwd=tmp_path)
     assert proc.returncode == 0, (proc.returncode, proc.stderr[-2000:])
     assert "rows 36" in proc.stdout
+
+
+def test_a_bare_run_ends_where_the_fmu_ends_it(tmp_path):
+    """An FMU that ends the simulation itself (fmi2Discard with fmi2Terminated): the bare
+    run ends there, exit 0, status terminated."""
+    from c_fmus import build_ender
+
+    fmu = build_ender(tmp_path)
+    proc = run_cli("run", str(fmu), "--set", "t_end=0.35", "--stop-time", "1", "--step",
+                   "0.01", "--out", str(tmp_path / "r"), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "terminated: c_ender ended the simulation at t = 0.35 s" in proc.stdout
+    summary = json.loads((tmp_path / "r" / "summary.json").read_text())
+    assert summary["status"] == "terminated" and summary["steps"] == 35
+
+
+def test_a_bare_run_sets_and_records_strings_and_array_elements(tmp_path):
+    """--set of a String parameter and input (text as it is), of a whole FMI 3.0 array (a
+    list, its items read as the array's type) and of one element; --output of a String, of
+    an element and of a whole array (its elements)."""
+    from c_fmus import build_statespace
+
+    strings, _ = compile_c_fmu(tmp_path, C_DIR / "c_strings.c", "c_strings",
+                               (C_DIR / "c_strings.xml").read_text())
+    run = api.run(strings, stop_time=0.03, step=0.01, output=["label"],
+                  values={"prefix": "hello", "text_in": "1e-5"})
+    assert list(run["c_strings.label"]) == [f"hello:1e-5@{k}" for k in range(4)]
+    proc = run_cli("run", str(strings), "--set", "prefix=a,b", "--set", "text_in=c",
+                   "--output", "label", "--stop-time", "0.01", "--step", "0.01", "--out",
+                   str(tmp_path / "s"), cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert (tmp_path / "s" / "results.csv").read_text().splitlines()[1:] == \
+        ['0.0,"a,b:c@0"', '0.01,"a,b:c@1"']
+    ss = build_statespace(tmp_path)
+    whole = api.run(ss, stop_time=0.25, step=0.125, values={"x0": "[2, 1e-1]"},
+                    output=["x", "y[1]"])
+    assert whole.columns == ["c_statespace3.x[1]", "c_statespace3.x[2]",
+                             "c_statespace3.y[1]"]
+    assert (whole["c_statespace3.x[1]"][0], whole["c_statespace3.x[2]"][0]) == (2.0, 0.1)
+    element = api.run(ss, stop_time=0.25, step=0.125, values={"x0[1]": "2", "x0[2]": "0.1"},
+                      output=["x", "y[1]"])
+    assert np.array_equal(whole.result.data, element.result.data)
+    with pytest.raises(api.ScenarioError, match=r"--set x0: x0 is an array \[2\]: expected a "
+                                                r"list such as \[1, 2\] instead of '3'"):
+        api.run(ss, values={"x0": "3"})

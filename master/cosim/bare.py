@@ -48,7 +48,21 @@ def _auto_step(duration: float) -> float:
 def _typed(var, text, option: str, where: str):
     """A value given as text (``--set``) read as the variable's type; a value that is not
     text (the API's) passes as it is, for the scenario's checks."""
-    if not isinstance(text, str) or var.type == "String":
+    if not isinstance(text, str):
+        return text
+    if getattr(var, "shape", ()):          # an FMI 3.0 array: a list, nested as its shape
+        import yaml
+
+        try:
+            value = yaml.safe_load(text)
+        except yaml.YAMLError:
+            value = None
+        if not isinstance(value, list):
+            dims = ",".join(str(d) for d in var.shape)
+            raise ScenarioError(f"{where}: {option}: {var.name} is an array [{dims}]: "
+                                f"expected a list such as [1, 2] instead of {shown(text)}")
+        return _elements(var, value, option, where)
+    if var.type == "String":
         return text
     t = text.strip()
     try:
@@ -69,6 +83,15 @@ def _typed(var, text, option: str, where: str):
             "Boolean": "true or false"}.get(var.type, f"a {var.type} value")
     raise ScenarioError(f"{where}: {option}: {var.name} is a {var.type}: expected {want} "
                         f"instead of {shown(text)}")
+
+
+def _elements(var, value, option: str, where: str):
+    """A list's items read as the array's type (YAML reads 1e-5 as text); lists kept."""
+    from dataclasses import replace
+
+    scalar = replace(var, shape=())
+    return [_elements(var, v, option, where) if isinstance(v, list) else
+            _typed(scalar, v, option, where) for v in value]
 
 
 def _csv_columns(path: Path, option: str) -> list[str]:
