@@ -201,3 +201,25 @@ def test_only_the_functions_the_fmu_leaves_out_are_stubs(fmus, ident):
     f = Fmu(fmus[ident])
     assert f.call("fmi3GetInt8") == ERROR and f.log == []
     f.free()
+
+
+@pytest.mark.parametrize("ident, getter, ctype, ref, value", [
+    ("c_dahlquist3", "fmi3GetInt32", ct.c_int32, 5, 0),
+    ("c_statespace3", "fmi3GetUInt64", ct.c_uint64, 1, 2),
+    ("c_strings3", "fmi3GetFloat64", ct.c_double, 0, 0.0)])
+def test_a_getter_of_one_scalar_reads_it_and_refuses_any_other(fmus, ident, getter, ctype,
+                                                                ref, value):
+    f = Fmu(fmus[ident])
+    get = getattr(f.lib, getter)
+    out = (ctype * 2)()
+    assert get(ct.c_void_p(f.inst), (ct.c_uint * 2)(ref, ref), ct.c_size_t(2), out,
+               ct.c_size_t(2)) == OK
+    assert list(out) == [value, value]
+    assert get(ct.c_void_p(f.inst), (ct.c_uint * 2)(ref, 99), ct.c_size_t(2), out,
+               ct.c_size_t(2)) == ERROR
+    assert get(ct.c_void_p(f.inst), (ct.c_uint * 1)(ref), ct.c_size_t(1), out,
+               ct.c_size_t(2)) == ERROR
+    category = "error" if ident == "c_dahlquist3" else "logStatusError"
+    assert f.log == [(ERROR, category, f"{getter}: no such value reference"),
+                     (ERROR, category, f"{getter}: nValues differs from nvr")]
+    f.free()

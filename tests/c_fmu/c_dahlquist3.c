@@ -9,139 +9,56 @@
  * (the independent variable), 5 steps (Int32 output: the steps taken; a system that
  * exchanges it is one the compiled loop leaves to the Python loop).
  *
- * Only the functions a master needs to run it are implemented here; c_fmus.py generates
- * the others (fmpy binds every FMI 3.0 function when it loads an FMU), each returning
- * fmi3Error.
+ * Only the functions a master needs to run it are implemented, here and in fmu3_common.h (the
+ * glue it shares with the other FMI 3.0 test FMUs); c_fmus.py generates the others (fmpy
+ * binds every FMI 3.0 function when it loads an FMU), each returning fmi3Error.
  */
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-
-#include "fmi3Functions.h"
-
-#define VR_STEPS 5
+#define MODEL_ID "c_dahlquist3"
 #define TOKEN "{5b0c6f0e-3c1a-4d2e-9f47-c0e1c0de0005}"
+#define ERROR_CATEGORY "error"
+#define FLOAT64_SCALARS
+#define VR_STEPS 5
 
 enum { VR_X = 0, VR_K, VR_U, VR_T_END, VR_TIME, N_VARS };
 
-typedef struct {
+#include "fmu3_common.h"
+
+struct Instance {
+    Fmu3Base base;
     double r[N_VARS];
-    double time;
     fmi3Int32 steps;
-    char *name;
-    fmi3InstanceEnvironment env;
-    fmi3LogMessageCallback log;
-} Instance;
+};
 
-static fmi3Status refuse(Instance *m, const char *message) {
-    if (m->log) m->log(m->env, fmi3Error, "error", message);
-    return fmi3Error;
-}
+static size_t model_size(void) { return sizeof (Instance); }
+static double *model_reals(Instance *m) { return m->r; }
 
-const char *fmi3GetVersion(void) { return fmi3Version; }
-
-fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn,
-                               size_t nCategories, const fmi3String categories[]) {
-    (void)instance; (void)loggingOn; (void)nCategories; (void)categories;
-    return fmi3OK;
-}
-
-fmi3Instance fmi3InstantiateCoSimulation(
-    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
-    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
-    fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
-    size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
-    fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
-    (void)resourcePath; (void)visible; (void)loggingOn; (void)earlyReturnAllowed;
-    (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables;
-    (void)intermediateUpdate;
-    if (eventModeUsed || !instantiationToken || strcmp(instantiationToken, TOKEN) != 0)
-        return NULL;
-    Instance *m = calloc(1, sizeof (Instance));
-    if (!m) return NULL;
-    m->name = strdup(instanceName ? instanceName : "c_dahlquist3");
-    m->env = instanceEnvironment;
-    m->log = logMessage;
+static void model_defaults(Instance *m) {
     m->r[VR_X] = 1.0;
     m->r[VR_K] = 1.0;
     m->r[VR_T_END] = 1e300;
-    return m;
 }
 
-void fmi3FreeInstance(fmi3Instance instance) {
-    Instance *m = instance;
-    if (!m) return;
-    free(m->name);
-    free(m);
-}
-
-fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
-                                       fmi3Float64 tolerance, fmi3Float64 startTime,
-                                       fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
-    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-    ((Instance *)instance)->time = startTime;
+static fmi3Status model_check_set(Instance *m, fmi3ValueReference vr) {
+    if (vr == VR_X) return refuse(m, "fmi3SetFloat64: x is an output, it cannot be set");
+    if (vr == VR_TIME) return refuse(m, "fmi3SetFloat64: time cannot be set");
     return fmi3OK;
 }
 
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) { (void)instance; return fmi3OK; }
-fmi3Status fmi3Terminate(fmi3Instance instance) { (void)instance; return fmi3OK; }
-fmi3Status fmi3Reset(fmi3Instance instance) { (void)instance; return fmi3Error; }
+static fmi3Status model_exit_initialization(Instance *m) { (void)m; return fmi3OK; }
 
-fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          const fmi3Float64 values[], size_t nValues) {
-    Instance *m = instance;
-    if (nValues != nvr) return refuse(m, "fmi3SetFloat64: nValues differs from nvr");
-    for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] >= N_VARS) return refuse(m, "fmi3SetFloat64: no such value reference");
-        if (vr[i] == VR_X) return refuse(m, "fmi3SetFloat64: x is an output, it cannot be set");
-        if (vr[i] == VR_TIME) return refuse(m, "fmi3SetFloat64: time cannot be set");
-        m->r[vr[i]] = values[i];
-    }
-    return fmi3OK;
-}
+ONE_SCALAR_GETTER(fmi3GetInt32, fmi3Int32, VR_STEPS, m->steps)
 
-fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          fmi3Float64 values[], size_t nValues) {
-    Instance *m = instance;
-    if (nValues != nvr) return refuse(m, "fmi3GetFloat64: nValues differs from nvr");
-    for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] >= N_VARS) return refuse(m, "fmi3GetFloat64: no such value reference");
-        values[i] = vr[i] == VR_TIME ? m->time : m->r[vr[i]];
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetInt32(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                        fmi3Int32 values[], size_t nValues) {
-    Instance *m = instance;
-    if (nValues != nvr) return refuse(m, "fmi3GetInt32: nValues differs from nvr");
-    for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] != VR_STEPS) return refuse(m, "fmi3GetInt32: no such value reference");
-        values[i] = m->steps;
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
-                      fmi3Float64 communicationStepSize,
-                      fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-                      fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
-                      fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
-    Instance *m = instance;
-    (void)noSetFMUStatePriorToCurrentPoint;
-    double t = currentCommunicationPoint, h = communicationStepSize;
-    *eventHandlingNeeded = fmi3False;
-    *earlyReturn = fmi3False;
+static fmi3Status model_do_step(Instance *m, double t, double h, fmi3Boolean *terminate,
+                                fmi3Float64 *last) {
     if (t + h > m->r[VR_T_END]) {
-        *terminateSimulation = fmi3True;
-        *lastSuccessfulTime = t;
-        if (m->log) m->log(m->env, fmi3OK, "logStatusInfo", "t_end reached: terminate");
+        *terminate = fmi3True;
+        *last = t;
+        info(m, "t_end reached: terminate");
         return fmi3OK;
     }
-    *terminateSimulation = fmi3False;
     m->r[VR_X] += h * (-m->r[VR_K] * m->r[VR_X] + m->r[VR_U]);
-    m->time = t + h;
+    m->base.time = t + h;
     m->steps++;
-    *lastSuccessfulTime = m->time;
+    *last = m->base.time;
     return fmi3OK;
 }

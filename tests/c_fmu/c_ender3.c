@@ -7,127 +7,49 @@
  * the steps taken), 2 t_end (parameter, start 1e300), 3 u (input, start 0), 4 time (the
  * independent variable).
  *
- * Only the functions a master needs to run it are implemented here; c_fmus.py generates
- * the others, each returning fmi3Error.
+ * Only the functions a master needs to run it are implemented, here and in fmu3_common.h;
+ * c_fmus.py generates the others, each returning fmi3Error.
  */
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-
-#include "fmi3Functions.h"
-
+#define MODEL_ID "c_ender3"
 #define TOKEN "{5b0c6f0e-3c1a-4d2e-9f47-c0e1c0de0007}"
+#define ERROR_CATEGORY "error"
+#define FLOAT64_SCALARS
 
 enum { VR_X = 0, VR_STEPS, VR_T_END, VR_U, VR_TIME, N_VARS };
 
-typedef struct {
+#include "fmu3_common.h"
+
+struct Instance {
+    Fmu3Base base;
     double r[N_VARS];
-    double time;
     fmi3Boolean ended;          /* the model asked to end the simulation */
-    char *name;
-    fmi3InstanceEnvironment env;
-    fmi3LogMessageCallback log;
-} Instance;
+};
 
-static fmi3Status refuse(Instance *m, const char *message) {
-    if (m->log) m->log(m->env, fmi3Error, "error", message);
-    return fmi3Error;
-}
+static size_t model_size(void) { return sizeof (Instance); }
+static double *model_reals(Instance *m) { return m->r; }
+static void model_defaults(Instance *m) { m->r[VR_T_END] = 1e300; }
 
-const char *fmi3GetVersion(void) { return fmi3Version; }
-
-fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn,
-                               size_t nCategories, const fmi3String categories[]) {
-    (void)instance; (void)loggingOn; (void)nCategories; (void)categories;
+static fmi3Status model_check_set(Instance *m, fmi3ValueReference vr) {
+    if (vr == VR_X || vr == VR_STEPS)
+        return refuse(m, "fmi3SetFloat64: an output cannot be set");
+    if (vr == VR_TIME) return refuse(m, "fmi3SetFloat64: time cannot be set");
     return fmi3OK;
 }
 
-fmi3Instance fmi3InstantiateCoSimulation(
-    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
-    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
-    fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
-    size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
-    fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
-    (void)resourcePath; (void)visible; (void)loggingOn; (void)earlyReturnAllowed;
-    (void)requiredIntermediateVariables; (void)nRequiredIntermediateVariables;
-    (void)intermediateUpdate;
-    if (eventModeUsed || !instantiationToken || strcmp(instantiationToken, TOKEN) != 0)
-        return NULL;
-    Instance *m = calloc(1, sizeof (Instance));
-    if (!m) return NULL;
-    m->name = strdup(instanceName ? instanceName : "c_ender3");
-    m->env = instanceEnvironment;
-    m->log = logMessage;
-    m->r[VR_T_END] = 1e300;
-    return m;
-}
+static fmi3Status model_exit_initialization(Instance *m) { (void)m; return fmi3OK; }
 
-void fmi3FreeInstance(fmi3Instance instance) {
-    Instance *m = instance;
-    if (!m) return;
-    free(m->name);
-    free(m);
-}
-
-fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
-                                       fmi3Float64 tolerance, fmi3Float64 startTime,
-                                       fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
-    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-    ((Instance *)instance)->time = startTime;
-    return fmi3OK;
-}
-
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) { (void)instance; return fmi3OK; }
-fmi3Status fmi3Terminate(fmi3Instance instance) { (void)instance; return fmi3OK; }
-fmi3Status fmi3Reset(fmi3Instance instance) { (void)instance; return fmi3Error; }
-
-fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          const fmi3Float64 values[], size_t nValues) {
-    Instance *m = instance;
-    if (nValues != nvr) return refuse(m, "fmi3SetFloat64: nValues differs from nvr");
-    for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] >= N_VARS) return refuse(m, "fmi3SetFloat64: no such value reference");
-        if (vr[i] == VR_X || vr[i] == VR_STEPS)
-            return refuse(m, "fmi3SetFloat64: an output cannot be set");
-        if (vr[i] == VR_TIME) return refuse(m, "fmi3SetFloat64: time cannot be set");
-        m->r[vr[i]] = values[i];
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                          fmi3Float64 values[], size_t nValues) {
-    Instance *m = instance;
-    if (nValues != nvr) return refuse(m, "fmi3GetFloat64: nValues differs from nvr");
-    for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] >= N_VARS) return refuse(m, "fmi3GetFloat64: no such value reference");
-        values[i] = vr[i] == VR_TIME ? m->time : m->r[vr[i]];
-    }
-    return fmi3OK;
-}
-
-fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
-                      fmi3Float64 communicationStepSize,
-                      fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-                      fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
-                      fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
-    Instance *m = instance;
-    (void)noSetFMUStatePriorToCurrentPoint;
-    double t = currentCommunicationPoint, h = communicationStepSize;
-    *eventHandlingNeeded = fmi3False;
-    *earlyReturn = fmi3False;
-    *terminateSimulation = fmi3False;
+static fmi3Status model_do_step(Instance *m, double t, double h, fmi3Boolean *terminate,
+                                fmi3Float64 *last) {
     if (m->ended) return refuse(m, "fmi3DoStep: the simulation has ended (t_end reached)");
     m->r[VR_X] += h * (1.0 + m->r[VR_U]);
     m->r[VR_STEPS] += 1.0;
-    m->time = t + h;
-    *lastSuccessfulTime = m->time;
+    m->base.time = t + h;
+    *last = m->base.time;
     /* a step ends at t_end if it ends within a millionth of a step of it */
-    if (m->time >= m->r[VR_T_END] - 1e-6 * h) {
+    if (m->base.time >= m->r[VR_T_END] - 1e-6 * h) {
         m->ended = fmi3True;
-        *terminateSimulation = fmi3True;
-        if (m->log) m->log(m->env, fmi3OK, "logStatusInfo",
-                           "c_ender3: t_end reached: the model asks to end the simulation");
+        *terminate = fmi3True;
+        info(m, "c_ender3: t_end reached: the model asks to end the simulation");
     }
     return fmi3OK;
 }

@@ -13,15 +13,10 @@
  * outputs); 11 blob_out (Binary output, two
  * bytes, that no master needs) and 12 blob_in (Binary input, kept as given).
  *
- * Only the functions a master needs to run it are implemented here; c_fmus.py generates the
- * others, each returning fmi3Error.
+ * Only the functions a master needs to run it are implemented, here and in fmu3_common.h;
+ * c_fmus.py generates the others, each returning fmi3Error.
  */
-#include <stdio.h>
-#include <stdlib.h>
-#include <string.h>
-
-#include "fmi3Functions.h"
-
+#define MODEL_ID "c_statespace3"
 #define TOKEN "{5b0c6f0e-3c1a-4d2e-9f47-c0e1c0de0033}"
 #define N 2          /* n: the model description's start, fixed without configuration mode */
 #define M 2          /* inputs */
@@ -31,22 +26,18 @@
 enum { VR_TIME = 0, VR_N, VR_A, VR_B, VR_C, VR_D, VR_X0, VR_U, VR_Y, VR_ENERGY, VR_W,
        VR_BLOB_OUT, VR_BLOB_IN, VR_X, VR_XU };
 
-typedef struct {
+#include "fmu3_common.h"
+
+struct Instance {
+    Fmu3Base base;           /* base.initialised: x holds the state */
     double A[N][N], B[N][M], C[R][N], D[R][M], x0[N], u[M], x[N], w;
-    double time;
-    int initialised;         /* exit from initialisation mode done: x holds the state */
     unsigned char blob_in[BLOB_MAX];
     size_t blob_in_size;
-    fmi3InstanceEnvironment env;
-    fmi3LogMessageCallback log;
-} Instance;
+};
 
 static const unsigned char BLOB_OUT[2] = {0xCA, 0xFE};
 
-static fmi3Status refuse(Instance *m, const char *message) {
-    if (m->log) m->log(m->env, fmi3Error, "logStatusError", message);
-    return fmi3Error;
-}
+static size_t model_size(void) { return sizeof (Instance); }
 
 /* the values of a Float64 variable, in row-major order, and how many there are (0: none) */
 static double *values_of(Instance *m, fmi3ValueReference vr, size_t *size) {
@@ -62,7 +53,7 @@ static double *values_of(Instance *m, fmi3ValueReference vr, size_t *size) {
     }
 }
 
-static const double *state(Instance *m) { return m->initialised ? m->x : m->x0; }
+static const double *state(Instance *m) { return m->base.initialised ? m->x : m->x0; }
 
 static void outputs(Instance *m, double y[R], double *energy) {
     const double *x = state(m);
@@ -75,32 +66,10 @@ static void outputs(Instance *m, double y[R], double *energy) {
     for (int j = 0; j < N; j++) *energy += x[j] * x[j];
 }
 
-const char *fmi3GetVersion(void) { return fmi3Version; }
-
-fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean loggingOn,
-                               size_t nCategories, const fmi3String categories[]) {
-    (void)instance; (void)loggingOn; (void)nCategories; (void)categories;
-    return fmi3OK;
-}
-
-fmi3Instance fmi3InstantiateCoSimulation(
-    fmi3String instanceName, fmi3String instantiationToken, fmi3String resourcePath,
-    fmi3Boolean visible, fmi3Boolean loggingOn, fmi3Boolean eventModeUsed,
-    fmi3Boolean earlyReturnAllowed, const fmi3ValueReference requiredIntermediateVariables[],
-    size_t nRequiredIntermediateVariables, fmi3InstanceEnvironment instanceEnvironment,
-    fmi3LogMessageCallback logMessage, fmi3IntermediateUpdateCallback intermediateUpdate) {
+static void model_defaults(Instance *m) {
     static const double A[N][N] = {{-1.0, 0.5}, {-0.25, -2.0}};
     static const double C[R][N] = {{1.0, 0.0}, {0.0, 1.0}, {1.0, 1.0}};
     static const double D[R][M] = {{0.0, 0.0}, {0.0, 0.0}, {0.5, -0.5}};
-    (void)instanceName; (void)resourcePath; (void)visible; (void)loggingOn;
-    (void)earlyReturnAllowed; (void)requiredIntermediateVariables;
-    (void)nRequiredIntermediateVariables; (void)intermediateUpdate;
-    if (eventModeUsed || !instantiationToken || strcmp(instantiationToken, TOKEN) != 0)
-        return NULL;
-    Instance *m = calloc(1, sizeof (Instance));
-    if (!m) return NULL;
-    m->env = instanceEnvironment;
-    m->log = logMessage;
     memcpy(m->A, A, sizeof A);
     m->B[0][0] = m->B[1][1] = 1.0;
     memcpy(m->C, C, sizeof C);
@@ -108,28 +77,12 @@ fmi3Instance fmi3InstantiateCoSimulation(
     m->x0[0] = 1.0;
     m->x0[1] = -1.0;
     m->blob_in_size = 1;
-    return m;
 }
 
-void fmi3FreeInstance(fmi3Instance instance) { free(instance); }
-
-fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean toleranceDefined,
-                                       fmi3Float64 tolerance, fmi3Float64 startTime,
-                                       fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
-    (void)toleranceDefined; (void)tolerance; (void)stopTimeDefined; (void)stopTime;
-    ((Instance *)instance)->time = startTime;
-    return fmi3OK;
-}
-
-fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
-    Instance *m = instance;
+static fmi3Status model_exit_initialization(Instance *m) {
     memcpy(m->x, m->x0, sizeof m->x);
-    m->initialised = 1;
     return fmi3OK;
 }
-
-fmi3Status fmi3Terminate(fmi3Instance instance) { (void)instance; return fmi3OK; }
-fmi3Status fmi3Reset(fmi3Instance instance) { (void)instance; return fmi3Error; }
 
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                           const fmi3Float64 values[], size_t nValues) {
@@ -139,7 +92,7 @@ fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         double *at = values_of(m, vr[i], &size);
         if (!at) return refuse(m, "fmi3SetFloat64: no Float64 variable to set by this value "
                                "reference (y, energy and time cannot be set)");
-        if (m->initialised && vr[i] != VR_U && vr[i] != VR_W)
+        if (m->base.initialised && vr[i] != VR_U && vr[i] != VR_W)
             return refuse(m, "fmi3SetFloat64: a fixed parameter cannot be set after "
                           "initialisation");
         k += size;
@@ -167,7 +120,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
         const double *at;
         if (vr[i] == VR_Y) { at = y; size = R; }
         else if (vr[i] == VR_ENERGY) { at = &energy; size = 1; }
-        else if (vr[i] == VR_TIME) { at = &m->time; size = 1; }
+        else if (vr[i] == VR_TIME) { at = &m->base.time; size = 1; }
         else if (vr[i] == VR_X) { at = state(m); size = N; }
         else if (vr[i] == VR_XU) { at = &xu[0][0]; size = N * M; }
         else at = values_of(m, vr[i], &size);
@@ -182,16 +135,7 @@ fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], 
     return fmi3OK;
 }
 
-fmi3Status fmi3GetUInt64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
-                         fmi3UInt64 values[], size_t nValues) {
-    Instance *m = instance;
-    if (nValues != nvr) return refuse(m, "fmi3GetUInt64: nValues differs from nvr");
-    for (size_t i = 0; i < nvr; i++) {
-        if (vr[i] != VR_N) return refuse(m, "fmi3GetUInt64: no such value reference");
-        values[i] = N;
-    }
-    return fmi3OK;
-}
+ONE_SCALAR_GETTER(fmi3GetUInt64, fmi3UInt64, VR_N, N)
 
 fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                          const fmi3UInt64 values[], size_t nValues) {
@@ -203,7 +147,7 @@ fmi3Status fmi3SetUInt64(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                          size_t valueSizes[], fmi3Binary values[], size_t nValues) {
     Instance *m = instance;
-    if (nValues != nvr) return refuse(m, "fmi3GetBinary: nValues differs from nvr");
+    if (scalars(m, "fmi3GetBinary", nvr, nValues) != fmi3OK) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] == VR_BLOB_OUT) { values[i] = BLOB_OUT; valueSizes[i] = sizeof BLOB_OUT; }
         else if (vr[i] == VR_BLOB_IN) { values[i] = m->blob_in; valueSizes[i] = m->blob_in_size; }
@@ -215,7 +159,7 @@ fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
 fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], size_t nvr,
                          const size_t valueSizes[], const fmi3Binary values[], size_t nValues) {
     Instance *m = instance;
-    if (nValues != nvr) return refuse(m, "fmi3SetBinary: nValues differs from nvr");
+    if (scalars(m, "fmi3SetBinary", nvr, nValues) != fmi3OK) return fmi3Error;
     for (size_t i = 0; i < nvr; i++) {
         if (vr[i] != VR_BLOB_IN) return refuse(m, "fmi3SetBinary: only blob_in can be set");
         if (valueSizes[i] > BLOB_MAX) return refuse(m, "fmi3SetBinary: blob_in too long");
@@ -225,24 +169,17 @@ fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference vr[], s
     return fmi3OK;
 }
 
-fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoint,
-                      fmi3Float64 communicationStepSize,
-                      fmi3Boolean noSetFMUStatePriorToCurrentPoint,
-                      fmi3Boolean *eventHandlingNeeded, fmi3Boolean *terminateSimulation,
-                      fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime) {
-    Instance *m = instance;
-    double dx[N], h = communicationStepSize;
-    (void)noSetFMUStatePriorToCurrentPoint;
-    *eventHandlingNeeded = fmi3False;
-    *terminateSimulation = fmi3False;
-    *earlyReturn = fmi3False;
+static fmi3Status model_do_step(Instance *m, double t, double h, fmi3Boolean *terminate,
+                                fmi3Float64 *last) {
+    double dx[N];
+    (void)terminate;
     for (int i = 0; i < N; i++) {
         dx[i] = i == 0 ? m->w : 0.0;
         for (int j = 0; j < N; j++) dx[i] += m->A[i][j] * m->x[j];
         for (int j = 0; j < M; j++) dx[i] += m->B[i][j] * m->u[j];
     }
     for (int i = 0; i < N; i++) m->x[i] += h * dx[i];
-    m->time = currentCommunicationPoint + h;
-    *lastSuccessfulTime = m->time;
+    m->base.time = t + h;
+    *last = m->base.time;
     return fmi3OK;
 }
