@@ -196,6 +196,47 @@ def test_an_isolated_fmu_with_arrays_gives_the_same_bits(fmus, tmp_path):
     assert here.columns == there.columns and np.array_equal(here.data, there.data)
 
 
+def test_ecos_loads_the_fmu_with_arrays_and_binaries_and_gives_our_scalar_output(fmus,
+                                                                               tmp_path):
+    """ecos (ecospy) runs the FMU with arrays and Binary variables through an SSP of its
+    scalar connectors (our export refuses arrays: SSP 1.0 connectors cannot describe them)
+    and gives our energy to the bit. ecos ignores an SSP value bound to an FMI 3.0 input
+    (measured: its run equals ours with w = 0, not with the 0.25 bound), so w keeps its
+    start, 0."""
+    import subprocess
+    import sys
+
+    ns = "".join(f' xmlns:{k}="{v}"' for k, v in ssp.NS.items())
+    ssd = f"""<?xml version="1.0" encoding="UTF-8"?>
+<ssd:SystemStructureDescription version="1.0" name="ss"{ns}>
+  <ssd:System name="ss"><ssd:Elements>
+    <ssd:Component name="a" type="application/x-fmu-sharedlibrary" source="resources/a.fmu">
+      <ssd:Connectors>
+        <ssd:Connector name="w" kind="input"><ssc:Real/></ssd:Connector>
+        <ssd:Connector name="energy" kind="output"><ssc:Real/></ssd:Connector>
+      </ssd:Connectors>
+    </ssd:Component>
+  </ssd:Elements></ssd:System>
+  <ssd:DefaultExperiment startTime="0" stopTime="1"/>
+</ssd:SystemStructureDescription>
+"""
+    pkg = tmp_path / "ss.ssp"
+    with zipfile.ZipFile(pkg, "w") as z:
+        z.writestr("SystemStructure.ssd", ssd)
+        z.write(fmus["ss"], "resources/a.fmu")
+    out = tmp_path / "ecos.csv"
+    proc = subprocess.run([sys.executable, "-m", "master.interop.external", "ecos", str(pkg),
+                           str(out), "--step", repr(1 / 64), "--steps", "64"],
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    cols, data = results.read_csv(out)
+    raw = {"name": "ss", "stop_time": 1.0, "rate_hz": 64, "algorithm": "jacobi",
+           "components": {"a": {"fmu": str(fmus["ss"])}}, "record": ["a.energy"]}
+    ours = run(raw, tmp_path / "ours")
+    assert len(data) == len(ours.time) == 65
+    assert np.array_equal(data[:, 1 + cols.index("a.energy")], ours.column("a.energy"))
+
+
 def test_a_parameter_array_is_read_back(fmus, tmp_path):
     """Set whole, each element is read back: the values the FMU holds are those given."""
     raw = scenario(fmus, {"a": {"parameters": {"B": [[2.0, 0.0], [0.0, 2.0]]},
