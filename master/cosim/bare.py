@@ -87,9 +87,9 @@ def _typed(var, text, option: str, where: str):
 
 def _elements(var, value, option: str, where: str):
     """A list's items read as the array's type (YAML reads 1e-5 as text); lists kept."""
-    from dataclasses import replace
+    from .scenario import replace_shape
 
-    scalar = replace(var, shape=())
+    scalar = replace_shape(var)
     return [_elements(var, v, option, where) if isinstance(v, list) else
             _typed(scalar, v, option, where) for v in value]
 

@@ -42,6 +42,8 @@ import ctypes
 
 import numpy as np
 
+from .messages import listed
+
 #: the FMI functions a slot's loop calls, in the columns of ``Plan.fns``
 FUNCTIONS = ("fmi2SetReal", "fmi2SetInteger", "fmi2SetBoolean", "fmi2DoStep",
              "fmi2GetReal", "fmi2GetInteger", "fmi2GetBoolean", "fmi2GetBooleanStatus")
@@ -169,8 +171,7 @@ def why_not(slots, series, profile: bool, n_ticks: int = 0, loop: str = "auto") 
             elements = [n for n, _ in s.binding[0] + s.binding[1] if n not in s.inst.vars]
             if elements:
                 return (f"{s.name} is an FMI 3.0 FMU exchanging array elements "
-                        f"({', '.join(elements[:3])}{', ...' if len(elements) > 3 else ''}; "
-                        "the compiled loop passes scalars only)")
+                        f"({listed(elements, 3)}; the compiled loop passes scalars only)")
             odd = sorted({s.inst.vars[n].type for n, _ in s.binding[0] + s.binding[1]}
                          - TYPES3)
             if odd:

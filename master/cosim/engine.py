@@ -2,11 +2,12 @@
 algorithm, one loop, and observers (the recorder, the profiler, progress, signals).
 
 Time: the communication point of tick n is ``t_n = start + n * step``, computed from the
-integer n as the correctly rounded value of the exact instant (:func:`master.cosim.scenario.clock`:
-3 ticks of 0.1 s are at 0.3, where 3 * 0.1 would be 0.30000000000000004; with a start of
-0 and a whole rate it is ``n / rate_hz``), and every step size is ``h = t_(n+1) - t_n``
-of those values, so that ``t + h`` is exactly the next communication point. libcosim, whose clock is integer
-nanoseconds, passes the same doubles whenever the step is a whole number of nanoseconds.
+integer n as the correctly rounded value of the exact instant
+(:func:`master.cosim.scenario.clock`: 3 ticks of 0.1 s are at 0.3, where 3 * 0.1 would be
+0.30000000000000004; with a start of 0 and a whole rate it is ``n / rate_hz``), and every
+step size is ``h = t_(n+1) - t_n`` of those values, so that ``t + h`` is exactly the next
+communication point. libcosim, whose clock is integer nanoseconds, passes the same doubles
+whenever the step is a whole number of nanoseconds.
 The ``time`` column of the results holds the same values.
 
 A component with ``rate_hz`` steps every ``every = rate_hz_base / rate_hz`` ticks, in the
@@ -70,6 +71,7 @@ import numpy as np
 
 from . import compiled
 from .errors import Ended, Interrupted, RunError
+from .messages import listed
 from .scenario import Scenario
 
 #: rows handed to a run's sink (master.cosim.results.RunFiles.rows) at a time
@@ -209,8 +211,9 @@ def _not_finite(slot: _Slot, values) -> tuple[str, float] | None:
 
 def _check_outputs(slot: _Slot, values, tick: int, time) -> None:
     """Raise _NotFinite for the first NaN or infinite number among the outputs ``values``
-    just read from ``slot`` in ``tick`` (``time``: the scenario's, of a tick). The loops call it where a sum of the values is
-    not finite (a NaN or an infinity among them, or finite ones too large to add)."""
+    just read from ``slot`` in ``tick`` (``time``: the scenario's, of a tick). The loops
+    call it where a sum of the values is not finite (a NaN or an infinity among them, or
+    finite ones too large to add)."""
     found = _not_finite(slot, values)
     if found is not None:
         raise _NotFinite(slot, *found, tick, time)
@@ -280,12 +283,11 @@ def _exchange(sc: Scenario, slots: list, cache: list, names: list, first: list) 
     else:
         # a loop's outputs need not all change in the same round: name those of the last two
         moving = [f"{c}.{v}" for i, (c, v) in enumerate(names) if i in changed | last]
-        shown = ", ".join(moving[:6]) + (f" and {len(moving) - 6} more" if len(moving) > 6
-                                         else "")
         raise RunError("the system", f"the outputs did not settle in {rounds} rounds of "
-                       f"exchange in initialisation mode: {shown} still change, so the "
-                       "connections make an algebraic loop through them; break the loop "
-                       "(a component with a delay, or one fewer connection)", 0.0,
+                       f"exchange in initialisation mode: {listed(moving, 6)} still "
+                       "change, so the connections make an algebraic loop through them; "
+                       "break the loop (a component with a delay, or one fewer connection)",
+                       0.0,
                        during="initialisation")
     for s in slots:
         s.inst.exit_initialization()
@@ -525,7 +527,8 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
             value = _start_value(c.variables[v])
             if value is None:           # calculated: known once the FMU is initialising
                 unknown.add(len(start))
-            start.append(_start_value(c.variables[v], default=True))
+                value = _start_value(c.variables[v], default=True)
+            start.append(value)
     index = {n: i for i, n in enumerate(names)}
     feeds: dict[str, list] = {c.name: [] for c in sc.components}
     for con in sc.connections:
@@ -556,9 +559,9 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
         # an input fed by an output that has no start value keeps its own start in the
         # first round of initialisation: the master never sets a value it made up (a 0
         # that is no item of an Enumeration, say)
-        slots[-1].own_start = [(k, _start_value(c.variables[v])) for k, (v, src, _) in
-                               enumerate(feeds[c.name]) if src in unknown
-                               and _start_value(c.variables[v]) is not None]
+        slots[-1].own_start = [(k, own) for k, (v, src, _) in enumerate(feeds[c.name])
+                               if src in unknown
+                               and (own := _start_value(c.variables[v])) is not None]
 
     rec_idx = [index[r] for r in sc.record]
     columns = [f"{a}.{b}" for a, b in sc.record]
@@ -617,7 +620,6 @@ def run(sc: Scenario, instances: dict, setup_time_s: float = 0.0, profile: bool 
             period, series_at, ops_at = plan.period, plan.series, plan.ops
             latched: dict[int, tuple] = {}
             a, b, c, s0 = sc.clock                 # tick n at (a + b * n) / c + s0
-            ended = None
             t_start = clock()
             for n in range(sc.n_ticks):
                 p = n % period

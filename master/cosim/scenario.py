@@ -201,8 +201,7 @@ class Scenario:
         """Communication point of tick ``n`` (an int or an integer array): the correctly
         rounded value of the exact instant start + n * step (:func:`clock`), never an
         accumulated sum."""
-        a, b, c, s0 = self.clock
-        return (a + b * n) / c + s0
+        return clock_time(self.clock, n)
 
     def component(self, name: str) -> Component:
         return next(c for c in self.components if c.name == name)
@@ -635,10 +634,16 @@ def clock(start: float, step: float | None, rate_hz: float, n_ticks: int
     return 0.0, float(step or 1.0 / rate_hz), 1.0, float(start)
 
 
+def clock_time(clock_: tuple, n):
+    """The communication point of tick ``n`` (an int or an integer array) on a
+    :func:`clock`."""
+    a, b, c, s0 = clock_
+    return (a + b * n) / c + s0
+
+
 def tick_times(clock_: tuple, n_ticks: int) -> np.ndarray:
     """Every communication point of a run, ticks 0 to n_ticks (as ``Scenario.time``)."""
-    a, b, c, s0 = clock_
-    return (a + b * np.arange(n_ticks + 1, dtype=np.float64)) / c + s0
+    return clock_time(clock_, np.arange(n_ticks + 1, dtype=np.float64))
 
 
 def finite_number(value) -> bool:
@@ -990,7 +995,8 @@ class _Checker:
                              "...), each a constant or a series")
                 else:
                     item = _input_value(name, vname, var, value, f"{self.where}: {at}",
-                                        self.base, self.spec, self.problems)
+                                        self.base, self.clock, self.n_ticks,
+                                        self.problems)
                     if item is not None:
                         given.append(item)
         return given
@@ -1186,8 +1192,9 @@ def _transformation(item, vtype: str, key: str, problems: list[str]) -> dict | N
 
 
 def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Path,
-                 spec: ScenarioSpec, problems: list[str]) -> InputValue | None:
-    """One input's value, checked against its type, or None with the problem recorded."""
+                 clock_: tuple, n_ticks: float, problems: list[str]) -> InputValue | None:
+    """One input's value, checked against its type, or None with the problem recorded
+    (``clock_`` and ``n_ticks``: the run's, where a series is sampled)."""
     if not isinstance(value, SeriesSpec):
         if var.type not in ("Real", "Integer", "Boolean", "String"):
             problems.append(f"{key}: a {var.type} input cannot be given a value")
@@ -1209,7 +1216,6 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
         problems.append(f"{key}.interpolation: {kind} input: expected 'hold' (values "
                         "between samples cannot be interpolated)")
         return None
-    n_ticks = (spec.stop_time - spec.start_time) * spec.rate_hz
     if not n_ticks <= MAX_TICKS:
         return None                       # the run's length is refused on its own
     path = (base / value.file).resolve()
@@ -1250,8 +1256,7 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
     if var.type == "Boolean" and not np.all((v == 0) | (v == 1)):
         problems.append(f"{where}: Boolean input: expected 0 or 1 in {value.column!r}")
         return None
-    ticks = tick_times(clock(spec.start_time, spec.step, spec.rate_hz, int(round(n_ticks))),
-                       int(round(n_ticks)))
+    ticks = tick_times(clock_, int(round(n_ticks)))
     first, samples = series_samples(t, v, ticks, value.interpolation == "hold")
     cast = {"Integer": int, "Boolean": bool}.get(var.type, float)
     values = tuple(cast(x) for x in samples)
