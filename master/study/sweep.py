@@ -21,6 +21,7 @@ import os
 import string
 import sys
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -32,7 +33,7 @@ from master.cosim import kinds, scenario
 from master.cosim.messages import close
 from master.cosim.overrides import set_path
 from master.cosim.errors import ScenarioError, quoted
-from master.study import MAX_SEEDS
+from master.study import MAX_SEEDS, cluster_env
 from master.study.metrics import METRICS, ci95
 
 
@@ -249,8 +250,11 @@ def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
 BATCH = 16
 
 
-def run_batch(items, mode: str, fmu_dir: str) -> list[dict]:
-    """Several runs as one Dask task: (raw, path) pairs, each as :func:`run_one`."""
+def run_batch(items, mode: str, fmu_dir: str, want: dict | None = None) -> list[dict]:
+    """Several runs as one Dask task: (raw, path) pairs, each as :func:`run_one`; none if
+    this worker differs from ``want``, the client's environment
+    (:func:`master.study.cluster_env.guard`: a worker that joined after the check)."""
+    cluster_env.guard(want)
     return [run_one(raw, path, mode, fmu_dir) for raw, path in items]
 
 
@@ -449,17 +453,24 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         # on the same two cores) is paid per batch: several batches per worker keep the
         # load balanced, and a batch is at most BATCH runs so that results come often
         n_workers = len(client.scheduler_info().get("workers", {})) or 1
+        # every worker runs what this client runs, or the study is refused before a run
+        here, fmus = cluster_env.mine(), cluster_env.loads_fmus(sw.runs, mode)
+        cluster_env.check(here, client.run(cluster_env.report), mode, fmus,
+                          report or (lambda text: warnings.warn(text, stacklevel=2)))
+        want = cluster_env.expected(here, mode, fmus)
         size = max(1, min(BATCH, len(sw.runs) // (8 * n_workers)))
         batches = [list(range(i, min(i + size, len(sw.runs))))
                    for i in range(0, len(sw.runs), size)]
         futures = [client.submit(run_batch, [(sw.runs[i].raw, sw.runs[i].path) for i in b],
-                                 mode, str(fmu_dir), pure=False) for b in batches]
+                                 mode, str(fmu_dir), want, pure=False) for b in batches]
         index = {f.key: b for f, b in zip(futures, batches)}
         out: list[dict | None] = [None] * len(sw.runs)
         for fut in as_completed(futures):
             mine = index[fut.key]
             try:
                 results = fut.result()
+            except cluster_env.WorkerRefused:
+                raise
             except Exception as exc:
                 results = [{"completed": False, "reason": f"{type(exc).__name__}: {exc}"}] \
                     * len(mine)
