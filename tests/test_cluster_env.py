@@ -78,11 +78,19 @@ def test_a_worker_that_cannot_report_is_refused():
 
 def test_runs_that_load_fmus():
     run = lambda raw: sweep.Run((), 0, raw)  # noqa: E731
-    plain = run({"components": {"p": {"kind": "plant"}}})
+    plain = run({"components": {"p": {"fmu": "plant"}, "c": {"fmu": "camera"}}})
     assert not cluster_env.loads_fmus([plain], "in-process")
     assert cluster_env.loads_fmus([plain], "fmu")
-    assert cluster_env.loads_fmus([plain, run({"components": {"x": {"fmu": "x.fmu"}}})],
-                                  "in-process")
+    other = run({"components": {"p": {"fmu": "plant"}, "x": {"fmu": "x.fmu"}}})
+    assert cluster_env.loads_fmus([plain, other], "in-process")
+
+
+def test_the_shipped_square_in_process_loads_no_fmu():
+    from conftest import SCENARIOS
+
+    sw = sweep.load(SCENARIOS / "paper_tables.yaml", seeds=1)
+    assert not cluster_env.loads_fmus(sw.runs, "in-process")
+    assert cluster_env.loads_fmus(sw.runs, "fmu")
 
 
 def test_a_batch_on_a_worker_that_differs_runs_nothing():

@@ -100,14 +100,19 @@ def mine() -> dict[str, str]:
 
 def loads_fmus(runs, mode: str) -> bool:
     """Whether any run loads an FMU file (so that fmpy takes part): FMU mode, or a
-    component given by its ``fmu`` file (or anything a run's dict does not make plain)."""
+    component whose ``fmu`` is not a library kind's name (an ``.fmu`` file), or anything
+    a run's dict does not make plain."""
+    from master.cosim import kinds
+
+    def plain(comp) -> bool:
+        fmu = comp.get("fmu") if isinstance(comp, dict) else None
+        return isinstance(fmu, str) and kinds.get(fmu) is not None
+
     if mode == "fmu":
         return True
     for run in runs:
-        comps = run.raw.get("components", {}) if isinstance(run.raw, dict) else None
-        if not isinstance(comps, dict) or "ssp" in run.raw:
-            return True
-        if any(not isinstance(c, dict) or "fmu" in c for c in comps.values()):
+        comps = run.raw.get("components") if isinstance(run.raw, dict) else None
+        if not isinstance(comps, dict) or not all(plain(c) for c in comps.values()):
             return True
     return False
 

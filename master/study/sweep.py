@@ -456,7 +456,8 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         # every worker runs what this client runs, or the study is refused before a run
         here, fmus = cluster_env.mine(), cluster_env.loads_fmus(sw.runs, mode)
         cluster_env.check(here, client.run(cluster_env.report), mode, fmus,
-                          report or (lambda text: warnings.warn(text, stacklevel=2)))
+                          (lambda text: report(f"warning: {text}")) if report
+                          else (lambda text: warnings.warn(text, stacklevel=3)))
         want = cluster_env.expected(here, mode, fmus)
         size = max(1, min(BATCH, len(sw.runs) // (8 * n_workers)))
         batches = [list(range(i, min(i + size, len(sw.runs))))
