@@ -102,6 +102,14 @@ def test_a_batch_on_a_worker_that_differs_runs_nothing():
                         want)
 
 
+def test_the_refusal_comes_back_from_a_worker_whole():
+    """Dask pickles a task's exception back to the client: still a refusal, one line."""
+    import pickle
+
+    back = pickle.loads(pickle.dumps(cluster_env.WorkerRefused(["worker w differs"])))
+    assert isinstance(back, cluster_env.WorkerRefused) and back.problems == ["worker w differs"]
+
+
 def test_the_model_hash_follows_the_imported_model(tmp_path):
     """A copy of the checkout's fmus/ with one line changed, imported first, gives another
     model hash (and only the model differs)."""
