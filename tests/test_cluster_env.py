@@ -9,15 +9,14 @@ from __future__ import annotations
 
 import os
 import shutil
-import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 from conftest import REPO, run_cli, sensor_sweep
+from dask_cluster import Cluster
 from master.study import cluster_env, sweep
 
 
@@ -62,11 +61,14 @@ def test_fmpy_refuses_where_a_run_loads_an_fmu_and_warns_why_where_none_does():
                     "refused, as no run of this study loads an FMU, so fmpy takes no part"]
 
 
-def test_another_cpu_architecture_is_a_warning_that_says_why():
+def test_another_cpu_architecture_is_a_warning_in_process_and_refused_in_fmu_mode():
+    """In FMU mode the workers run the client's FMUs, machine code for its CPU."""
     said = []
-    cluster_env.check(cluster_env.mine(), {"tcp://w:1": _env(machine="aarch64")}, "fmu", True,
-                      said.append)
+    there = {"tcp://w:1": _env(machine="aarch64")}
+    cluster_env.check(cluster_env.mine(), there, "in-process", True, said.append)
     assert len(said) == 1 and "machine aarch64" in said[0] and "last bits" in said[0], said
+    with pytest.raises(cluster_env.WorkerRefused, match="machine aarch64 "):
+        cluster_env.check(cluster_env.mine(), there, "fmu", True)
 
 
 def test_a_worker_that_cannot_report_is_refused():
@@ -144,52 +146,6 @@ def _changed_copy(root: Path) -> Path:
 def _path_first(folder: Path) -> str:
     rest = [p for p in os.environ.get("PYTHONPATH", "").split(os.pathsep) if p]
     return os.pathsep.join([str(folder), str(REPO), *rest])
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-class Cluster:
-    """A scheduler and named workers started as separate processes (each worker in its own
-    working folder, home and temporary folder, with its own PYTHONPATH)."""
-
-    def __init__(self, root: Path, workers: dict[str, str | None]):
-        port = _free_port()
-        self.address = f"tcp://127.0.0.1:{port}"
-        quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
-        self.procs = [subprocess.Popen(
-            [sys.executable, "-m", "distributed.cli.dask_scheduler", "--host", "127.0.0.1",
-             "--port", str(port), "--no-dashboard"], cwd=root, **quiet)]
-        try:
-            end = time.monotonic() + 30.0
-            while socket.socket().connect_ex(("127.0.0.1", port)) != 0:
-                assert time.monotonic() < end, "the scheduler did not start"
-                time.sleep(0.2)
-            for name, pythonpath in workers.items():
-                home = root / name
-                (home / "tmp").mkdir(parents=True)
-                env = {**os.environ, "HOME": str(home), "TMPDIR": str(home / "tmp")}
-                if pythonpath is not None:
-                    env["PYTHONPATH"] = pythonpath
-                self.procs.append(subprocess.Popen(
-                    [sys.executable, "-m", "distributed.cli.dask_worker", self.address,
-                     "--nthreads", "1", "--no-dashboard", "--name", name,
-                     "--local-directory", str(home / "tmp")], cwd=home, env=env, **quiet))
-            from distributed import Client
-
-            with Client(self.address, timeout="30s") as client:
-                client.wait_for_workers(len(workers), timeout=60)
-        except BaseException:
-            self.close()
-            raise
-
-    def close(self) -> None:
-        for p in reversed(self.procs):
-            p.terminate()
-            p.wait(timeout=30)
 
 
 @pytest.fixture

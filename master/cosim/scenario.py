@@ -290,6 +290,34 @@ def fmu_variables(path: Path) -> dict[str, Variable]:
     return out
 
 
+def file_at(base: Path, name: str) -> Path:
+    """A file a scenario names (an FMU, an input's series), as every reader of the scenario
+    finds it: relative to ``base``, the scenario file's folder."""
+    return (base / name).resolve()
+
+
+def named_files(raw: dict, path: Path) -> list[tuple[tuple[str, ...], Path]]:
+    """The files a scenario's dict names, as (key path, file) pairs found as the checker
+    finds them (:func:`file_at`): each component's ``fmu`` that is an ``.fmu`` file and
+    each input's series ``file``; what a run on another machine needs sent with it
+    (:mod:`master.study.carry`). Entries that are not of the expected types are left to
+    the checker."""
+    comps = raw.get("components") if isinstance(raw, dict) else None
+    base, out = Path(path).parent, []
+    for name, cs in (comps.items() if isinstance(comps, dict) else ()):
+        if not isinstance(cs, dict):
+            continue
+        fmu = cs.get("fmu")
+        if isinstance(fmu, str) and fmu.endswith(".fmu") and kinds.get(fmu) is None:
+            out.append((("components", name, "fmu"), file_at(base, fmu)))
+        inputs = cs.get("inputs")
+        for var, value in (inputs.items() if isinstance(inputs, dict) else ()):
+            if isinstance(value, dict) and isinstance(value.get("file"), str):
+                out.append((("components", name, "inputs", var, "file"),
+                            file_at(base, value["file"])))
+    return out
+
+
 def component_variables(fmu: str, base: Path) -> tuple[str | None, Path | None, dict]:
     """What a component's ``fmu`` names: (kind, None, its variables) for a library's kind,
     (None, the file, its variables) for an FMU file relative to ``base``; ValueError with
@@ -304,7 +332,7 @@ def component_variables(fmu: str, base: Path) -> tuple[str | None, Path | None, 
                          f"expected a path to an .fmu file instead of {fmu!r} (no component "
                          "library is installed: pip install -e .)")
     try:
-        fmu_path = (base / fmu).resolve()
+        fmu_path = file_at(base, fmu)
         found = fmu_path.is_file()
     except (OSError, ValueError) as exc:          # a NUL byte, a name too long
         raise ValueError(f"not a usable path {fmu!r} ({exc})") from None
@@ -1218,7 +1246,7 @@ def _input_value(comp: str, vname: str, var: Variable, value, key: str, base: Pa
         return None
     if not n_ticks <= MAX_TICKS:
         return None                       # the run's length is refused on its own
-    path = (base / value.file).resolve()
+    path = file_at(base, value.file)
     where = f"{key}.file: {path}"
     try:
         with open(path, newline="") as f:

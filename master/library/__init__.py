@@ -46,6 +46,7 @@ class Orthoglide:
     def __init__(self) -> None:
         self._kinds: dict[str, Kind] | None = None
         self._said: set[str] = set()        # what fell back to pythonfmu, told once
+        self._given: set[Path] = set()      # folders whose FMUs run as they are
 
     def kinds(self) -> dict[str, Kind]:
         if self._kinds is None:
@@ -86,6 +87,9 @@ class Orthoglide:
             report=None) -> Path:
         from . import native
 
+        given = self._as_given(kind, fmu_dir, flavour)
+        if given is not None:
+            return given
         if self._native(kind, flavour, report) is None and flavour in native.FLAVOURS:
             try:
                 return native.build(kind, fmu_dir, flavour)[0]
@@ -100,11 +104,57 @@ class Orthoglide:
         """The build ``kind`` runs in when asked for ``flavour`` (its fallback included)."""
         return "pythonfmu" if self._native(kind, flavour, None) is not None else flavour
 
+    def built(self, kinds, fmu_dir: Path) -> list[Path]:
+        """The files these (kind, flavour) pairs run from in ``fmu_dir`` once
+        :meth:`fmu` has made them: each FMU and its stamp (the standalone build where it
+        was made, else the pythonfmu one). What a study sends to workers that are to run
+        this process's builds (:mod:`master.study.carry`); InputError naming the first
+        that is missing."""
+        from . import native
+
+        out: list[Path] = []
+        for kind, flavour in sorted(kinds, key=lambda kf: (kf[0], kf[1] or "")):
+            if kind not in build.SOURCES and kind not in native.KINDS:
+                continue                                    # no FMU of its own
+            path = self._made(kind, Path(fmu_dir), flavour)
+            if path is None:
+                raise InputError(f"{kind}: no FMU built in {fmu_dir} to send to the workers "
+                                 "(build it first: python -m master build)")
+            out += [p for p in (path, path.with_name(path.name + ".sha256")) if p not in out]
+        return out
+
+    def _made(self, kind: str, fmu_dir: Path, flavour: str | None) -> Path | None:
+        """The FMU of ``kind`` that a run in ``flavour`` finds in ``fmu_dir`` (None if
+        there is none): the standalone build, if the flavour asks for one and it is
+        there, else the pythonfmu build."""
+        from . import native
+
+        found = []
+        if flavour in native.FLAVOURS and kind in native.KINDS:
+            found.append(native.fmu_path(kind, fmu_dir, flavour))
+        if kind in build.SOURCES:
+            found.append(build.fmu_path(kind, fmu_dir))
+        return next((p for p in found if p.is_file()), None)
+
+    def run_as_given(self, fmu_dir: Path) -> None:
+        """Run the FMUs in ``fmu_dir`` as they are, whatever this process would build: a
+        study's worker given the client's builds (:mod:`master.study.carry`), whose own
+        compiler or fallback could make other files. A kind missing from it is built
+        there as usual."""
+        self._given.add(Path(fmu_dir).resolve())
+
+    def _as_given(self, kind: str, fmu_dir: Path, flavour: str | None) -> Path | None:
+        if Path(fmu_dir).resolve() not in self._given:
+            return None
+        return self._made(kind, Path(fmu_dir), flavour)
+
     def stale(self, kinds, fmu_dir: Path) -> list[str]:
         from . import native
 
         out = []
         for kind, flavour in kinds:
+            if self._as_given(kind, fmu_dir, flavour) is not None:
+                continue
             if flavour in native.FLAVOURS and kind in native.KINDS and \
                     self._native(kind, flavour, None) is None:
                 fresh = native.is_fresh(kind, fmu_dir, flavour)

@@ -27,9 +27,11 @@ What refuses, and why (conservative: only what provably takes no part in a run w
 - ``fmpy`` (and ``pythonfmu``/``pythonfmu3``): refused where a run loads an FMU (FMU mode,
   or a component given by an ``fmu`` file; pythonfmu in FMU mode only, where the worker may
   build); otherwise a warning, as no run of the study calls it.
-- ``machine`` (the CPU architecture): a warning, not a refusal: the same code and libraries
-  give the same numbers up to the last bits, which BLAS kernels chosen for the CPU may move
-  (see docs/fingerprints.json's note); the study is not wrong, only not bit-for-bit.
+- ``machine`` (the CPU architecture): refused in FMU mode, whose workers run the FMUs this
+  client built (:mod:`master.study.carry`), machine code for its architecture; otherwise a
+  warning, not a refusal: the same code and libraries give the same numbers up to the last
+  bits, which BLAS kernels chosen for the CPU may move (see docs/fingerprints.json's
+  note); the study is not wrong, only not bit-for-bit.
 """
 from __future__ import annotations
 
@@ -125,8 +127,9 @@ def rules(mode: str, fmus: bool) -> dict[str, str | None]:
     if mode != "fmu":
         for k in ("pythonfmu", "pythonfmu3"):
             out[k] = "in-process runs build no FMU, so pythonfmu takes no part"
-    out["machine"] = ("the same code gives the same numbers up to the last bits, which "
-                      "BLAS kernels chosen for the CPU may move")
+    if mode != "fmu":
+        out["machine"] = ("the same code gives the same numbers up to the last bits, which "
+                          "BLAS kernels chosen for the CPU may move")
     return out
 
 

@@ -662,8 +662,12 @@ def _run_points(study: Study, todo, store: _Store, fmu_dir, scheduler, workers,
     spec = study.spec
     runs = [sweep.Run(cell.axes or (("point", "0"),), 0, raw, str(cell.path))
             for _, _, _, cell, raw in todo]
+    # the FMUs the runs use, which go to the workers with them (master.study.carry)
+    from master.cosim.pipeline import flavoured
+
+    used = frozenset(flavoured(study.scenarios))
     sw = sweep.Sweep(study.path, spec.name or study.path.stem, {}, runs, [], {}, spec.mode,
-                     [], spec.seeds)
+                     [], spec.seeds, kinds=used)
 
     def keep(i, result):
         key, run, made_by, _, _ = todo[i]

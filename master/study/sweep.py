@@ -13,6 +13,7 @@ seed (common random numbers across controllers).
 """
 from __future__ import annotations
 
+import contextlib
 import copy
 import csv
 import itertools
@@ -250,12 +251,33 @@ def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
 BATCH = 16
 
 
-def run_batch(items, mode: str, fmu_dir: str, want: dict | None = None) -> list[dict]:
-    """Several runs as one Dask task: (raw, path) pairs, each as :func:`run_one`; none if
-    this worker differs from ``want``, the client's environment
-    (:func:`master.study.cluster_env.guard`: a worker that joined after the check)."""
+def run_batch(items, mode: str, fmu_dir: str, want: dict | None = None,
+              files: tuple | None = None, batch: int | None = None) -> list[dict]:
+    """Several runs as one Dask task: (raw, path[, files]) items, each as :func:`run_one`;
+    none if this worker differs from ``want``, the client's environment
+    (:func:`master.study.cluster_env.guard`: a worker that joined after the check).
+
+    ``files``: (plugin name, folder of our FMUs or None, events topic) when the study
+    sent its files (:mod:`master.study.carry`): each item's ``files`` are (key path,
+    file) pairs its dict is pointed at, in this worker's copy, and our FMUs run from the
+    copy as they are; the batch's start (number ``batch``) is told on the topic, so
+    that the client can count the runs a lost worker made it redo."""
     cluster_env.guard(want)
-    return [run_one(raw, path, mode, fmu_dir) for raw, path in items]
+    if files is None:
+        return [run_one(raw, path, mode, fmu_dir) for raw, path, *_ in items]
+    from distributed import get_worker
+
+    from master.study import carry
+
+    name, ours, topic = files
+    root = carry.ready(name)
+    if ours is not None:
+        fmu_dir = str(root / ours)
+        carry.given(Path(fmu_dir))
+    worker = get_worker()
+    worker.log_event(topic, {"batch": batch, "worker": worker.address})
+    return [run_one(carry.localise(raw, subs, root), path, mode, fmu_dir)
+            for raw, path, subs in items]
 
 
 #: how long a --scheduler peer has to accept the connection and send Dask's handshake, s
@@ -402,7 +424,7 @@ def connect(address: str, report=None):
 def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
             workers: int | None = None, progress=None, mode: str | None = None,
             done=None, clock: dict | None = None, report=None,
-            dashboard: bool = False) -> list[dict]:
+            dashboard: bool = False, tally: dict | None = None) -> list[dict]:
     """Run every run of the sweep on Dask; returns one row per run, in the sweep's order.
     ``progress(result)`` and ``done(index, result)`` hear of each run as it ends;
     ``clock`` gets ``cluster_s`` (starting or reaching the cluster), ``runs_s`` (from
@@ -410,9 +432,16 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
     ``scheduler``: the address of a running scheduler (:func:`connect`: a bad or silent
     one is an error within seconds), else a local cluster of ``workers``; ``report(text)``
     is told of a wait for the scheduler's workers, and of the dashboard's address when
-    ``dashboard`` asks for Dask's dashboard (a local cluster has none otherwise)."""
+    ``dashboard`` asks for Dask's dashboard (a local cluster has none otherwise);
+    ``tally`` gets ``redone``, the runs done again because the worker running them (or
+    holding their results) was lost, and ``lost``, those workers' addresses
+    (:class:`_Starts`). The files the runs name, and our FMUs in FMU mode, go to the
+    workers by content (:mod:`master.study.carry`)."""
     import dask
     from dask.distributed import Client, LocalCluster, as_completed
+    from distributed import KilledWorker
+
+    from master.study import carry
 
     mode = mode or sw.mode
     # the workers' sampling profiler, event-loop tick and system monitor interrupt our
@@ -448,6 +477,7 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         if dashboard and report:
             report(f"Dask's dashboard: {client.dashboard_link}")
     t_ready = time.perf_counter()
+    registered = None
     try:
         # runs go in batches, so that the scheduler's cost per task (about a millisecond,
         # on the same two cores) is paid per batch: several batches per worker keep the
@@ -462,31 +492,66 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         size = max(1, min(BATCH, len(sw.runs) // (8 * n_workers)))
         batches = [list(range(i, min(i + size, len(sw.runs))))
                    for i in range(0, len(sw.runs), size)]
-        futures = [client.submit(run_batch, [(sw.runs[i].raw, sw.runs[i].path) for i in b],
-                                 mode, str(fmu_dir), want, pure=False) for b in batches]
-        index = {f.key: b for f, b in zip(futures, batches)}
+        # what the runs name by path goes to the workers by content (carry's docstring)
+        carried = carry.pack(sw.runs, mode, fmu_dir, sw.kinds)
+        if carried.plugin is not None:
+            client.register_plugin(carried.plugin, name=carried.name)
+            registered = carried.name
+        starts = _Starts(client, carried.name)
+        files = (carried.name if carried.plugin is not None else None, carried.fmu_dir,
+                 starts.topic)
+        def submit(n: int):
+            return client.submit(run_batch, [(sw.runs[i].raw, sw.runs[i].path,
+                                              carried.subs[i]) for i in batches[n]],
+                                 mode, str(fmu_dir), want, files, n, pure=False)
+
+        futures = [submit(n) for n in range(len(batches))]
+        index = {f.key: n for n, f in enumerate(futures)}
+        pending = as_completed(futures)
+        del futures               # the results are let go of as they come (below)
         out: list[dict | None] = [None] * len(sw.runs)
-        for fut in as_completed(futures):
-            mine = index[fut.key]
+        for fut in pending:
+            mine = batches[index[fut.key]]
             try:
                 results = fut.result()
             except cluster_env.WorkerRefused:
                 raise
+            except KilledWorker as exc:
+                fut.release()
+                if len(mine) > 1:
+                    # one run of the batch may be what kills its workers (a crash in an
+                    # FMU): each run again on its own, so that only that one fails
+                    for i in mine:
+                        batches.append([i])
+                        again = submit(len(batches) - 1)
+                        index[again.key] = len(batches) - 1
+                        pending.add(again)
+                    continue
+                results = [{"completed": False, "reason": _killed(exc)}] * len(mine)
             except Exception as exc:
                 results = [{"completed": False, "reason": f"{type(exc).__name__}: {exc}"}] \
                     * len(mine)
+            # a result kept in a worker's memory is computed again if that worker is lost
+            fut.release()
             if clock is not None:
                 clock.setdefault("ends", []).extend([time.perf_counter()] * len(mine))
             for i, res in zip(mine, results):
+                if out[i] is not None:
+                    continue                 # a result that came twice counts once
                 out[i] = res
                 if progress:
                     progress(res)
                 if done:
                     done(i, res)
+        if tally is not None:
+            tally.update(starts.redone(batches))
         if clock is not None:
             clock["cluster_s"] = t_ready - t_start
             clock["runs_s"] = time.perf_counter() - t_ready
     finally:
+        if registered is not None:
+            with contextlib.suppress(Exception):    # the scheduler may be gone
+                client.unregister_worker_plugin(registered)
         client.close()
         if cluster is not None:
             try:
@@ -495,6 +560,50 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
                 hidden.close()
         scratch.cleanup()
     return [row(sw, run, res) for run, res in zip(sw.runs, out)]
+
+
+def _killed(exc: BaseException) -> str:
+    """A run's reason when every worker that ran it died (Dask's ``KilledWorker``)."""
+    tries = getattr(exc, "allowed_failures", None)
+    last = getattr(getattr(exc, "last_worker", None), "address", None)
+    return ("KilledWorker: the worker process running it died "
+            + (f"on each of {tries + 1} workers" if isinstance(tries, int) else "each time")
+            + (f" (the last {last})" if last else "")
+            + ": a crash in an FMU or the model, or the memory exhausted; the workers' logs "
+            "say which")
+
+
+class _Starts:
+    """The batches' starts, as the workers tell them (:func:`run_batch` logs an event on
+    a topic of its own per study, which this client follows): a batch started more than
+    once was redone, on another worker, because the one running it (or holding its
+    result) was lost."""
+
+    #: how long the starts of finished batches are waited for, s (they are sent before
+    #: the batch runs, so they come before its result but on another stream)
+    WAIT_S = 5.0
+
+    def __init__(self, client, name: str) -> None:
+        self.client, self.topic = client, f"{name}-starts"
+        self.seen: dict[int, list[str]] = {}
+        client.subscribe_topic(self.topic, self._heard)
+
+    def _heard(self, event) -> None:
+        msg = event[1] if isinstance(event, tuple) else event
+        self.seen.setdefault(msg["batch"], []).append(msg["worker"])
+
+    def redone(self, batches) -> dict:
+        """``redone`` (runs) and ``lost`` (workers, sorted) once every batch's start is
+        in (or :attr:`WAIT_S` has passed)."""
+        deadline = time.monotonic() + self.WAIT_S
+        while len(self.seen) < len(batches) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        with contextlib.suppress(Exception):
+            self.client.unsubscribe_topic(self.topic)
+        seen = dict(self.seen)
+        redone = sum((len(w) - 1) * len(batches[n]) for n, w in seen.items() if len(w) > 1)
+        lost = sorted({a for w in seen.values() for a in w[:-1]})
+        return {"redone": redone, "lost": lost}
 
 
 def _dashboard(wanted: bool) -> dict:

@@ -152,14 +152,22 @@ def _run_into(target: Path, sw: sweep.Sweep, info: dict, scheduler, mode: str,
         lines.write(results.strict_json(sweep.row(sw, sw.runs[i], res)) + "\n")
 
     t0 = time.perf_counter()
+    tally: dict = {}
     try:
         with console.progress() as bar:
             task = bar.add_task("runs", total=len(sw.runs))
             rows = sweep.run_on_dask(sw, fmu_dir, scheduler, workers, lambda r: bar.advance(task),
-                                 mode, done=done, report=console.info, dashboard=dashboard)
+                                 mode, done=done, report=console.info, dashboard=dashboard,
+                                 tally=tally)
     finally:
         lines.close()
     wall = time.perf_counter() - t0
+    redone = tally.get("redone", 0)
+    if redone:
+        lost = tally.get("lost", [])
+        console.info(f"{redone} run(s) redone on another worker: "
+                     f"{len(lost)} worker(s) lost while running them or holding their "
+                     f"results ({', '.join(lost)}); each run is counted once")
     sweep.write_csv(target / "runs.csv", rows)
     tab = sweep.table(sw, rows)
     sweep.write_csv(target / "table.csv", tab)
@@ -191,10 +199,11 @@ def _run_into(target: Path, sw: sweep.Sweep, info: dict, scheduler, mode: str,
         else:
             plot.compare_z_error(runs, png, fig.title or fig.name)
         out.print(f"figure: {png}")
-    info.update(status="completed", failed=failed, wall_time_s=wall,
+    info.update(status="completed", failed=failed, redone=redone,
+                lost_workers=tally.get("lost", []), wall_time_s=wall,
                 files=[*FILES, *(_figure_file(f) for f in sw.figures)])
     results.write_json(target / "sweep.json", info)
-    _show(sw, rows, tab, found, dists, default, wall, target, out)
+    _show(sw, rows, tab, found, dists, default, wall, target, out, redone)
     return failed
 
 
@@ -223,7 +232,7 @@ def distributions(sw: sweep.Sweep) -> dict[tuple, str | None]:
 
 
 def _show(sw: sweep.Sweep, rows: list, tab: list, found: dict, dists: dict, default: str,
-          wall: float, target: Path, out) -> None:
+          wall: float, target: Path, out, redone: int = 0) -> None:
     """The sweep's table on the console (a paper grid with readings: the default reading's,
     and a line per reading), its findings and where its files are; ``dists``: each
     group's identification distribution (:func:`distributions`)."""
@@ -264,5 +273,7 @@ def _show(sw: sweep.Sweep, rows: list, tab: list, found: dict, dists: dict, defa
                       + (" (default)" if dists.get(g) == default else ""), markup=False)
     for f in found.get(shown, []):
         out.print(f"{f.verdict} ({f.scope}): {f.statement}: {f.detail}", markup=False)
-    out.print(f"{len(rows)} runs in {wall:.1f} s; {target / 'table.csv'}, "
+    out.print(f"{len(rows)} runs in {wall:.1f} s"
+              + (f" ({redone} redone after a lost worker)" if redone else "")
+              + f"; {target / 'table.csv'}, "
               f"{target / 'tables.md'}, {target / 'runs.csv'}")
