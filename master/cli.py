@@ -1055,8 +1055,10 @@ def _print_sensitivity(result: dict) -> None:
     cells = result["cells"] or [""]
     label = {k: f["label"] for k, f in result["factors"].items()}
     out.print(Text.assemble((result["name"], "bold"), f": {len(cells)} cell(s), "
-                            f"{result['runs_total']} runs ({result['runs_now_total']} now), "
-                            f"{result['wall_time_s']:.0f} s"))
+                            f"{result['runs_total']} runs ({result['runs_now_total']} now"
+                            + (f", {result['redone']} redone after a lost worker"
+                               if result.get("redone") else "")
+                            + f"), {result['wall_time_s']:.0f} s"))
     for st in result["stages"]:
         morris = st["method"] == "morris"
         out.print(f"{st['method']}: {len(st['factors'])} factors, {st['points']} points, "

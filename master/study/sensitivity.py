@@ -655,8 +655,11 @@ def _kept(result: dict, outputs) -> dict:
 
 
 def _run_points(study: Study, todo, store: _Store, fmu_dir, scheduler, workers,
-             progress) -> None:
-    """Run ``todo`` (:class:`_Plan` rows) on Dask, storing each as it ends."""
+             progress, lost: dict | None = None, say=None) -> None:
+    """Run ``todo`` (:class:`_Plan` rows) on Dask, storing each as it ends; ``lost``
+    adds up the runs redone after a lost worker and those workers
+    (:func:`master.study.sweep.run_on_dask`'s ``tally``), ``say(text)`` hears its
+    warnings."""
     if not todo:
         return
     spec = study.spec
@@ -673,7 +676,12 @@ def _run_points(study: Study, todo, store: _Store, fmu_dir, scheduler, workers,
         key, run, made_by, _, _ = todo[i]
         store.append(key, run, made_by, _kept(result, spec.outputs))
 
-    sweep.run_on_dask(sw, fmu_dir, scheduler, workers, progress, spec.mode, done=keep)
+    tally: dict = {}
+    sweep.run_on_dask(sw, fmu_dir, scheduler, workers, progress, spec.mode, done=keep,
+                      report=say, tally=tally)
+    if lost is not None:
+        lost["redone"] = lost.get("redone", 0) + tally.get("redone", 0)
+        lost["lost"] = sorted({*lost.get("lost", []), *tally.get("lost", [])})
 
 
 def _outputs(study: Study, plan: _Plan, results: dict):
@@ -882,11 +890,12 @@ def run(path: Path, out: Path, fmu_dir: Path, scheduler: str | None = None,
         if say:
             say(text)
 
+    lost: dict = {}
     with outlock.hold(out, f"sensitivity {path}"):
         store = _Store.open(out / "runs.jsonl", _made_by(study, Path(fmu_dir)), note)
         with store.sink:
-            base, stages = _run_stages(study, store, (fmu_dir, scheduler, workers, progress),
-                                       stage, note)
+            base, stages = _run_stages(study, store, (fmu_dir, scheduler, workers, progress,
+                                                      lost, say), stage, note)
         first = stages[0]
         summary = {"name": spec.name or Path(path).stem, "description": spec.description,
                    "method": spec.method, "seeds": spec.seeds, "mode": spec.mode,
@@ -907,7 +916,9 @@ def run(path: Path, out: Path, fmu_dir: Path, scheduler: str | None = None,
                    "runs_now_total": base["runs_now"] + sum(s["runs_now"] for s in stages),
                    **{k: first[k] for k in ("points", "runs", "runs_now", "runs_reused",
                                             "failed_points", "indices")},
-                   "stages": stages, "wall_time_s": time.perf_counter() - t0}
+                   "stages": stages, "redone": lost.get("redone", 0),
+                   "lost_workers": lost.get("lost", []),
+                   "wall_time_s": time.perf_counter() - t0}
         try:
             (out / "sensitivity.json").write_text(strict_json(summary, indent=2,
                                                                default=float) + "\n")
