@@ -116,6 +116,16 @@ def test_a_file_the_client_cannot_read_is_an_error_naming_the_key(tmp_path):
         carry.pack(sw.runs, sw.mode, tmp_path / "none", sw.kinds)
 
 
+def test_bytes_that_do_not_have_the_sha256_sent_are_not_written(tmp_path):
+    from master.cosim.errors import MasterError
+
+    worker = type("W", (), {"local_directory": str(tmp_path)})()
+    files = carry.Files({"0" * 64: b"not these"}, [("0" * 64, f"{'0' * 64}/x.fmu")])
+    with pytest.raises(MasterError, match="do not have the sha256 sent"):
+        files.setup(worker)
+    assert not list((tmp_path / carry.ROOT).rglob("*.fmu"))
+
+
 def test_our_fmus_are_sent_in_fmu_mode_with_their_stamps(tmp_path):
     from master.cosim.pipeline import prebuild
 

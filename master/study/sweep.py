@@ -33,7 +33,7 @@ from pydantic import Field, ValidationError
 from master.cosim import kinds, scenario
 from master.cosim.messages import close
 from master.cosim.overrides import set_path
-from master.cosim.errors import ScenarioError, quoted
+from master.cosim.errors import MasterError, ScenarioError, quoted
 from master.study import MAX_SEEDS, cluster_env
 from master.study.metrics import METRICS, ci95
 
@@ -364,7 +364,6 @@ def _probe_scheduler(address: str, host: str, port: int) -> None:
     import socket
     import struct
 
-    from master.cosim.errors import MasterError
 
     where = f"--scheduler {quoted(address)}"
     silent = (f"{where}: no Dask scheduler answered within {SCHEDULER_TIMEOUT_S:g} s")
@@ -396,8 +395,6 @@ def connect(address: str, report=None):
     given WORKERS_WAIT_S for one to join (``report(text)`` is told it waits), then
     MasterError."""
     from dask.distributed import Client
-
-    from master.cosim.errors import MasterError
 
     host, port = scheduler_address(address)
     _probe_scheduler(address, host, port)
@@ -495,7 +492,12 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         # what the runs name by path goes to the workers by content (carry's docstring)
         carried = carry.pack(sw.runs, mode, fmu_dir, sw.kinds)
         if carried.plugin is not None:
-            client.register_plugin(carried.plugin, name=carried.name)
+            try:
+                client.register_plugin(carried.plugin, name=carried.name)
+            except Exception as exc:     # a worker that cannot write them: nothing ran
+                raise MasterError(f"the study's files ({carried.n_files}, "
+                                  f"{carried.n_bytes / 1e6:.1f} MB) could not be written on "
+                                  f"a worker: {type(exc).__name__}: {exc}") from None
             registered = carried.name
         starts = _Starts(client, carried.name)
         files = (carried.name if carried.plugin is not None else None, carried.fmu_dir,
