@@ -185,3 +185,34 @@ def test_identical_workers_run_the_sweep_and_give_the_local_table(tmp_path, smal
     assert local.returncode == 0, local.stderr
     a, b = (sweep.read_csv(tmp_path / d / "table.csv") for d in ("remote", "local"))
     assert len(a) == 2 and a == b
+
+
+@pytest.mark.slow
+def test_a_worker_without_the_project_is_refused_in_one_line(tmp_path, small):
+    """A worker that cannot import the project (a venv with Dask only: here a
+    ``sitecustomize`` on its path hides the project's packages, as if not installed)
+    cannot unpickle the question: its error is the answer, and the study is refused in
+    one line, not a traceback."""
+    other = tmp_path / "not-ours"
+    other.mkdir()
+    (other / "sitecustomize.py").write_text(
+        "import sys\n"
+        "class _Absent:\n"
+        "    def find_spec(self, name, path=None, target=None):\n"
+        "        if name.split('.')[0] in ('master', 'orthoglide', 'native_code'):\n"
+        "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
+        "sys.meta_path.insert(0, _Absent())\n")
+    cluster = Cluster(tmp_path, {"same": None, "bare": str(other)})
+    try:
+        proc = run_cli("sweep", str(small), "--out", str(tmp_path / "out"), "--scheduler",
+                       cluster.address, timeout=180)
+    finally:
+        cluster.close()
+    assert proc.returncode == 2, (proc.stdout, proc.stderr)
+    assert "Traceback" not in proc.stderr, proc.stderr
+    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("error:")]
+    assert len(lines) == 1, proc.stderr
+    assert "(bare): cannot report its environment (" in lines[0], lines[0]
+    assert "No module named 'master'" in lines[0], lines[0]
+    assert lines[0].endswith("(is the project installed there? docs/cluster.md); refused, "
+                             "as its runs could differ"), lines[0]

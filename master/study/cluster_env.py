@@ -160,8 +160,10 @@ def check(here: dict, workers: dict[str, dict], mode: str, fmus: bool, warn=None
         who = _who(address, env.get("worker name") if isinstance(env, dict) else None)
         if not isinstance(env, dict) or "error" in env:
             why_not = env["error"] if isinstance(env, dict) else repr(env)
-            problems.append(f"{who}: cannot report its environment ({why_not}); refused, "
-                            "as its runs could differ")
+            hint = (" (is the project installed there? docs/cluster.md)"
+                    if "No module named" in why_not else "")
+            problems.append(f"{who}: cannot report its environment ({why_not}){hint}; "
+                            "refused, as its runs could differ")
             continue
         bad = differences(here, env, refused)
         if bad:
@@ -200,6 +202,16 @@ def guard(want: dict | None) -> None:
                             "its runs could differ")
 
 
+def ask(client) -> dict[str, dict]:
+    """Every worker's :func:`report`, by address. A worker that cannot even unpickle the
+    question (the project is not installed there) answers with its error, named."""
+    got = client.run(report, on_error="return")
+    names = {a: w.get("name") for a, w in client.scheduler_info().get("workers", {}).items()}
+    return {a: v if isinstance(v, dict) else
+            {"error": str(v) or type(v).__name__, "worker name": names.get(a)}
+            for a, v in got.items()}
+
+
 def report(dask_worker=None) -> dict:
     """:func:`mine` and the worker's name, or the reason the environment cannot be made,
     as ``client.run`` returns it (Dask passes ``dask_worker``)."""
@@ -210,5 +222,5 @@ def report(dask_worker=None) -> dict:
         return {"error": f"{type(exc).__name__}: {exc}", "worker name": name}
 
 
-__all__ = ["environment", "check", "guard", "expected", "rules", "loads_fmus",
+__all__ = ["environment", "ask", "check", "guard", "expected", "rules", "loads_fmus",
            "WorkerRefused", "KEYS"]

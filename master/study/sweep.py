@@ -482,7 +482,7 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         n_workers = len(client.scheduler_info().get("workers", {})) or 1
         # every worker runs what this client runs, or the study is refused before a run
         here, fmus = cluster_env.mine(), cluster_env.loads_fmus(sw.runs, mode)
-        cluster_env.check(here, client.run(cluster_env.report), mode, fmus,
+        cluster_env.check(here, cluster_env.ask(client), mode, fmus,
                           (lambda text: report(f"warning: {text}")) if report
                           else (lambda text: warnings.warn(text, stacklevel=3)))
         want = cluster_env.expected(here, mode, fmus)
