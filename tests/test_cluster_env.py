@@ -153,19 +153,26 @@ def small(tmp_path) -> Path:
     return sensor_sweep(tmp_path, {"fine": 10.0e-6, "coarse": 100.0e-6})
 
 
-@pytest.mark.slow
-def test_a_worker_with_one_model_line_changed_is_refused_before_any_run(tmp_path, small):
-    copy = _changed_copy(tmp_path)
-    cluster = Cluster(tmp_path, {"same": None, "changed": _path_first(copy / "fmus")})
+def _refused(tmp_path: Path, small: Path, workers: dict) -> list[str]:
+    """The sweep ``small`` on a cluster of ``workers``: refused (exit 2, no traceback);
+    its one ``error:`` line, as a list."""
+    cluster = Cluster(tmp_path, workers)
     try:
         proc = run_cli("sweep", str(small), "--out", str(tmp_path / "out"), "--scheduler",
                        cluster.address, timeout=180)
     finally:
         cluster.close()
     assert proc.returncode == 2, (proc.stdout, proc.stderr)
-    assert "Traceback" not in proc.stderr
+    assert "Traceback" not in proc.stderr, proc.stderr
     lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("error:")]
     assert len(lines) == 1, proc.stderr
+    return lines
+
+
+@pytest.mark.slow
+def test_a_worker_with_one_model_line_changed_is_refused_before_any_run(tmp_path, small):
+    copy = _changed_copy(tmp_path)
+    lines = _refused(tmp_path, small, {"same": None, "changed": _path_first(copy / "fmus")})
     assert "(changed) differs from this client: model " in lines[0], lines[0]
     assert "refused, as its runs could differ" in lines[0] and "same" not in lines[0]
     assert not (tmp_path / "out" / "runs.jsonl").read_text().strip()     # no run ended
@@ -202,16 +209,7 @@ def test_a_worker_without_the_project_is_refused_in_one_line(tmp_path, small):
         "        if name.split('.')[0] in ('master', 'orthoglide', 'native_code'):\n"
         "            raise ModuleNotFoundError(f'No module named {name!r}', name=name)\n"
         "sys.meta_path.insert(0, _Absent())\n")
-    cluster = Cluster(tmp_path, {"same": None, "bare": str(other)})
-    try:
-        proc = run_cli("sweep", str(small), "--out", str(tmp_path / "out"), "--scheduler",
-                       cluster.address, timeout=180)
-    finally:
-        cluster.close()
-    assert proc.returncode == 2, (proc.stdout, proc.stderr)
-    assert "Traceback" not in proc.stderr, proc.stderr
-    lines = [ln for ln in proc.stderr.splitlines() if ln.startswith("error:")]
-    assert len(lines) == 1, proc.stderr
+    lines = _refused(tmp_path, small, {"same": None, "bare": str(other)})
     assert "(bare): cannot report its environment (" in lines[0], lines[0]
     assert "No module named 'master'" in lines[0], lines[0]
     assert lines[0].endswith("(is the project installed there? docs/cluster.md); refused, "
