@@ -364,7 +364,6 @@ def _probe_scheduler(address: str, host: str, port: int) -> None:
     import socket
     import struct
 
-
     where = f"--scheduler {quoted(address)}"
     silent = (f"{where}: no Dask scheduler answered within {SCHEDULER_TIMEOUT_S:g} s")
     deadline = time.monotonic() + SCHEDULER_TIMEOUT_S
@@ -502,6 +501,7 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         starts = _Starts(client, carried.name)
         files = (carried.name if carried.plugin is not None else None, carried.fmu_dir,
                  starts.topic)
+
         def submit(n: int):
             return client.submit(run_batch, [(sw.runs[i].raw, sw.runs[i].path,
                                               carried.subs[i]) for i in batches[n]],
