@@ -265,9 +265,11 @@ def run(source: str | Path | dict | _scenario.Scenario, overrides: dict | None =
 
 def sweep(path: str | Path, seeds: int | None = None, *, workers: int | None = None,
           mode: str | None = None, fmu_dir: str | Path | None = None,
-          dataframe: bool = False):
+          scheduler: str | None = None, dataframe: bool = False):
     """Run a sweep file's cells and return its table (one dict per cell, the rows of
-    ``table.csv``), or a pandas DataFrame with ``dataframe=True``."""
+    ``table.csv``), or a pandas DataFrame with ``dataframe=True``. ``scheduler``: the
+    address of a running Dask scheduler (``tcp://HOST:PORT``) whose workers run the runs,
+    as the CLI's ``--scheduler`` (docs/cluster.md); else a local cluster of ``workers``."""
     from master.study import sweep as _sweep
 
     path = _scenario_file(path, "path", "the path of a sweep file")
@@ -275,7 +277,13 @@ def sweep(path: str | Path, seeds: int | None = None, *, workers: int | None = N
     workers = _whole(workers, "workers", 1, MAX_WORKERS) if workers is not None else None
     mode = _choice(mode, "mode", MODES) if mode is not None else None
     fmu = _folder(fmu_dir, "fmu_dir") if fmu_dir is not None else None
-    table = _sweep.run_table(path, seeds, workers, mode, fmu)
+    if scheduler is not None:
+        if not isinstance(scheduler, str):
+            raise InputError(f"scheduler: expected the address of a Dask scheduler, "
+                             f"tcp://HOST:PORT, not {type(scheduler).__name__}")
+        _sweep.scheduler_address(scheduler, "scheduler")
+        _sweep.local_only(scheduler, workers, prefix="")
+    table = _sweep.run_table(path, seeds, workers, mode, fmu, scheduler)
     if dataframe:
         import pandas as pd
 

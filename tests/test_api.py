@@ -115,6 +115,27 @@ def test_a_sweep_returns_its_table(tmp_path):
     assert table[1]["static_um"] > table[0]["static_um"]
 
 
+def test_a_sweep_s_scheduler_is_checked_by_its_argument_s_name(tmp_path):
+    sweep = sensor_sweep(tmp_path, {"fine": 10.0e-6})
+    with pytest.raises(api.InputError, match="^scheduler: expected the address of a Dask "
+                                             "scheduler, tcp://HOST:PORT, not int$"):
+        api.sweep(sweep, scheduler=8786)
+    with pytest.raises(api.InputError, match="^scheduler 'inproc://x': an inproc:// "):
+        api.sweep(sweep, scheduler="inproc://x")
+    with pytest.raises(api.InputError, match="^workers: a local cluster's size; with "
+                                             "scheduler the scheduler's workers run"):
+        api.sweep(sweep, scheduler="tcp://127.0.0.1:1", workers=2)
+    with pytest.raises(api.MasterError, match="^scheduler 'tcp://127.0.0.1:1': cannot "
+                                              "reach it"):
+        api.sweep(sweep, scheduler="tcp://127.0.0.1:1")
+
+
+@pytest.mark.slow
+def test_a_sweep_on_a_scheduler_returns_the_local_table(tmp_path, dask_scheduler):
+    sweep = sensor_sweep(tmp_path, {"fine": 10.0e-6, "coarse": 100.0e-6})
+    assert api.sweep(sweep, scheduler=dask_scheduler) == api.sweep(sweep, workers=1)
+
+
 def test_fingerprint_check_reports_what_differs(tmp_path, monkeypatch, capsys):
     from master.study import fingerprint
 

@@ -10,7 +10,7 @@ import yaml
 from master.study import findings
 from master.study import sweep
 
-from conftest import SCENARIOS, run_cli
+from conftest import SCENARIOS, run_cli, sensor_sweep
 
 GRID = {
     "trajectory": ["square"],
@@ -313,3 +313,16 @@ def test_readings_get_their_own_tables_closeness_and_verdicts(tmp_path, fmu_dir)
     assert md.index("## Reading norm") < md.index("## Reading std")   # the default first
     assert "reading norm (norm): ours / paper square" in proc.stdout
     assert "reading std (normal): ours / paper square" in proc.stdout
+
+
+@pytest.mark.parametrize("option", [["--workers", "2"], ["--dashboard"]])
+def test_a_local_cluster_s_option_with_a_scheduler_is_refused(tmp_path, option):
+    """--workers and --dashboard are the local cluster's: with --scheduler one would be
+    ignored, so the pair is refused in one line before anything is written."""
+    path = sensor_sweep(tmp_path, {"fine": 10.0e-6})
+    proc = run_cli("sweep", str(path), "--out", str(tmp_path / "out"), "--scheduler",
+                   "tcp://127.0.0.1:1", *option)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.startswith(f"error: {option[0]}: a local cluster's "), proc.stderr
+    assert "with --scheduler the scheduler's workers run the runs" in proc.stderr
+    assert not (tmp_path / "out").exists()

@@ -881,6 +881,7 @@ def run(path: Path, out: Path, fmu_dir: Path, scheduler: str | None = None,
     study = load(path)
     if scheduler is not None:
         sweep.scheduler_address(scheduler)    # its form checked before anything is written
+        sweep.local_only(scheduler, workers)
     spec = study.spec
     out = Path(out)
     notes: list[str] = []

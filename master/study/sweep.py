@@ -89,6 +89,22 @@ class Sweep:
     kinds: frozenset = frozenset()
 
 
+def local_only(scheduler, workers, dashboard: bool = False, prefix: str = "--") -> None:
+    """InputError if options of the local cluster (its ``workers``, Dask's ``dashboard``)
+    are given with a ``scheduler``, whose workers and dashboard are its own: one would be
+    ignored."""
+    from master.cosim.errors import InputError
+
+    if scheduler is None:
+        return
+    for given, name, why in ((workers is not None, "workers", "a local cluster's size"),
+                             (dashboard, "dashboard", "a local cluster's dashboard (a "
+                              "scheduler serves its own)")):
+        if given:
+            raise InputError(f"{prefix}{name}: {why}; with {prefix}scheduler the "
+                             "scheduler's workers run the runs (give one or the other)")
+
+
 def _template_problems(where: str, key: str, template: str, axes) -> list[str]:
     """What is wrong with a template whose fields name grid axes (``{trajectory}``): a
     lone brace, a field that is not an axis, a conversion or a format spec."""
@@ -288,10 +304,10 @@ WORKERS_WAIT_S = 10.0
 _HANDSHAKE_MAX = 1 << 20
 
 
-def scheduler_address(address: str) -> tuple[str, int]:
+def scheduler_address(address: str, key: str = "--scheduler") -> tuple[str, int]:
     """(host, port) of a ``--scheduler`` address, ``tcp://HOST:PORT`` or ``HOST:PORT``
-    (HOST a name or an IP address, IPv6 in brackets); InputError naming --scheduler for
-    any other form. Dask's other schemes are refused by name: ``inproc://`` exists only
+    (HOST a name or an IP address, IPv6 in brackets); InputError naming ``key`` (the
+    option or argument that gave it) for any other form. Dask's other schemes are refused by name: ``inproc://`` exists only
     inside the process that made it, ``tls://`` and ``wss://`` need certificates that no
     option passes."""
     import ipaddress
@@ -299,7 +315,7 @@ def scheduler_address(address: str) -> tuple[str, int]:
 
     from master.cosim.errors import InputError
 
-    where = f"--scheduler {quoted(address)}"
+    where = f"{key} {quoted(address)}"
     expected = f"{where}: expected tcp://HOST:PORT, the address of a Dask scheduler"
     scheme, sep, rest = address.partition("://")
     if not sep:
@@ -352,7 +368,7 @@ def _read_within(sock, n: int, deadline: float) -> bytes:
     return data
 
 
-def _probe_scheduler(address: str, host: str, port: int) -> None:
+def _probe_scheduler(address: str, host: str, port: int, key: str = "--scheduler") -> None:
     """Check that a Dask scheduler answers at (host, port) before Dask is given the
     address: the connection accepted and the scheduler's handshake (which it sends first)
     received whole, within SCHEDULER_TIMEOUT_S, and of a plausible length. Dask's own
@@ -364,7 +380,7 @@ def _probe_scheduler(address: str, host: str, port: int) -> None:
     import socket
     import struct
 
-    where = f"--scheduler {quoted(address)}"
+    where = f"{key} {quoted(address)}"
     silent = (f"{where}: no Dask scheduler answered within {SCHEDULER_TIMEOUT_S:g} s")
     deadline = time.monotonic() + SCHEDULER_TIMEOUT_S
     try:
@@ -388,16 +404,16 @@ def _probe_scheduler(address: str, host: str, port: int) -> None:
             raise MasterError(f"{silent} (its handshake did not arrive whole)")
 
 
-def connect(address: str, report=None):
+def connect(address: str, report=None, key: str = "--scheduler"):
     """A Dask client of the scheduler at ``address`` (checked by :func:`scheduler_address`
     and :func:`_probe_scheduler` first), once it has a worker: a scheduler without one is
     given WORKERS_WAIT_S for one to join (``report(text)`` is told it waits), then
     MasterError."""
     from dask.distributed import Client
 
-    host, port = scheduler_address(address)
-    _probe_scheduler(address, host, port)
-    where = f"--scheduler {quoted(address)}"
+    host, port = scheduler_address(address, key)
+    _probe_scheduler(address, host, port, key)
+    where = f"{key} {quoted(address)}"
     try:
         client = Client(address, timeout=f"{SCHEDULER_TIMEOUT_S}s")
     except (OSError, TimeoutError) as exc:
@@ -420,7 +436,8 @@ def connect(address: str, report=None):
 def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
             workers: int | None = None, progress=None, mode: str | None = None,
             done=None, clock: dict | None = None, report=None,
-            dashboard: bool = False, tally: dict | None = None) -> list[dict]:
+            dashboard: bool = False, tally: dict | None = None,
+            key: str = "--scheduler") -> list[dict]:
     """Run every run of the sweep on Dask; returns one row per run, in the sweep's order.
     ``progress(result)`` and ``done(index, result)`` hear of each run as it ends;
     ``clock`` gets ``cluster_s`` (starting or reaching the cluster), ``runs_s`` (from
@@ -428,7 +445,8 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
     ``scheduler``: the address of a running scheduler (:func:`connect`: a bad or silent
     one is an error within seconds), else a local cluster of ``workers``; ``report(text)``
     is told of a wait for the scheduler's workers, and of the dashboard's address when
-    ``dashboard`` asks for Dask's dashboard (a local cluster has none otherwise);
+    ``dashboard`` asks for Dask's dashboard (a local cluster has none otherwise); its
+    errors name the scheduler by ``key``;
     ``tally`` gets ``redone``, the runs done again because the worker running them (or
     holding their results) was lost, and ``lost``, those workers' addresses
     (:class:`_Starts`). The files the runs name, and our FMUs in FMU mode, go to the
@@ -454,7 +472,7 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
     dask.config.set({"temporary-directory": scratch.name})
     if scheduler is not None:
         try:
-            client = connect(scheduler, report)
+            client = connect(scheduler, report, key)
         except BaseException:
             scratch.cleanup()
             raise
@@ -652,9 +670,11 @@ class _main_hidden:
 
 
 def run_table(path: Path, seeds: int | None = None, workers: int | None = None,
-              mode: str | None = None, fmu_dir: Path | None = None) -> list[dict]:
-    """A sweep file's cells run on a local cluster (our FMUs built first, in FMU mode) and
-    its table (:func:`table`): what :func:`master.api.sweep` returns."""
+              mode: str | None = None, fmu_dir: Path | None = None,
+              scheduler: str | None = None) -> list[dict]:
+    """A sweep file's cells run on a local cluster, or on the Dask ``scheduler`` at that
+    address (our FMUs built first, in FMU mode), and its table (:func:`table`): what
+    :func:`master.api.sweep` returns."""
     from master.cosim.pipeline import prebuild
     from master.library import build
 
@@ -662,7 +682,8 @@ def run_table(path: Path, seeds: int | None = None, workers: int | None = None,
     sw = load(path, seeds)
     if (mode or sw.mode) == "fmu":
         prebuild(sw.kinds, fmu_dir)
-    return table(sw, run_on_dask(sw, fmu_dir, None, workers, None, mode or sw.mode))
+    return table(sw, run_on_dask(sw, fmu_dir, scheduler, workers, None, mode or sw.mode,
+                                 key="scheduler"))
 
 
 def row(sw: Sweep, run: Run, result: dict) -> dict:
@@ -736,4 +757,4 @@ def read_csv(path: Path) -> list[dict]:
         return [{k: conv(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
-__all__ = ["load", "run_on_dask", "run_table", "row", "table", "write_csv", "read_csv", "Sweep", "Run"]
+__all__ = ["load", "local_only", "run_on_dask", "run_table", "row", "table", "write_csv", "read_csv", "Sweep", "Run"]
