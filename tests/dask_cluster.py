@@ -79,15 +79,19 @@ class Cluster:
             self.close()
             raise
 
-    def kill(self, name: str) -> None:
+    def kill(self, name: str, nanny: bool = True) -> float:
         """SIGKILL worker ``name``: its nanny and the worker process it started, as a
-        machine that goes down."""
+        machine that goes down (``nanny=False``: the worker process only, which its
+        nanny restarts); returns the time (``time.time()``) of the kill."""
         import psutil
 
-        nanny = psutil.Process(self.workers[name].pid)
-        for proc in [*nanny.children(recursive=True), nanny]:
+        parent = psutil.Process(self.workers[name].pid)
+        for proc in [*parent.children(recursive=True), *([parent] if nanny else [])]:
             proc.kill()
-        self.workers[name].wait(timeout=30)
+        when = time.time()
+        if nanny:
+            self.workers[name].wait(timeout=30)
+        return when
 
     def close(self) -> None:
         for p in reversed(self.procs):

@@ -233,3 +233,38 @@ def test_a_run_that_crashes_its_workers_fails_alone(tmp_path):
     assert [r["stop"] for r in failed] == ["crash"], failed
     assert failed[0]["reason"].startswith("KilledWorker: the worker process running it died "
                                           "on each of 1 workers (the last tcp://"), failed
+
+
+@pytest.mark.slow
+def test_a_worker_its_nanny_restarts_gets_the_study_s_files_again(tmp_path):
+    """SIGKILL to one worker's process (not its nanny) in an FMU-mode sweep: the nanny
+    starts a new one, which the scheduler gives the study's plugin, so it writes our FMUs
+    into its own new folder and runs; the sweep completes with the local table."""
+    path = tmp_path / "many.yaml"
+    path.write_text(f"name: many\nseeds: 400\nscenario: {SCENARIOS / 'square.yaml'}\n"
+                    "grid:\n  sensor:\n    fine: {components.camera.parameters.sigma: "
+                    "1.0e-05}\n    coarse: {components.camera.parameters.sigma: 1.0e-04}\n"
+                    "mode: fmu\n")
+    fmu_dir = tmp_path / "fmus"
+    local = run_cli("sweep", str(path), "--out", str(tmp_path / "local"), "--fmu-dir",
+                    str(fmu_dir), timeout=600)
+    assert local.returncode == 0, local.stderr
+    cluster = Cluster(tmp_path / "cluster", {"a": None, "b": None}, own_cache=True)
+    killed = []
+    try:
+        out = tmp_path / "cluster-out"
+        proc = _sweep_then([str(path), "--scheduler", cluster.address, "--fmu-dir",
+                            str(fmu_dir)], out, 32,
+                           lambda: killed.append(cluster.kill("b", nanny=False)))
+        again = [f for f in (tmp_path / "cluster" / "b").rglob(f"{carry.ROOT}/*/native/*.fmu")
+                 if f.stat().st_mtime > killed[0]]
+    finally:
+        cluster.close()
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads((out / "sweep.json").read_text())
+    assert info["failed"] == 0 and info["redone"] >= 1, info
+    assert len(again) == 4, again       # the new worker's copies of the square's 4 FMUs
+    rows = [json.loads(line) for line in (out / "runs.jsonl").read_text().splitlines()]
+    assert len(rows) == 800 and len({(r["sensor"], r["seed"]) for r in rows}) == 800
+    assert sweep.read_csv(out / "table.csv") == sweep.read_csv(tmp_path / "local" /
+                                                                "table.csv")
