@@ -104,6 +104,24 @@ def test_the_files_a_run_names_are_found_as_the_checker_finds_them(tmp_path):
     assert str(sc.components[0].fmu_path).startswith(str(root))
 
 
+def test_a_sweep_in_process_of_a_foreign_fmu_is_refused_before_any_run(tmp_path):
+    """Every run would fail ("cannot run in-process"): refused in one line naming the
+    component and what chose the mode, as run --mode in-process is, nothing written."""
+    folder = _client_folder(tmp_path, cells=1, seeds=1)
+    proc = run_cli("sweep", str(folder / "dahl_sweep.yaml"), "--out", str(tmp_path / "o"),
+                   "--mode", "in-process", "--workers", "1")
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == (f"error: {folder / 'dahl.yaml'}: components.a: a foreign FMU "
+                           "cannot run in-process (--mode in-process); run the sweep in fmu "
+                           "mode\n"), proc.stderr
+    assert not (tmp_path / "o").exists()
+    from master import api
+
+    with pytest.raises(api.ScenarioError, match=r"components\.a: a foreign FMU cannot run "
+                                                r"in-process \(mode='in-process'\)"):
+        api.sweep(folder / "dahl_sweep.yaml", mode="in-process")
+
+
 def test_a_file_the_client_cannot_read_is_an_error_naming_the_key(tmp_path):
     folder = _client_folder(tmp_path, cells=1, seeds=1)
     sw = sweep.load(folder / "dahl_sweep.yaml")

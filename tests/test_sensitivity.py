@@ -88,6 +88,21 @@ def test_the_robot_s_ranking_is_the_one_physics_gives(tmp_path):
         5 * encoders["components.encoders.parameters.resolution"]["mu_star"]
 
 
+def test_a_study_in_process_of_a_foreign_fmu_is_refused_before_any_run(study, tmp_path):
+    """Every run would fail: refused in one line, no run made (the spec's mode named)."""
+    from conftest import run_cli
+
+    root, spec = study
+    inproc = root / "ishigami_inproc.yaml"
+    inproc.write_text(spec.read_text().replace("mode: fmu", "mode: in-process"))
+    proc = run_cli("sensitivity", str(inproc), "--out", str(tmp_path / "o"))
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr == (f"error: {root / 'system.yaml'}: components.f: a foreign FMU "
+                           f"cannot run in-process ({inproc}: mode: in-process); run the "
+                           "study in fmu mode\n"), proc.stderr
+    assert not (tmp_path / "o" / "runs.jsonl").exists()
+
+
 def test_a_wrong_factor_is_refused_in_one_line(tmp_path):
     from conftest import run_cli
 

@@ -318,6 +318,17 @@ def named_files(raw: dict, path: Path) -> list[tuple[tuple[str, ...], Path]]:
     return out
 
 
+def foreign(raw: dict) -> list[str]:
+    """The components of a scenario's dict that are not a library's kind (an FMU file, or
+    an entry the checker refuses): those that cannot run in-process."""
+    comps = raw.get("components") if isinstance(raw, dict) else None
+    if not isinstance(comps, dict):
+        return []
+    return [name for name, cs in comps.items()
+            if not (isinstance(cs, dict) and isinstance(cs.get("fmu"), str)
+                    and kinds.get(cs["fmu"]) is not None)]
+
+
 def component_variables(fmu: str, base: Path) -> tuple[str | None, Path | None, dict]:
     """What a component's ``fmu`` names: (kind, None, its variables) for a library's kind,
     (None, the file, its variables) for an FMU file relative to ``base``; ValueError with

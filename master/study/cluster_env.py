@@ -104,19 +104,12 @@ def loads_fmus(runs, mode: str) -> bool:
     """Whether any run loads an FMU file (so that fmpy takes part): FMU mode, or a
     component whose ``fmu`` is not a library kind's name (an ``.fmu`` file), or anything
     a run's dict does not make plain."""
-    from master.cosim import kinds
-
-    def plain(comp) -> bool:
-        fmu = comp.get("fmu") if isinstance(comp, dict) else None
-        return isinstance(fmu, str) and kinds.get(fmu) is not None
+    from master.cosim.scenario import foreign
 
     if mode == "fmu":
         return True
-    for run in runs:
-        comps = run.raw.get("components") if isinstance(run.raw, dict) else None
-        if not isinstance(comps, dict) or not all(plain(c) for c in comps.values()):
-            return True
-    return False
+    return any(not isinstance(run.raw, dict) or not isinstance(run.raw.get("components"), dict)
+               or foreign(run.raw) for run in runs)
 
 
 def rules(mode: str, fmus: bool) -> dict[str, str | None]:

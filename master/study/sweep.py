@@ -232,6 +232,19 @@ def load(path: str | Path, seeds: int | None = None, progress=None) -> Sweep:
                  list(spec.figures), n_seeds, first_cells, frozenset(used))
 
 
+def in_process_problem(sw: Sweep, mode: str, where: str) -> None:
+    """ScenarioError if ``mode`` is in-process and a run has a component that is an FMU
+    file (as ``run --mode in-process`` refuses it): every run would fail; ``where``
+    names the key or option that chose the mode."""
+    if mode != "in-process":
+        return
+    for run in sw.runs:
+        names = scenario.foreign(run.raw)
+        if names:
+            raise ScenarioError(f"{run.path}: components.{names[0]}: a foreign FMU cannot "
+                                f"run in-process ({where}); run the sweep in fmu mode")
+
+
 def sensor_accuracy_um(sc: scenario.Scenario) -> float | None:
     """Accuracy (um) of the sensor that feeds the controller: the parameter its component
     kind names as its accuracy (:attr:`master.cosim.kinds.Kind.accuracy`: the camera's
@@ -680,6 +693,8 @@ def run_table(path: Path, seeds: int | None = None, workers: int | None = None,
 
     fmu_dir = fmu_dir if fmu_dir is not None else build.DEFAULT_OUT
     sw = load(path, seeds)
+    in_process_problem(sw, mode or sw.mode, "mode='in-process'" if mode else
+                       f"{path}: mode: in-process")
     if (mode or sw.mode) == "fmu":
         prebuild(sw.kinds, fmu_dir)
     return table(sw, run_on_dask(sw, fmu_dir, scheduler, workers, None, mode or sw.mode,
@@ -757,4 +772,4 @@ def read_csv(path: Path) -> list[dict]:
         return [{k: conv(v) for k, v in row.items()} for row in csv.DictReader(f)]
 
 
-__all__ = ["load", "local_only", "run_on_dask", "run_table", "row", "table", "write_csv", "read_csv", "Sweep", "Run"]
+__all__ = ["load", "local_only", "in_process_problem", "run_on_dask", "run_table", "row", "table", "write_csv", "read_csv", "Sweep", "Run"]
