@@ -191,3 +191,14 @@ def test_a_study_on_an_existing_dask_scheduler_gives_the_local_numbers(cells_stu
     remote = json.loads((root / "remote" / "sensitivity.json").read_text())
     assert remote["runs_now_total"] == local["runs_now_total"] > 0     # all run there
     assert remote["indices"] == local["indices"]
+
+
+def test_a_study_file_anywhere_names_a_shipped_scenario(tmp_path):
+    from master.study import sensitivity
+
+    spec = _spec(tmp_path, "square.yaml", {"components.camera.parameters.sigma": (0.0, 1e-5)},
+                 "anywhere")
+    spec.write_text(spec.read_text().replace(f"scenario: {SCENARIOS / 'square.yaml'}",
+                                             "scenario: square.yaml"))
+    assert "scenario: square.yaml\n" in spec.read_text()
+    assert [c.path for c in sensitivity.load(spec).cells] == [SCENARIOS / "square.yaml"]

@@ -9,6 +9,7 @@ import yaml
 
 from master.study import findings
 from master.study import sweep
+from master.cosim.errors import ScenarioError
 
 from conftest import SCENARIOS, run_cli, sensor_sweep
 
@@ -326,3 +327,20 @@ def test_a_local_cluster_s_option_with_a_scheduler_is_refused(tmp_path, option):
     assert proc.stderr.startswith(f"error: {option[0]}: a local cluster's "), proc.stderr
     assert "with --scheduler the scheduler's workers run the runs" in proc.stderr
     assert not (tmp_path / "out").exists()
+
+
+def test_a_sweep_file_anywhere_names_a_shipped_scenario_and_one_beside_wins(tmp_path):
+    """``scenario: square.yaml`` in a sweep file outside the checkout is the shipped square,
+    as on the command line; a file of that name beside the sweep file wins."""
+    path = tmp_path / "mine.yaml"
+    path.write_text("name: mine\nseeds: 1\nscenario: square.yaml\nmode: in-process\ngrid:\n"
+                    "  sensor:\n    fine: {components.camera.parameters.sigma: 1.0e-05}\n")
+    sw = sweep.load(path)
+    assert [r.path for r in sw.runs] == [str(SCENARIOS / "square.yaml")]
+    (tmp_path / "square.yaml").write_text((SCENARIOS / "square.yaml").read_text()
+                                          .replace("name: square", "name: mine_square"))
+    sw = sweep.load(path)
+    assert [r.path for r in sw.runs] == [str(tmp_path / "square.yaml")]
+    path.write_text(path.read_text().replace("scenario: square.yaml", "scenario: nosuch.yaml"))
+    with pytest.raises(ScenarioError, match="no such scenario file"):
+        sweep.load(path)

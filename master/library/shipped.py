@@ -68,10 +68,26 @@ def find_scenario(given: str | Path) -> Path:
     path = Path(given)
     if path.exists() or not bare_name(path):
         return path
-    stem = path.stem if path.suffix else path.name
+    return _shipped(path) or path
+
+
+def _shipped(name: Path) -> Path | None:
+    """The shipped scenario a bare name names (``square``, ``square.yaml``), if any."""
+    stem = name.stem if name.suffix else name.name
     shipped = SCENARIOS / f"{stem}.yaml"
-    return shipped if shipped.is_file() else path
+    return shipped if shipped.is_file() else None
+
+
+def beside(folder: Path, given: str) -> Path:
+    """A file that a sweep or study file names (its scenario, its sweep, a figure's
+    scenarios), relative to the naming file's ``folder``; where no such file exists and
+    ``given`` is a :func:`bare_name`, the shipped scenario of that name, as on the command
+    line (a file beside wins)."""
+    path = (Path(folder) / given).resolve()
+    if path.exists() or not bare_name(Path(given)):
+        return path
+    return _shipped(Path(given)) or path
 
 
 __all__ = ["CHECKOUT", "FMUS_DIR", "C_DIR", "SCENARIOS", "MODEL_DIR", "scenario_names",
-           "bare_name", "find_scenario"]
+           "bare_name", "find_scenario", "beside"]

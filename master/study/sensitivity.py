@@ -56,6 +56,7 @@ from master.cosim.errors import InputError, MasterError, ScenarioError
 from master.cosim.messages import close, shown
 from master.cosim.overrides import set_path
 from master.cosim.results import strict_json
+from master.library.shipped import beside
 
 from . import findings as paper_findings
 from . import sweep
@@ -187,7 +188,7 @@ def _integer_keys(cells, keys) -> frozenset:
 
 def _sweep_cells(spec: SensitivitySpec, path: Path) -> tuple[list[Cell], sweep.Sweep]:
     where = str(path)
-    sw = sweep.load((path.parent / spec.sweep).resolve(), seeds=1)
+    sw = sweep.load(beside(path.parent, spec.sweep), seeds=1)
     problems = []
     for axis, want in spec.cells.items():
         values = [want] if isinstance(want, str) else list(want)
@@ -256,7 +257,7 @@ def load(path: Path) -> Study:
             raise ScenarioError([p if p.startswith(where) else f"{where}: sweep: {p}"
                                  for p in exc.problems]) from None
     else:
-        base_path = (path.parent / spec.scenario).resolve()
+        base_path = beside(path.parent, spec.scenario)
         try:
             base = scenario.read_raw(base_path)
             resolved = scenario.from_dict(base, base_path)

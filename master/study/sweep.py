@@ -130,7 +130,11 @@ def load(path: str | Path, seeds: int | None = None, progress=None) -> Sweep:
 
     The number of runs (cells x seeds, ``seeds`` overriding the file's) is checked against
     the file's ``max_runs`` (default :data:`MAX_RUNS`) before any is built;
-    ``progress(cells_checked, cells)`` hears of each cell as it is checked."""
+    ``progress(cells_checked, cells)`` hears of each cell as it is checked. A cell's
+    scenario is found beside the file, else among the shipped ones
+    (:func:`master.library.shipped.beside`)."""
+    from master.library.shipped import beside
+
     path = Path(path)
     where = str(path)
     raw = scenario.read_yaml(path, "sweep")
@@ -189,7 +193,7 @@ def load(path: str | Path, seeds: int | None = None, progress=None) -> Sweep:
         if progress:
             progress(checked, n_cells)
         label = ", ".join(f"{a}={v}" for a, v in cell)
-        base_path = (path.parent / spec.scenario.format(**dict(cell))).resolve()
+        base_path = beside(path.parent, spec.scenario.format(**dict(cell)))
         try:
             if base_path not in bases:
                 bases[base_path] = scenario.read_raw(base_path)

@@ -20,6 +20,7 @@ from master import console
 from master.cosim import outlock, results, scenario
 from master.cosim.errors import ScenarioError
 from master.cosim.pipeline import prebuild, simulate
+from master.library.shipped import beside
 
 def _cells_matching(sw: sweep.Sweep, want: dict) -> list:
     def ok(cell):
@@ -41,8 +42,7 @@ def _figure_runs(sw: sweep.Sweep, fig, fmu_dir: Path, mode: str):
             label = dict(cell).get("controller", ", ".join(v for _, v in cell))
             items.append((label, scenario.from_dict(run.raw, Path(run.path))))
     for f in fig.scenarios or []:
-        path = (sw.path.parent / f).resolve()
-        sc = scenario.load(path)
+        sc = scenario.load(beside(sw.path.parent, f))
         items.append((sc.component(sc.controller).label if sc.controller else sc.name, sc))
     out = []
     for label, sc in items:
@@ -114,7 +114,7 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
     # check the figures' scenario files too, before anything runs
     for fig in sw.figures:
         for f in fig.scenarios or []:
-            scenario.load((sw.path.parent / f).resolve())
+            scenario.load(beside(sw.path.parent, f))
         if fig.cells and not _cells_matching(sw, fig.cells):
             raise ScenarioError(f"{path}: figures.{fig.name}.cells: no cell matches "
                                 f"{fig.cells}")
