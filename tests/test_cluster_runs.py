@@ -250,7 +250,9 @@ def test_a_run_that_crashes_its_workers_fails_alone(tmp_path):
     failed = [r for r in rows if not r["completed"]]
     assert [r["stop"] for r in failed] == ["crash"], failed
     assert failed[0]["reason"].startswith("KilledWorker: the worker process running it died "
-                                          "on each of 1 workers (the last tcp://"), failed
+                                          "("), failed
+    assert " worker, the last tcp://" in failed[0]["reason"] or \
+        " workers, the last tcp://" in failed[0]["reason"], failed
 
 
 @pytest.mark.slow

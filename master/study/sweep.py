@@ -282,6 +282,11 @@ def run_one(raw: dict, path: str, mode: str, fmu_dir: str) -> dict:
 
 #: the most runs a Dask task carries (see :func:`run_on_dask`)
 BATCH = 16
+#: how many more times a run alone whose workers died is tried, unless it was seen
+#: starting on each of them: a run only queued on a dying worker did not kill it, but a
+#: run that crashes its worker at once may die before its start is heard; this bounds
+#: what such a run costs (see :func:`run_on_dask`)
+KILLED_RETRIES = 5
 
 
 def run_batch(items, mode: str, fmu_dir: str, want: dict | None = None,
@@ -547,24 +552,38 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         pending = as_completed(futures)
         del futures               # the results are let go of as they come (below)
         out: list[dict | None] = [None] * len(sw.runs)
+        retried = [0] * len(sw.runs)
+        finished: set[int] = set()              # the batches that ran to a result
         for fut in pending:
             mine = batches[index[fut.key]]
             try:
                 results = fut.result()
+                finished.add(index[fut.key])
             except cluster_env.WorkerRefused:
                 raise
             except KilledWorker as exc:
                 fut.release()
-                if len(mine) > 1:
-                    # one run of the batch may be what kills its workers (a crash in an
-                    # FMU): each run again on its own, so that only that one fails
+                n = index[fut.key]
+                started = len(starts.seen.get(n, []))
+                tries = getattr(exc, "allowed_failures", 0) + 1
+                last = getattr(getattr(exc, "last_worker", None), "address", None)
+                if last:
+                    starts.lost.add(last)
+                # a batch's runs again one per task: one of them may be what kills its
+                # workers (a crash in an FMU), and Dask also counts the tasks only queued
+                # on a dying worker (with one thread, up to two are sent to it); a run
+                # alone is tried again (at most KILLED_RETRIES times) unless it was seen
+                # starting on every worker that died with it
+                if len(mine) > 1 or (started < tries and retried[mine[0]] < KILLED_RETRIES):
                     for i in mine:
+                        retried[i] += len(mine) == 1
                         batches.append([i])
                         again = submit(len(batches) - 1)
                         index[again.key] = len(batches) - 1
                         pending.add(again)
+                    starts.again += len(mine) if started else 0
                     continue
-                results = [{"completed": False, "reason": _killed(exc)}] * len(mine)
+                results = [{"completed": False, "reason": _killed(exc, retried[mine[0]])}]
             except Exception as exc:
                 results = [{"completed": False, "reason": f"{type(exc).__name__}: {exc}"}] \
                     * len(mine)
@@ -581,7 +600,7 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
                 if done:
                     done(i, res)
         if tally is not None:
-            tally.update(starts.redone(batches))
+            tally.update(starts.redone(batches, finished))
         if clock is not None:
             clock["cluster_s"] = t_ready - t_start
             clock["runs_s"] = time.perf_counter() - t_ready
@@ -599,15 +618,16 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
     return [row(sw, run, res) for run, res in zip(sw.runs, out)]
 
 
-def _killed(exc: BaseException) -> str:
-    """A run's reason when every worker that ran it died (Dask's ``KilledWorker``)."""
+def _killed(exc: BaseException, retried: int = 0) -> str:
+    """A run's reason when the workers it was given to died each time (Dask's
+    ``KilledWorker``, ``retried`` more times by :func:`run_on_dask`)."""
     tries = getattr(exc, "allowed_failures", None)
+    n = (tries + 1) * (1 + retried) if isinstance(tries, int) else None
+    given = f"given to {n} worker{'s' if n != 1 else ''}, " if n else ""
     last = getattr(getattr(exc, "last_worker", None), "address", None)
-    return ("KilledWorker: the worker process running it died "
-            + (f"on each of {tries + 1} workers" if isinstance(tries, int) else "each time")
-            + (f" (the last {last})" if last else "")
-            + ": a crash in an FMU or the model, or the memory exhausted; the workers' logs "
-            "say which")
+    return (f"KilledWorker: the worker process running it died ({given}the last "
+            f"{last or 'unnamed'}): a crash in an FMU or the model, or the memory exhausted; "
+            "the workers' logs say which")
 
 
 class _Starts:
@@ -623,24 +643,29 @@ class _Starts:
     def __init__(self, client, name: str) -> None:
         self.client, self.topic = client, f"{name}-starts"
         self.seen: dict[int, list[str]] = {}
+        #: runs submitted again after Dask gave up on their batch (KilledWorker), and
+        #: the workers it names
+        self.again = 0
+        self.lost: set[str] = set()
         client.subscribe_topic(self.topic, self._heard)
 
     def _heard(self, event) -> None:
         msg = event[1] if isinstance(event, tuple) else event
         self.seen.setdefault(msg["batch"], []).append(msg["worker"])
 
-    def redone(self, batches) -> dict:
-        """``redone`` (runs) and ``lost`` (workers, sorted) once every batch's start is
-        in (or :attr:`WAIT_S` has passed)."""
+    def redone(self, batches, finished) -> dict:
+        """``redone`` (runs) and ``lost`` (workers, sorted) once the start of every batch
+        in ``finished`` (those that ran to a result) is in, or :attr:`WAIT_S` has
+        passed."""
         deadline = time.monotonic() + self.WAIT_S
-        while len(self.seen) < len(batches) and time.monotonic() < deadline:
+        while any(n not in self.seen for n in finished) and time.monotonic() < deadline:
             time.sleep(0.02)
         with contextlib.suppress(Exception):
             self.client.unsubscribe_topic(self.topic)
         seen = dict(self.seen)
         redone = sum((len(w) - 1) * len(batches[n]) for n, w in seen.items() if len(w) > 1)
-        lost = sorted({a for w in seen.values() for a in w[:-1]})
-        return {"redone": redone, "lost": lost}
+        lost = sorted({a for w in seen.values() for a in w[:-1]} | self.lost)
+        return {"redone": redone + self.again, "lost": lost}
 
 
 def _dashboard(wanted: bool) -> dict:
