@@ -880,13 +880,8 @@ def run(path: Path, out: Path, fmu_dir: Path, scheduler: str | None = None,
 
     t0 = time.perf_counter()
     study = load(path)
-    if study.spec.mode == "in-process":       # every run would fail: refused, none run
-        for cell in study.cells:
-            names = [c.name for c in cell.scenario.components if c.kind is None]
-            if names:
-                raise ScenarioError(f"{cell.path}: components.{names[0]}: a foreign FMU "
-                                    f"cannot run in-process ({path}: mode: in-process); "
-                                    "run the study in fmu mode")
+    sweep.in_process_problem(((c.path, c.raw) for c in study.cells), study.spec.mode,
+                             f"{path}: mode: in-process", "study")
     if scheduler is not None:
         sweep.scheduler_address(scheduler)    # its form checked before anything is written
         sweep.local_only(scheduler, workers)

@@ -33,7 +33,7 @@ from pydantic import Field, ValidationError
 from master.cosim import kinds, scenario
 from master.cosim.messages import close
 from master.cosim.overrides import set_path
-from master.cosim.errors import MasterError, ScenarioError, quoted
+from master.cosim.errors import InputError, MasterError, ScenarioError, quoted
 from master.study import MAX_SEEDS, cluster_env
 from master.study.metrics import METRICS, ci95
 
@@ -93,8 +93,6 @@ def local_only(scheduler, workers, dashboard: bool = False, prefix: str = "--") 
     """InputError if options of the local cluster (its ``workers``, Dask's ``dashboard``)
     are given with a ``scheduler``, whose workers and dashboard are its own: one would be
     ignored."""
-    from master.cosim.errors import InputError
-
     if scheduler is None:
         return
     for given, name, why in ((workers is not None, "workers", "a local cluster's size"),
@@ -236,17 +234,18 @@ def load(path: str | Path, seeds: int | None = None, progress=None) -> Sweep:
                  list(spec.figures), n_seeds, first_cells, frozenset(used))
 
 
-def in_process_problem(sw: Sweep, mode: str, where: str) -> None:
-    """ScenarioError if ``mode`` is in-process and a run has a component that is an FMU
-    file (as ``run --mode in-process`` refuses it): every run would fail; ``where``
-    names the key or option that chose the mode."""
+def in_process_problem(scenarios, mode: str, where: str, what: str = "sweep") -> None:
+    """ScenarioError if ``mode`` is in-process and one of ``scenarios`` ((path, dict)
+    pairs: a sweep's runs, a study's cells) has a component that is an FMU file (as
+    ``run --mode in-process`` refuses it): every run would fail; ``where`` names the key
+    or option that chose the mode, ``what`` the study to run in fmu mode."""
     if mode != "in-process":
         return
-    for run in sw.runs:
-        names = scenario.foreign(run.raw)
+    for path, raw in scenarios:
+        names = scenario.foreign(raw)
         if names:
-            raise ScenarioError(f"{run.path}: components.{names[0]}: a foreign FMU cannot "
-                                f"run in-process ({where}); run the sweep in fmu mode")
+            raise ScenarioError(f"{path}: components.{names[0]}: a foreign FMU cannot "
+                                f"run in-process ({where}); run the {what} in fmu mode")
 
 
 def sensor_accuracy_um(sc: scenario.Scenario) -> float | None:
@@ -329,13 +328,11 @@ _HANDSHAKE_MAX = 1 << 20
 def scheduler_address(address: str, key: str = "--scheduler") -> tuple[str, int]:
     """(host, port) of a ``--scheduler`` address, ``tcp://HOST:PORT`` or ``HOST:PORT``
     (HOST a name or an IP address, IPv6 in brackets); InputError naming ``key`` (the
-    option or argument that gave it) for any other form. Dask's other schemes are refused by name: ``inproc://`` exists only
-    inside the process that made it, ``tls://`` and ``wss://`` need certificates that no
-    option passes."""
+    option or argument that gave it) for any other form. Dask's other schemes are refused
+    by name: ``inproc://`` exists only inside the process that made it, ``tls://`` and
+    ``wss://`` need certificates that no option passes."""
     import ipaddress
     import re
-
-    from master.cosim.errors import InputError
 
     where = f"{key} {quoted(address)}"
     expected = f"{where}: expected tcp://HOST:PORT, the address of a Dask scheduler"
@@ -555,20 +552,19 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
         retried = [0] * len(sw.runs)
         finished: set[int] = set()              # the batches that ran to a result
         for fut in pending:
-            mine = batches[index[fut.key]]
+            n = index[fut.key]
+            mine = batches[n]
             try:
                 results = fut.result()
-                finished.add(index[fut.key])
+                finished.add(n)
             except cluster_env.WorkerRefused:
                 raise
             except KilledWorker as exc:
                 fut.release()
-                n = index[fut.key]
                 started = len(starts.seen.get(n, []))
                 tries = getattr(exc, "allowed_failures", 0) + 1
-                last = getattr(getattr(exc, "last_worker", None), "address", None)
-                if last:
-                    starts.lost.add(last)
+                if _last_worker(exc):
+                    starts.lost.add(_last_worker(exc))
                 # a batch's runs again one per task: one of them may be what kills its
                 # workers (a crash in an FMU), and Dask also counts the tasks only queued
                 # on a dying worker (with one thread, up to two are sent to it); a run
@@ -618,15 +614,19 @@ def run_on_dask(sw: Sweep, fmu_dir: Path, scheduler: str | None = None,
     return [row(sw, run, res) for run, res in zip(sw.runs, out)]
 
 
+def _last_worker(exc: BaseException) -> str | None:
+    """The address of the last worker a ``KilledWorker`` names, if it names one."""
+    return getattr(getattr(exc, "last_worker", None), "address", None)
+
+
 def _killed(exc: BaseException, retried: int = 0) -> str:
     """A run's reason when the workers it was given to died each time (Dask's
     ``KilledWorker``, ``retried`` more times by :func:`run_on_dask`)."""
     tries = getattr(exc, "allowed_failures", None)
     n = (tries + 1) * (1 + retried) if isinstance(tries, int) else None
     given = f"given to {n} worker{'s' if n != 1 else ''}, " if n else ""
-    last = getattr(getattr(exc, "last_worker", None), "address", None)
     return (f"KilledWorker: the worker process running it died ({given}the last "
-            f"{last or 'unnamed'}): a crash in an FMU or the model, or the memory exhausted; "
+            f"{_last_worker(exc) or 'unnamed'}): a crash in an FMU or the model, or the memory exhausted; "
             "the workers' logs say which")
 
 
@@ -722,8 +722,8 @@ def run_table(path: Path, seeds: int | None = None, workers: int | None = None,
 
     fmu_dir = fmu_dir if fmu_dir is not None else build.DEFAULT_OUT
     sw = load(path, seeds)
-    in_process_problem(sw, mode or sw.mode, "mode='in-process'" if mode else
-                       f"{path}: mode: in-process")
+    in_process_problem(((r.path, r.raw) for r in sw.runs), mode or sw.mode,
+                       "mode='in-process'" if mode else f"{path}: mode: in-process")
     if (mode or sw.mode) == "fmu":
         prebuild(sw.kinds, fmu_dir)
     return table(sw, run_on_dask(sw, fmu_dir, scheduler, workers, None, mode or sw.mode,

@@ -106,8 +106,8 @@ def run_sweep(path: Path, out_dir, seeds, scheduler, workers, mode, fmu_dir: Pat
     if scheduler is not None:
         sweep.scheduler_address(scheduler)     # its form checked before anything is written
         sweep.local_only(scheduler, workers, dashboard)
-    sweep.in_process_problem(sw, mode or sw.mode, "--mode in-process" if mode else
-                             f"{path}: mode: in-process")
+    sweep.in_process_problem(((r.path, r.raw) for r in sw.runs), mode or sw.mode,
+                             "--mode in-process" if mode else f"{path}: mode: in-process")
     mode = mode or sw.mode
     target = Path(out_dir) if out_dir else results.default_folder(sw.name)
     n_workers = workers or os.cpu_count() or 1
